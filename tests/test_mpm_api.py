@@ -179,3 +179,42 @@ def test_particles_keep_persistent_ids_when_the_solver_resorts_them():
     assert not np.array_equal(sim.ids, order_before)
     moved = sim.positions[np.argsort(sim.ids)]
     assert np.linalg.norm(moved - first, axis=1).max() < 0.003  # each id is still the same particle, moved a little
+
+
+def _nozzle_and_dam():
+    return Simulation({
+        "domain": DOMAIN, "solver": {"seed": 3},
+        "fills": [{"shape": "box", "min": [0, 0, 0], "max": [0.02, 0.04, 0.01], "mixture": {"Ho_b": 1, "My_b": 1}}],
+        "emitters": [{"center": [0.02, 0.02, 0.035], "radius": 0.004, "speed": 0.2, "mixture": {"Ho_b": 1}}],
+    })
+
+
+def test_a_saved_state_continues_bit_for_bit_in_a_fresh_simulation():
+    a = _nozzle_and_dam()
+    a.advance(0.03)
+    state = a.save_state()
+    a.advance(0.03)  # crosses a re-sort (every 8 substeps) and emits more layers
+    b = _nozzle_and_dam()
+    b.load_state(state)
+    assert b.time == pytest.approx(0.03, abs=0)
+    b.advance(0.03)
+    assert b.num_particles == a.num_particles > 0
+    assert b.substeps == a.substeps
+    for name in ("ids", "positions", "velocities", "affine", "kirchhoff_stress", "J", "dynamic_mixture"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_a_bad_checkpoint_is_refused_and_changes_nothing():
+    a = _nozzle_and_dam()
+    a.advance(0.01)
+    state = a.save_state()
+    b = _nozzle_and_dam()
+    n, x = b.num_particles, b.positions.copy()
+    with pytest.raises(_core.DomainError, match="checkpoint: truncated"):
+        b.load_state(state[:-5])
+    with pytest.raises(_core.DomainError, match="not a saucepan solver state"):
+        b.load_state(b"garbage" * 4)
+    other = dam()  # no emitter
+    with pytest.raises(_core.DomainError, match="1 emitters, this scene has .* 0"):
+        other.load_state(state)
+    assert b.num_particles == n and np.array_equal(b.positions, x)

@@ -190,6 +190,19 @@ void bindMpm(py::module_& m)
             return s.sim->substep(dtLimit);
         }, py::arg("dt_limit") = 1e30)
         .def("stable_dt", [](PySimulation& s) { return s.sim->stableDt(); })
+        .def("save_state", [](PySimulation& s) {
+            std::string bytes;
+            {
+                py::gil_scoped_release release;
+                bytes = s.sim->saveState();
+            }
+            return py::bytes(bytes);
+        }, "The whole evolving state as bytes (a checkpoint); views fetched before stay valid.")
+        .def("load_state", [](PySimulation& s, const py::bytes& b) {
+            std::string bytes = b;
+            py::gil_scoped_release release;
+            s.sim->loadState(bytes);
+        }, py::arg("state"), "Restore save_state() of a simulation built from the same scene; fetch views anew.")
         .def("transfer_round_trip", [](PySimulation& s) { s.sim->transferRoundTrip(); })
         .def("grid_totals", [](PySimulation& s) {
             double mass;

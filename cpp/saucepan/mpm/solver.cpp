@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 
@@ -731,6 +732,153 @@ void Simulation::advance(double seconds, const std::atomic<bool>* cancel)
         substep(dt);
     }
     mTime = target;
+}
+
+// --- checkpoints ------------------------------------------------------------------------------------------------
+
+namespace {
+constexpr char kStateMagic[8] = {'S', 'P', 'C', 'K', 'P', 'T', '0', '1'};
+
+struct Writer {
+    std::string out;
+    template <typename T> void pod(const T& v) { out.append(reinterpret_cast<const char*>(&v), sizeof(T)); }
+    template <typename T> void vec(const std::vector<T>& v)
+    {
+        pod(static_cast<std::uint64_t>(v.size()));
+        out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    }
+};
+
+struct Reader {
+    const std::string& in;
+    std::size_t at = 0;
+    void need(std::size_t n)
+    {
+        if (in.size() - at < n) throw DomainError("checkpoint: truncated (" + std::to_string(in.size()) + " bytes)");
+    }
+    template <typename T> void pod(T& v)
+    {
+        need(sizeof(T));
+        std::memcpy(&v, in.data() + at, sizeof(T));
+        at += sizeof(T);
+    }
+    template <typename T> void vec(std::vector<T>& v, std::uint64_t expect)
+    {
+        std::uint64_t n = 0;
+        pod(n);
+        if (n != expect) throw DomainError("checkpoint: an array holds " + std::to_string(n) + " values, expected " +
+                                           std::to_string(expect));
+        need(n * sizeof(T));
+        v.resize(n);
+        std::memcpy(v.data(), in.data() + at, n * sizeof(T));
+        at += n * sizeof(T);
+    }
+};
+} // namespace
+
+std::string Simulation::saveState() const
+{
+    Writer w;
+    w.out.append(kStateMagic, sizeof(kStateMagic));
+    w.pod(static_cast<std::uint64_t>(mK));
+    w.pod(static_cast<std::uint64_t>(mEmitters.size()));
+    w.pod(static_cast<std::uint64_t>(mX.size()));
+    w.pod(mTime);
+    w.pod(mMaxJ);
+    w.pod(mStats);
+    w.pod(mRng);
+    w.pod(mNextId);
+    w.pod(static_cast<std::uint64_t>(mSortedCount));
+    for (const Emitter& e : mEmitters) w.pod(e.layersEmitted);
+    w.vec(mId);
+    w.vec(mX);
+    w.vec(mV);
+    w.vec(mB);
+    w.vec(mTau);
+    w.vec(mBbar);
+    w.vec(mM);
+    w.vec(mV0);
+    w.vec(mJ);
+    w.vec(mExcess);
+    w.vec(mParams);
+    w.vec(mAlpha);
+    w.vec(mAlphaHat);
+    w.vec(mAlphaCached);
+    return std::move(w.out);
+}
+
+void Simulation::loadState(const std::string& bytes)
+{
+    Reader r{bytes};
+    r.need(sizeof(kStateMagic));
+    if (std::memcmp(bytes.data(), kStateMagic, sizeof(kStateMagic)) != 0)
+        throw DomainError("checkpoint: not a saucepan solver state (or one of another version)");
+    r.at = sizeof(kStateMagic);
+    std::uint64_t k = 0, ne = 0, n = 0, sorted = 0;
+    r.pod(k);
+    r.pod(ne);
+    r.pod(n);
+    if (k != mK || ne != mEmitters.size())
+        throw DomainError("checkpoint: made for " + std::to_string(k) + " constituents and " + std::to_string(ne) +
+                          " emitters, this scene has " + std::to_string(mK) + " and " +
+                          std::to_string(mEmitters.size()));
+    // Read into temporaries first: a bad file must leave this simulation as it was.
+    double time = 0, maxJ = 0;
+    StepStats stats;
+    std::uint64_t rng = 0, nextId = 0;
+    std::vector<std::int64_t> layers(ne);
+    std::vector<std::uint64_t> id;
+    std::vector<Vec3> x, v;
+    std::vector<Mat3> B, tau, bbar;
+    std::vector<double> m, v0, J, excess;
+    std::vector<std::array<double, 5>> params;
+    std::vector<float> alpha, alphaHat, alphaCached;
+    r.pod(time);
+    r.pod(maxJ);
+    r.pod(stats);
+    r.pod(rng);
+    r.pod(nextId);
+    r.pod(sorted);
+    for (auto& l : layers) r.pod(l);
+    r.vec(id, n);
+    r.vec(x, n);
+    r.vec(v, n);
+    r.vec(B, n);
+    r.vec(tau, n);
+    r.vec(bbar, n);
+    r.vec(m, n);
+    r.vec(v0, n);
+    r.vec(J, n);
+    r.vec(excess, n);
+    r.vec(params, n);
+    r.vec(alpha, n * mK);
+    r.vec(alphaHat, n * mK);
+    r.vec(alphaCached, n * mK);
+    if (r.at != bytes.size())
+        throw DomainError("checkpoint: " + std::to_string(bytes.size() - r.at) + " trailing bytes");
+    mTime = time;
+    mMaxJ = maxJ;
+    mStats = stats;
+    mRng = rng;
+    mNextId = nextId;
+    mSortedCount = static_cast<std::size_t>(sorted);
+    for (std::size_t i = 0; i < ne; ++i) mEmitters[i].layersEmitted = layers[i];
+    mId.swap(id);
+    mX.swap(x);
+    mV.swap(v);
+    mB.swap(B);
+    mTau.swap(tau);
+    mBbar.swap(bbar);
+    mM.swap(m);
+    mV0.swap(v0);
+    mJ.swap(J);
+    mExcess.swap(excess);
+    mParams.swap(params);
+    mAlpha.swap(alpha);
+    mAlphaHat.swap(alphaHat);
+    mAlphaCached.swap(alphaCached);
+    mOrder.resize(mX.size());
+    for (std::size_t q = 0; q < mOrder.size(); ++q) mOrder[q] = static_cast<std::uint32_t>(q);
 }
 
 void Simulation::transferRoundTrip()

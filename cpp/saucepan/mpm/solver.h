@@ -167,6 +167,14 @@ public:
     Vec3 totalMomentum() const;                 ///< [kg m/s]
     Vec3 totalAngularMomentum() const;          ///< about the origin, including the APIC affine part [kg m^2/s]
 
+    /// @brief The whole evolving state (time, statistics, generator, emitters, every particle array) as bytes.
+    ///        A Simulation built from the same scene that loads it continues exactly as this one would: the
+    ///        bake's checkpoints (resume after a crash writes the same frames).
+    std::string saveState() const;
+    /// @brief Restore what saveState() wrote; throws DomainError if it is not a state of this scene's shape
+    ///        (constituents, emitters) or is truncated.
+    void loadState(const std::string& bytes);
+
     /// @brief Bytes held per particle (particle arrays only).
     std::size_t bytesPerParticle() const;
     /// @brief Bytes held by the grid.
