@@ -48,7 +48,7 @@ def test_surface_of_a_particle_sphere(tmp_path):
     # spheres of radius H close the gaps between lattice neighbours; eroding by H/2 puts the surface back where
     # the particles' volume ends (the outermost centres lie H/2 inside it)
     active = _core.write_surface(str(path), x, v, mix, ["Ho", "My"], VOXEL, H, erode=H / 2, half_width=3.0,
-                                 smoothing=1)
+                                 smoothing=1)["active_voxels"]
     assert active > 1000
     c = np.array([0.05, 0.05, 0.05])
     rays = [np.array(d, float) / np.linalg.norm(d) for d in ([1, 0, 0], [0, -1, 0], [0, 0, 1], [1, 1, 0], [1, 1, 1])]

@@ -193,13 +193,22 @@ PYBIND11_MODULE(_core, m)
             checkRows(v, n, 3, "velocities");
             checkRows(mix, n, static_cast<py::ssize_t>(labels.size()), "mixture");
             vdb::SurfaceSettings s{voxel, radius, erode, halfWidth, smoothing};
-            py::gil_scoped_release release;
-            return vdb::writeSurface(path, x.data(), v.data(), mix.data(), n, labels, s);
+            vdb::SurfaceResult r;
+            {
+                py::gil_scoped_release release;
+                r = vdb::writeSurface(path, x.data(), v.data(), mix.data(), n, labels, s);
+            }
+            py::dict out;
+            out["active_voxels"] = r.activeVoxels;
+            out["surfacing_s"] = r.buildSeconds;
+            out["write_s"] = r.writeSeconds;
+            return out;
         },
         py::arg("path"), py::arg("positions"), py::arg("velocities"), py::arg("mixture"), py::arg("labels"),
         py::arg("voxel_size"), py::arg("particle_radius"), py::arg("erode") = 0.0, py::arg("half_width") = 3.0,
         py::arg("smoothing") = 1,
-        "Write grids surface (level set), velocity and mix_<label> to an OpenVDB file; returns active voxels.");
+        "Write grids surface (level set), velocity and mix_<label> to an OpenVDB file; returns a dict of "
+        "active_voxels, surfacing_s and write_s (wall times [s]).");
     m.def(
         "write_points",
         [checkRows](const std::string& path, F64 x, F64 v, F32 mix,
@@ -216,6 +225,34 @@ PYBIND11_MODULE(_core, m)
         py::arg("path"), py::arg("positions"), py::arg("velocities"), py::arg("mixture"), py::arg("ids"),
         py::arg("labels"), py::arg("voxel_size"),
         "Write a PointDataGrid 'particles' (P, v, id, mix_<label>) to an OpenVDB file; returns the point count.");
+    m.def(
+        "read_points",
+        [](const std::string& path, const std::string& grid) {
+            vdb::PointsData d;
+            {
+                py::gil_scoped_release release;
+                d = vdb::readPoints(path, grid);
+            }
+            const py::ssize_t n = static_cast<py::ssize_t>(d.id.size());
+            const py::ssize_t k = static_cast<py::ssize_t>(d.labels.size());
+            py::array_t<double> x({n, py::ssize_t(3)});
+            py::array_t<float> v({n, py::ssize_t(3)});
+            py::array_t<std::int64_t> id(n);
+            py::array_t<float> mix({n, k});
+            std::copy(d.x.begin(), d.x.end(), x.mutable_data());
+            std::copy(d.v.begin(), d.v.end(), v.mutable_data());
+            std::copy(d.id.begin(), d.id.end(), id.mutable_data());
+            std::copy(d.mix.begin(), d.mix.end(), mix.mutable_data());
+            py::dict out;
+            out["positions"] = x;
+            out["velocities"] = v;
+            out["ids"] = id;
+            out["labels"] = d.labels;
+            out["mixture"] = mix;
+            return out;
+        },
+        py::arg("path"), py::arg("grid") = "particles",
+        "Read a points file: dict of positions [m], velocities [m/s], ids, labels and mixture (N by K).");
     m.def("vdb_grid_names", &vdb::gridNames, py::arg("path"));
     m.def("openvdb_version", &vdb::libraryVersion);
     m.def("eigen_version", [] {

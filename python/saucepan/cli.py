@@ -181,6 +181,138 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def _duration(seconds: float) -> str:
+    if not seconds == seconds or seconds == float("inf"):  # nan
+        return "?"
+    seconds = int(round(seconds))
+    return f"{seconds // 3600}h{seconds // 60 % 60:02d}m" if seconds >= 3600 else \
+        f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
+
+
+class _ProgressPrinter:
+    """A progress bar on a terminal; one log line per frame otherwise (both on stderr)."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self.dirty = False
+
+    def __call__(self, p) -> None:
+        r = p.record
+        if self.tty:
+            width = 24
+            done = p.frames_done / max(1, p.frames_total)
+            bar = "#" * int(done * width) + "-" * (width - int(done * width))
+            parts = [f"frame {p.frame}/{p.last} [{bar}] {100 * done:3.0f}%"]
+            if r:
+                parts += [f"{p.substeps_per_s:,.0f} substeps/s", f"{r.particles:,} particles"]
+            parts.append(f"ETA {_duration(p.eta_s)}")
+            self.stream.write("\r" + " | ".join(parts) + "\033[K")
+            self.dirty = True
+        elif r:
+            self.stream.write(f"frame {p.frame} ({p.frames_done}/{p.frames_total}): {r.particles} particles, "
+                              f"{r.substeps} substeps, sim {r.sim_s:.2f} s, surfacing {r.surfacing_s:.2f} s, "
+                              f"writing {r.write_s:.2f} s, ETA {_duration(p.eta_s)}\n")
+        else:
+            self.stream.write(f"frame {p.frame}: simulated (already baked)\n")
+        self.stream.flush()
+
+    def end(self) -> None:
+        if self.dirty:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.dirty = False
+
+    def log(self, text: str) -> None:
+        self.end()
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def _bake_summary(result) -> str:
+    recs = [result.manifest["frames"][str(f)] for f in result.frames]
+    lines = [f"baked {len(result.frames)} frame(s) into {result.out}"]
+    if result.skipped:
+        lines.append(f"kept {len(result.skipped)} frame(s) baked before")
+    if recs:
+        tot = {k: sum(r[k] for r in recs) for k in ("sim_s", "surfacing_s", "write_s", "wall_s", "substeps")}
+        n = len(recs)
+        lines.append(f"per frame: simulation {tot['sim_s'] / n:.3f} s, surfacing {tot['surfacing_s'] / n:.3f} s, "
+                     f"writing {tot['write_s'] / n:.3f} s, wall {tot['wall_s'] / n:.3f} s; "
+                     f"{tot['substeps'] / n:.1f} substeps; {recs[-1]['particles']:,} particles at the end")
+    return "\n".join(lines)
+
+
+def cmd_bake(args) -> int:
+    from .bake import BakeCancelled, Baker, parse_frames
+
+    frames = parse_frames(args.frames) if args.frames else None
+    printer = _ProgressPrinter()
+    baker = Baker(args.scene, args.out, frames=frames, resume=args.resume, overwrite=args.overwrite,
+                  threads=args.threads, library=_library(args), progress=printer, log=printer.log)
+    try:
+        result = baker.run()
+    except BakeCancelled as e:
+        printer.end()
+        print(f"saucepan: {e}", file=sys.stderr)
+        return 130
+    finally:
+        printer.end()
+    print(_bake_summary(result))
+    if args.preview:
+        from .preview import contact_sheet
+
+        print(f"contact sheet: {contact_sheet(result.out, args.preview)}")
+    return 0
+
+
+def cmd_preview(args) -> int:
+    from .preview import contact_sheet
+
+    path = contact_sheet(args.bake, args.out, columns=args.columns, count=args.count)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_scene_check(args) -> int:
+    from .scene import check_scene, load_scene
+
+    for path in args.scenes:
+        info = check_scene(load_scene(path), _library(args))
+        if args.json:
+            _print_json(info | {"path": str(path)})
+        else:
+            print(f"{path}: ok: '{info['name']}', {info['particles']:,} particles at the start, "
+                  f"frames {info['frames'][0]}-{info['frames'][1]} at {info['fps']:g} fps "
+                  f"({info['seconds']:g} s), materials {', '.join(info['materials'])}")
+    return 0
+
+
+def cmd_main(args) -> int:
+    """The main job: bake the default scene (preview resolution) and draw its contact sheet."""
+    from .bake import Baker
+    from .presets import builtin_dir
+    from .preview import contact_sheet
+
+    scene = builtin_dir() / "scenes" / DEFAULT_SCENE
+    out = Path(args.out)
+    printer = _ProgressPrinter()
+    printer.log(f"baking {scene.name} into {out}")
+    try:
+        result = Baker(scene, out, resume=True, threads=args.threads, library=_library(args), progress=printer,
+                       log=printer.log).run()
+    finally:
+        printer.end()
+    print(_bake_summary(result))
+    sheet = contact_sheet(out, out / "contact_sheet.png")
+    print(f"cache: {out.resolve()}")
+    print(f"contact sheet: {sheet.resolve()}")
+    return 0
+
+
+DEFAULT_SCENE = "nozzle_honey50_mayo50.preview.json"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="saucepan", description="Sauce simulation: presets, blending, fitting, plots.")
     p.add_argument("--version", action="version", version=f"saucepan {__version__}")
@@ -238,6 +370,35 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="the blend demo: honey-mayo 50:50, printed and plotted")
     d.add_argument("--out", default="out/demo", help="output folder")
     d.set_defaults(func=cmd_demo)
+
+    bk = sub.add_parser("bake", help="bake a scene file into OpenVDB frames (surface_####.vdb, particles_####.vdb)")
+    bk.add_argument("scene", help="a scene file (saucepan.scene/1 JSON; see docs/scenes.md)")
+    bk.add_argument("--out", help="output folder (default: <scene name>.bake in the current folder)")
+    bk.add_argument("--frames", metavar="A:B", help="bake frames A to B, inclusive (default: the scene's range)")
+    bk.add_argument("--resume", action="store_true", help="continue a stopped bake from its newest checkpoint")
+    bk.add_argument("--overwrite", action="store_true", help="replace a bake (of this or another scene) in --out")
+    bk.add_argument("--threads", type=int, help="OpenMP threads (default: the scene's solver.threads, or all cores)")
+    bk.add_argument("--preview", metavar="PNG", help="also draw a contact sheet of the bake to this file")
+    bk.set_defaults(func=cmd_bake)
+
+    pv = sub.add_parser("preview", help="draw a contact sheet of a bake (particles coloured by mixture, side view)")
+    pv.add_argument("bake", help="a bake folder")
+    pv.add_argument("--out", required=True, help="output .png")
+    pv.add_argument("--columns", type=int, default=4, help="frames per row (default 4)")
+    pv.add_argument("--count", type=int, default=8, help="frames drawn, evenly spread (default 8)")
+    pv.set_defaults(func=cmd_preview)
+
+    sc = sub.add_parser("scene", help="scene files")
+    scs = sc.add_subparsers(dest="scene_command", required=True, parser_class=_Parser)
+    ck = scs.add_parser("check", help="validate scene files (build them, run nothing)")
+    ck.add_argument("scenes", nargs="+", metavar="SCENE")
+    ck.add_argument("--json", action="store_true")
+    ck.set_defaults(func=cmd_scene_check)
+
+    mj = sub.add_parser("main", help=f"the main job: bake {DEFAULT_SCENE} and draw its contact sheet")
+    mj.add_argument("--out", default="out/main", help="output folder (default out/main)")
+    mj.add_argument("--threads", type=int, help="OpenMP threads (default: all cores)")
+    mj.set_defaults(func=cmd_main)
     return p
 
 

@@ -3,6 +3,7 @@
 #include "../errors.h"
 
 #include <openvdb/openvdb.h>
+#include <openvdb/points/AttributeArray.h>
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>
 #include <openvdb/tools/LevelSetFilter.h>
@@ -10,6 +11,9 @@
 #include <openvdb/tools/ParticlesToLevelSet.h>
 #include <openvdb/tools/PointIndexGrid.h>
 
+#include <algorithm>
+#include <chrono>
+#include <memory>
 #include <cstdio>
 #include <mutex>
 
@@ -39,9 +43,11 @@ struct ParticleList {
 
 } // namespace
 
-std::uint64_t writeSurface(const std::string& path, const double* x, const double* v, const float* mix,
+SurfaceResult writeSurface(const std::string& path, const double* x, const double* v, const float* mix,
                            std::size_t n, const std::vector<std::string>& labels, const SurfaceSettings& s)
 {
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
     ensureInitialized();
     if (!(s.voxelSize > 0)) throw DomainError("surface.voxel_size: must be > 0 [m], got " + internal::fmt(s.voxelSize));
     if (!(s.erode >= 0 && s.erode < s.halfWidth * s.voxelSize))
@@ -108,8 +114,13 @@ std::uint64_t writeSurface(const std::string& path, const double* x, const doubl
     }
     openvdb::MetaMap meta;
     meta.insertMeta("creator", openvdb::StringMetadata("saucepan"));
+    const auto t1 = Clock::now();
     writeAtomically(path, grids, meta);
-    return surface->activeVoxelCount();
+    SurfaceResult r;
+    r.activeVoxels = surface->activeVoxelCount();
+    r.buildSeconds = std::chrono::duration<double>(t1 - t0).count();
+    r.writeSeconds = std::chrono::duration<double>(Clock::now() - t1).count();
+    return r;
 }
 
 std::uint64_t writePoints(const std::string& path, const double* x, const double* v, const float* mix,
@@ -152,6 +163,56 @@ std::uint64_t writePoints(const std::string& path, const double* x, const double
     meta.insertMeta("creator", openvdb::StringMetadata("saucepan"));
     writeAtomically(path, {grid}, meta);
     return pointCount(tree);
+}
+
+PointsData readPoints(const std::string& path, const std::string& gridName)
+{
+    ensureInitialized();
+    using namespace openvdb::points;
+    PointDataGrid::Ptr grid;
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        auto base = file.readGrid(gridName);
+        file.close();
+        grid = openvdb::GridBase::grid<PointDataGrid>(base);
+    } catch (const openvdb::Exception& e) {
+        throw IoError("cannot read '" + path + "': " + e.what());
+    }
+    if (!grid) throw IoError("'" + path + "': grid '" + gridName + "' is not a PointDataGrid");
+    PointsData out;
+    auto leaf0 = grid->tree().cbeginLeaf();
+    if (!leaf0) return out;
+    const AttributeSet::Descriptor& desc = leaf0->attributeSet().descriptor();
+    std::vector<std::pair<std::string, std::size_t>> mixAttrs;
+    for (const auto& [name, index] : desc.map())
+        if (name.rfind("mix_", 0) == 0) mixAttrs.emplace_back(name, index);
+    std::sort(mixAttrs.begin(), mixAttrs.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    for (const auto& m : mixAttrs) out.labels.push_back(m.first.substr(4));
+    const std::size_t k = mixAttrs.size();
+    const std::size_t iv = desc.find("v"), iid = desc.find("id");
+    const auto& xform = grid->transform();
+    for (auto leaf = grid->tree().cbeginLeaf(); leaf; ++leaf) {
+        AttributeHandle<openvdb::Vec3f> P(leaf->constAttributeArray("P"));
+        std::unique_ptr<AttributeHandle<openvdb::Vec3f>> V;
+        std::unique_ptr<AttributeHandle<openvdb::Int64>> I;
+        if (iv != AttributeSet::INVALID_POS)
+            V = std::make_unique<AttributeHandle<openvdb::Vec3f>>(leaf->constAttributeArray(iv));
+        if (iid != AttributeSet::INVALID_POS)
+            I = std::make_unique<AttributeHandle<openvdb::Int64>>(leaf->constAttributeArray(iid));
+        std::vector<std::unique_ptr<AttributeHandle<float>>> M;
+        for (const auto& m : mixAttrs)
+            M.push_back(std::make_unique<AttributeHandle<float>>(leaf->constAttributeArray(m.second)));
+        for (auto it = leaf->beginIndexOn(); it; ++it) {
+            const openvdb::Vec3d w = xform.indexToWorld(P.get(*it) + it.getCoord().asVec3d());
+            out.x.insert(out.x.end(), {w[0], w[1], w[2]});
+            const openvdb::Vec3f vel = V ? V->get(*it) : openvdb::Vec3f(0);
+            out.v.insert(out.v.end(), {vel[0], vel[1], vel[2]});
+            out.id.push_back(I ? I->get(*it) : -1);
+            for (std::size_t j = 0; j < k; ++j) out.mix.push_back(M[j]->get(*it));
+        }
+    }
+    return out;
 }
 
 } // namespace vdb

@@ -21,14 +21,20 @@ struct SurfaceSettings {
     int smoothing = 1;              ///< iterations of LevelSetFilter mean-curvature smoothing
 };
 
+/// @brief What writeSurface did and how long each half took.
+struct SurfaceResult {
+    std::uint64_t activeVoxels = 0; ///< active voxels of `surface`
+    double buildSeconds = 0;        ///< wall time of rasterizing, rebuilding, filtering and sampling [s]
+    double writeSeconds = 0;        ///< wall time of writing the file [s]
+};
+
 /// @brief Write a surface file with grids `surface` (FloatGrid, class level set, negative inside, world units),
 ///        `velocity` (Vec3fGrid, [m/s]) and `mix_<label>` (FloatGrid per constituent, mixing ratio [-]), all on one
 ///        transform: ParticlesToLevelSet (spheres), then LevelSetFilter (offset inwards by @a erode, smoothing).
 ///        Velocity and mixture are those of the
 ///        particle closest to each voxel.
 /// @param x #N by 3 positions [m]; @param v #N by 3 velocities [m/s]; @param mix #N by K mixing ratios
-/// @return active voxels of `surface`
-std::uint64_t writeSurface(const std::string& path, const double* x, const double* v, const float* mix,
+SurfaceResult writeSurface(const std::string& path, const double* x, const double* v, const float* mix,
                            std::size_t n, const std::vector<std::string>& labels, const SurfaceSettings& s);
 
 /// @brief Write a points file: one PointDataGrid `particles` with attributes P, v [m/s], id, mix_<label>.
@@ -36,6 +42,18 @@ std::uint64_t writeSurface(const std::string& path, const double* x, const doubl
 std::uint64_t writePoints(const std::string& path, const double* x, const double* v, const float* mix,
                           const std::uint64_t* ids, std::size_t n, const std::vector<std::string>& labels,
                           double voxelSize);
+
+/// @brief What readPoints found: every point of every PointDataGrid leaf, in file order.
+struct PointsData {
+    std::vector<double> x;           ///< N by 3 positions [m]
+    std::vector<float> v;            ///< N by 3 velocities [m/s] (zeros if the file has no `v`)
+    std::vector<std::int64_t> id;    ///< N ids (-1 if the file has no `id`)
+    std::vector<std::string> labels; ///< constituents: the `mix_<label>` attributes
+    std::vector<float> mix;          ///< N by K mixing ratios
+};
+
+/// @brief Read the PointDataGrid @a gridName of a points file (ours, or any with a P attribute); throws IoError.
+PointsData readPoints(const std::string& path, const std::string& gridName = "particles");
 
 } // namespace vdb
 } // namespace saucepan

@@ -2,12 +2,16 @@
 #include "io.h"
 #include "../errors.h"
 
+#include <openvdb/io/Archive.h>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/LevelSetSphere.h>
 #include <openvdb/tools/MeshToVolume.h>
 #include <openvdb/tools/Interpolation.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <mutex>
 
 namespace saucepan {
@@ -21,20 +25,45 @@ void ensureInitialized()
     std::call_once(once, [] { openvdb::initialize(); });
 }
 
+namespace {
+/// io::File's format exactly (seekable: grid offsets are written, so readers can load one grid lazily), but into a
+/// stream we own. io::Stream would write the stream variant without offsets.
+class SeekableWriter : public openvdb::io::Archive {
+public:
+    void writeTo(std::ostream& os, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta) const
+    {
+        openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
+    }
+};
+} // namespace
+
 void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta)
 {
+    // Our own stream, not io::File's hidden one, so that a failed write (a full disk, a size limit) is seen: the
+    // stream's state is checked after the last byte and after close, and only a complete file is renamed into place.
     const std::string tmp = path + ".tmp";
-    try {
-        openvdb::io::File file(tmp);
-        file.write(grids, meta);
-        file.close();
-    } catch (const openvdb::Exception& e) {
+    auto fail = [&](const std::string& why) {
         std::remove(tmp.c_str());
-        throw IoError("cannot write '" + path + "': " + e.what());
+        throw IoError("cannot write '" + path + "': " + why);
+    };
+    {
+        std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
+        if (!os) fail(std::strerror(errno));
+        try {
+            SeekableWriter().writeTo(os, grids, meta);
+        } catch (const openvdb::Exception& e) {
+            fail(e.what());
+        }
+        os.flush();
+        if (!os) fail(errno == EFBIG ? "file too large (a size limit or a full disk)"
+                      : errno == ENOSPC ? "no space left on the disk" : std::strerror(errno));
+        os.close();
+        if (!os) fail(std::strerror(errno));
     }
     if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+        const std::string why = std::strerror(errno);
         std::remove(tmp.c_str());
-        throw IoError("cannot rename '" + tmp + "' to '" + path + "'");
+        throw IoError("cannot rename '" + tmp + "' to '" + path + "': " + why);
     }
 }
 

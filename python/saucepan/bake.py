@@ -1,0 +1,549 @@
+"""Baking a scene into a folder of OpenVDB frames: what ``saucepan bake`` and the Blender add-on run.
+
+The folder holds, per frame f of the scene (4-digit padding, numbers as in the scene):
+
+    surface_####.vdb    grids surface (level set, negative inside, metres), velocity [m/s], mix_<label> [-]
+    particles_####.vdb  PointDataGrid "particles": P [m], v [m/s], id, mix_<label> [-]
+    bake.json           format saucepan.bake/1: version, scene hash, settings, materials, per-frame records
+    checkpoints/        solver states every output.checkpoint_every frames (the last two are kept)
+
+Nothing is lost: every file is written under a temporary name and renamed; bake.json is rewritten (atomically)
+after each frame; Ctrl-C, SIGTERM or cancel() stop between substeps and checkpoint the last finished frame; after a
+crash or kill -9, ``resume`` continues from the newest checkpoint and writes the frames an uninterrupted bake would.
+A folder holding another scene's bake is refused unless ``overwrite`` is given.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import __version__, _core
+from .errors import InputError, SaucepanError
+from .presets import Library
+from .scene import Scene, load_scene
+
+BAKE_FORMAT = "saucepan.bake/1"
+MANIFEST = "bake.json"
+CHECKPOINTS = "checkpoints"
+_CKPT_MAGIC = b"SAUCEPAN-CHECKPOINT/1\n"
+_FRAME_FILE = re.compile(r"^(surface|particles)_(-?\d+)\.vdb$")
+
+
+class BakeError(SaucepanError):
+    """A bake stopped: the message says why and that finished frames are intact."""
+
+
+class BakeCancelled(BakeError):
+    """A bake was cancelled (Ctrl-C, SIGTERM, cancel()); finished frames are intact and it can resume."""
+
+
+def frame_path(out: Path, kind: str, frame: int) -> Path:
+    """``out/surface_0001.vdb`` or ``out/particles_0001.vdb`` (negative frames keep their sign: ``_-001``)."""
+    return Path(out) / f"{kind}_{frame:04d}.vdb"
+
+
+@dataclass
+class FrameRecord:
+    frame: int
+    time: float          # simulation time the frame shows [s]
+    substeps: int        # solver substeps taken to reach it from the previous frame
+    particles: int
+    sim_s: float         # wall time of the simulation [s]
+    surfacing_s: float   # wall time of building the surface [s]
+    write_s: float       # wall time of writing both files [s]
+    wall_s: float        # everything, bookkeeping included [s]
+    state_sha256: str    # hash of the particles (ids, positions, velocities) at this frame
+
+    def to_json(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class Progress:
+    """What a progress callback receives after each frame."""
+
+    frame: int
+    first: int
+    last: int
+    record: FrameRecord | None
+    written: bool
+    elapsed_s: float
+    frames_done: int
+    frames_total: int
+
+    @property
+    def substeps_per_s(self) -> float:
+        r = self.record
+        return r.substeps / r.sim_s if r and r.sim_s > 0 else 0.0
+
+    @property
+    def eta_s(self) -> float:
+        if self.frames_done <= 0:
+            return float("nan")
+        return self.elapsed_s / self.frames_done * (self.frames_total - self.frames_done)
+
+
+@dataclass
+class BakeResult:
+    out: Path
+    frames: list[int] = field(default_factory=list)   # frames written by this run
+    skipped: list[int] = field(default_factory=list)  # frames already baked (resume)
+    resumed_from: int | None = None                   # checkpoint frame the run started from
+    manifest: dict = field(default_factory=dict)
+
+
+# --- files ----------------------------------------------------------------------------------------------------
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+
+
+def read_manifest(out: str | Path) -> dict | None:
+    """The folder's bake.json, or None if it has none; InputError if it is not one of ours."""
+    p = Path(out) / MANIFEST
+    if not p.exists():
+        return None
+    try:
+        m = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        raise InputError(f"{p}: not a readable bake manifest ({e}); bake elsewhere or pass --overwrite") from None
+    if not isinstance(m, dict) or m.get("format") != BAKE_FORMAT:
+        raise InputError(f"{p}: not a {BAKE_FORMAT} manifest; bake elsewhere or pass --overwrite")
+    return m
+
+
+def _frame_files(out: Path) -> list[Path]:
+    return sorted(p for p in out.iterdir() if _FRAME_FILE.match(p.name)) if out.is_dir() else []
+
+
+def clear_bake(out: str | Path) -> None:
+    """Delete a bake's files (frames, checkpoints, bake.json, stale temporaries) and nothing else."""
+    out = Path(out)
+    for p in _frame_files(out):
+        p.unlink()
+    for pattern in (".*.tmp-*", "*.vdb.tmp"):
+        for p in out.glob(pattern):
+            p.unlink()
+    if (out / CHECKPOINTS).is_dir():
+        shutil.rmtree(out / CHECKPOINTS)
+    if (out / MANIFEST).exists():
+        (out / MANIFEST).unlink()
+
+
+def _checkpoint_path(out: Path, frame: int) -> Path:
+    return out / CHECKPOINTS / f"frame_{frame:04d}.ckpt"
+
+
+def _write_checkpoint(out: Path, frame: int, digest: str, state: bytes) -> None:
+    header = json.dumps({"frame": frame, "scene_sha256": digest, "saucepan_version": __version__,
+                         "state_sha256": hashlib.sha256(state).hexdigest(), "bytes": len(state)})
+    (out / CHECKPOINTS).mkdir(exist_ok=True)
+    _write_atomic(_checkpoint_path(out, frame), _CKPT_MAGIC + header.encode() + b"\n" + state)
+    keep = sorted(_checkpoints(out))[-2:]
+    for f in _checkpoints(out):
+        if f not in keep:
+            _checkpoint_path(out, f).unlink(missing_ok=True)
+
+
+def _checkpoints(out: Path) -> list[int]:
+    d = out / CHECKPOINTS
+    if not d.is_dir():
+        return []
+    frames = []
+    for p in d.glob("frame_*.ckpt"):
+        m = re.match(r"^frame_(-?\d+)\.ckpt$", p.name)
+        if m:
+            frames.append(int(m.group(1)))
+    return sorted(frames)
+
+
+def _read_checkpoint(out: Path, frame: int, digest: str) -> bytes | None:
+    """The solver state of a checkpoint, or None if it is damaged or of another scene (then it is ignored)."""
+    try:
+        data = _checkpoint_path(out, frame).read_bytes()
+        if not data.startswith(_CKPT_MAGIC):
+            return None
+        rest = data[len(_CKPT_MAGIC):]
+        nl = rest.index(b"\n")
+        header = json.loads(rest[:nl])
+        state = rest[nl + 1:]
+    except (OSError, ValueError):
+        return None
+    if header.get("scene_sha256") != digest or header.get("frame") != frame or len(state) != header.get("bytes") \
+            or hashlib.sha256(state).hexdigest() != header.get("state_sha256"):
+        return None
+    return state
+
+
+def state_digest(sim) -> str:
+    """sha256 of the particles' ids, positions [m] and velocities [m/s] in id order (independent of sorting)."""
+    ids = np.asarray(sim.ids)
+    order = np.argsort(ids, kind="stable")
+    h = hashlib.sha256()
+    for a in (ids[order], np.asarray(sim.positions)[order], np.asarray(sim.velocities)[order]):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+# --- the bake -------------------------------------------------------------------------------------------------
+
+def parse_frames(text: str) -> tuple[int, int]:
+    """``A:B`` (inclusive) or ``A`` as a frame range."""
+    m = re.fullmatch(r"\s*(-?\d+)\s*(?::\s*(-?\d+)\s*)?", text or "")
+    if not m:
+        raise InputError(f"--frames: must be A:B (inclusive) or A, whole frame numbers, got {text!r}")
+    a = int(m.group(1))
+    b = int(m.group(2)) if m.group(2) is not None else a
+    if b < a:
+        raise InputError(f"--frames: the last frame must be >= the first, got {text!r}")
+    return a, b
+
+
+def default_out(scene_path: str | Path) -> Path:
+    """Where a bake goes without --out: ``<scene name>.bake`` in the current folder."""
+    name = Path(scene_path).name
+    for suffix in (".json",):
+        if name.endswith(suffix):
+            name = name[: -len(suffix)]
+    return Path.cwd() / f"{name}.bake"
+
+
+def _io_message(e: OSError, what: Path | str) -> str:
+    import errno
+
+    if isinstance(e, _core.IoError):  # the core's message names the file and the reason
+        return str(e)
+    why = e.strerror or str(e)
+    if e.errno in (errno.ENOSPC, errno.EDQUOT):
+        why = "no space left on the disk"
+    elif e.errno == errno.EFBIG:
+        why = "file too large (a size limit or a full disk)"
+    return f"{what}: cannot write ({why})"
+
+
+class Baker:
+    """One bake of a scene into a folder. ``run()`` bakes; ``cancel()`` (any thread) stops it between substeps."""
+
+    def __init__(self, scene: Scene | str | Path, out: str | Path | None = None, frames: tuple[int, int] | None = None,
+                 resume: bool = False, overwrite: bool = False, threads: int | None = None,
+                 library: Library | None = None, progress: Callable[[Progress], None] | None = None,
+                 log: Callable[[str], None] | None = None):
+        self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        self.out = Path(out) if out is not None else default_out(self.scene.source)
+        self.frames = frames
+        self.resume = resume
+        self.overwrite = overwrite
+        self.threads = threads
+        self.library = library
+        self.progress = progress
+        self.log = log or (lambda s: None)
+        self._cancel = threading.Event()
+        self._sim = None
+        if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+            raise InputError(f"--threads: must be a whole number >= 1, got {threads!r}")
+
+    def cancel(self) -> None:
+        self._cancel.set()
+        if self._sim is not None:
+            self._sim.cancel()
+
+    # ---
+    def _prepare_folder(self, digest: str) -> dict | None:
+        out = self.out
+        if out.exists() and not out.is_dir():
+            raise InputError(f"--out {out}: is a file, not a folder")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            probe = out / f".saucepan-probe-{os.getpid()}"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as e:
+            raise InputError(f"--out {out}: the folder is not writable ({e.strerror or e})") from None
+        try:
+            old = read_manifest(out)
+        except InputError:
+            if not self.overwrite:
+                raise
+            old = None
+        if old is None:
+            if _frame_files(out) and not self.overwrite:
+                raise InputError(f"--out {out}: holds frame files but no {MANIFEST}; pass --overwrite to replace "
+                                 "them or bake into another folder")
+            if self.overwrite:
+                clear_bake(out)
+            return None
+        if old.get("scene", {}).get("sha256") != digest:
+            if not self.overwrite:
+                name = old.get("scene", {}).get("name", "?")
+                raise InputError(f"--out {out}: holds the bake of another scene ('{name}', "
+                                 f"{str(old.get('scene', {}).get('path', '?'))}); pass --overwrite to replace it or "
+                                 "bake into another folder")
+            clear_bake(out)
+            return None
+        if self.overwrite:
+            clear_bake(out)
+            return None
+        if not self.resume and old.get("completed"):
+            done = old["completed"]
+            raise InputError(f"--out {out}: already holds frames {done[0]}-{done[-1]} of this scene's bake; pass "
+                             "--resume to continue it or --overwrite to bake it anew")
+        return old
+
+    def run(self) -> BakeResult:
+        sc = self.scene
+        digest = sc.digest()
+        first, last = self.frames or (sc.frame_start, sc.frame_end)
+        if first < sc.frame_start:
+            raise InputError(f"--frames: the scene starts at frame {sc.frame_start}, got {first}")
+        old = self._prepare_folder(digest)
+        out = self.out
+
+        sim = sc.simulation(self.library)
+        threads = self.threads or sim.threads
+        if threads:
+            _core.set_num_threads(threads)
+        labels = [m.label for m in sim.materials]
+
+        completed: dict[int, dict] = {}
+        if old is not None:
+            for k, rec in (old.get("frames") or {}).items():
+                f = int(k)
+                if all(frame_path(out, kind, f).exists() for kind in self._kinds()):
+                    completed[f] = rec
+        todo = [f for f in range(first, last + 1) if not (self.resume and f in completed)]
+        result = BakeResult(out=out, skipped=[f for f in range(first, last + 1) if f not in todo])
+        manifest = self._manifest(digest, threads, sim, completed, old)
+        if not todo:
+            self.log(f"frames {first}-{last} are baked already in {out}")
+            result.manifest = manifest
+            return result
+
+        start = sc.frame_start
+        for c in reversed(_checkpoints(out) if (old is not None or self.resume) else []):
+            if sc.frame_start <= c <= todo[0]:
+                state = _read_checkpoint(out, c, digest)
+                if state is not None:
+                    try:
+                        sim.core.load_state(state)
+                    except _core.DomainError:
+                        continue
+                    start = c
+                    result.resumed_from = c
+                    self.log(f"resuming from the checkpoint of frame {c}")
+                    break
+        self._sim = sim.core
+        if self._cancel.is_set():
+            sim.core.cancel()
+
+        t_begin = time.perf_counter()
+        done = 0
+        last_state: tuple[int, bytes] | None = None
+        previous_handlers = self._install_signals()
+        try:
+            for f in range(start, last + 1):
+                t0 = time.perf_counter()
+                steps0 = sim.core.substeps
+                if f > start:
+                    self._advance(sim, sc.time_of(f) - sim.time)
+                sim_s = time.perf_counter() - t0
+                write = f in todo
+                rec = None
+                if write:
+                    try:
+                        rec = self._write_frame(f, sim, labels, sim_s, sim.core.substeps - steps0, t0)
+                    except OSError as e:
+                        raise BakeError(self._failed(manifest, f"frame {f}: {_io_message(e, out)}", completed)) \
+                            from None
+                    completed[f] = rec.to_json()
+                    result.frames.append(f)
+                    done += 1
+                need_ckpt = f > sc.frame_start and ((f - sc.frame_start) % sc.checkpoint_every == 0 or f == last)
+                try:
+                    if need_ckpt:
+                        _write_checkpoint(out, f, digest, sim.core.save_state())
+                        manifest["checkpoints"] = _checkpoints(out)
+                        last_state = None
+                    else:
+                        last_state = (f, sim.core.save_state())  # checkpointed if the bake is stopped now
+                    if write:
+                        manifest["frames"] = {str(k): completed[k] for k in sorted(completed)}
+                        manifest["completed"] = sorted(completed)
+                        manifest["status"] = "baking"
+                        self._save_manifest(manifest)
+                except OSError as e:
+                    raise BakeError(self._failed(manifest, _io_message(e, out), completed)) from None
+                if self.progress:
+                    self.progress(Progress(f, first, last, rec, write, time.perf_counter() - t_begin, done,
+                                           len(todo)))
+        except (_core.Cancelled, KeyboardInterrupt):
+            msg = "cancelled"
+            if last_state is not None:
+                try:
+                    _write_checkpoint(out, last_state[0], digest, last_state[1])
+                    manifest["checkpoints"] = _checkpoints(out)
+                except OSError:
+                    pass
+            manifest["status"] = "cancelled"
+            self._save_manifest_quietly(manifest)
+            raise BakeCancelled(f"{msg}; {self._intact(completed)} in {out}; --resume continues") from None
+        except _core.InstabilityError as e:
+            raise BakeError(self._failed(manifest, f"the simulation became unstable: {e}", completed)) from None
+        finally:
+            self._restore_signals(previous_handlers)
+            self._sim = None
+        manifest["status"] = "done" if len(completed) >= (sc.frame_end - sc.frame_start + 1) else "partial"
+        try:
+            self._save_manifest(manifest)
+        except OSError as e:
+            raise BakeError(self._failed(manifest, _io_message(e, out / MANIFEST), completed)) from None
+        result.manifest = manifest
+        return result
+
+    # ---
+    def _kinds(self) -> list[str]:
+        return [k for k, on in (("surface", self.scene.write_surface), ("particles", self.scene.write_points)) if on]
+
+    def _advance(self, sim, seconds: float) -> None:
+        """Advance in a worker thread so that the main thread can take Ctrl-C and SIGTERM at once."""
+        err: list[BaseException] = []
+
+        def work():
+            try:
+                sim.core.advance(seconds)
+            except BaseException as e:  # handed to the caller's thread
+                err.append(e)
+
+        t = threading.Thread(target=work, name="saucepan-advance", daemon=True)
+        t.start()
+        try:
+            while t.is_alive():
+                t.join(0.1)
+        except BaseException:
+            sim.core.cancel()
+            t.join()
+            raise
+        if err:
+            raise err[0]
+
+    def _write_frame(self, f: int, sim, labels, sim_s: float, substeps: int, t0: float) -> FrameRecord:
+        sc, out = self.scene, self.out
+        x, v = sim.positions, sim.velocities
+        mix = sim.dynamic_mixture
+        surf_s = write_s = 0.0
+        if sc.write_surface:
+            s = sc.surfacing
+            r = _core.write_surface(str(frame_path(out, "surface", f)), x, v, mix, labels, s.voxel_size,
+                                    s.particle_radius, erode=s.erode, half_width=s.half_width, smoothing=s.smoothing)
+            surf_s, write_s = r["surfacing_s"], r["write_s"]
+        if sc.write_points:
+            tw = time.perf_counter()
+            _core.write_points(str(frame_path(out, "particles", f)), x, v, mix, sim.ids, labels,
+                               float(self.scene.data["domain"]["cell_size"]))
+            write_s += time.perf_counter() - tw
+        return FrameRecord(frame=f, time=sim.time, substeps=substeps, particles=int(sim.num_particles), sim_s=sim_s,
+                           surfacing_s=surf_s, write_s=write_s, wall_s=time.perf_counter() - t0,
+                           state_sha256=state_digest(sim))
+
+    def _manifest(self, digest: str, threads, sim, completed: dict, old: dict | None) -> dict:
+        sc = self.scene
+        s = sc.surfacing
+        return {
+            "format": BAKE_FORMAT,
+            "saucepan_version": __version__,
+            "openvdb_version": _core.openvdb_version(),
+            "scene": {"path": str(Path(sc.source).resolve()) if sc.source != "<scene>" else sc.source,
+                      "name": sc.name, "sha256": digest},
+            "settings": {
+                "fps": sc.fps, "frame_start": sc.frame_start, "frame_end": sc.frame_end,
+                "threads": threads or _core.openmp_max_threads(), "cell_size": sc.data["domain"]["cell_size"],
+                "domain": {"min": list(sc.data["domain"]["min"]), "max": list(sc.data["domain"]["max"])},
+                "blending": sc.data.get("blending", "nonlinear"), "checkpoint_every": sc.checkpoint_every,
+                "surfacing": {"voxel_size": s.voxel_size, "particle_radius": s.particle_radius, "erode": s.erode,
+                              "half_width": s.half_width, "smoothing": s.smoothing},
+                "outputs": self._kinds(),
+            },
+            "materials": [{"label": m.label, "name": m.name, "color": m.color, "h": m.h, "eta": m.eta,
+                           "sigma_y": m.sigma_y, "density": m.density} for m in sim.materials],
+            "files": {"surface": "surface_{frame:04d}.vdb", "particles": "particles_{frame:04d}.vdb",
+                      "grids": ["surface", "velocity"] + [f"mix_{m.label}" for m in sim.materials]},
+            "status": "baking",
+            "completed": sorted(completed),
+            "frames": {str(k): completed[k] for k in sorted(completed)},
+            "checkpoints": _checkpoints(self.out),
+        }
+
+    def _save_manifest(self, manifest: dict) -> None:
+        _write_atomic(self.out / MANIFEST, (json.dumps(manifest, indent=1) + "\n").encode())
+
+    def _save_manifest_quietly(self, manifest: dict) -> None:
+        try:
+            self._save_manifest(manifest)
+        except OSError:
+            pass
+
+    def _intact(self, completed: dict | None) -> str:
+        done = sorted(completed) if completed else []
+        if not done:
+            return "no frame was finished"
+        return f"finished frames {done[0]}-{done[-1]} are intact" if len(done) == done[-1] - done[0] + 1 \
+            else f"{len(done)} finished frames are intact"
+
+    def _failed(self, manifest: dict | None, why: str, completed: dict | None) -> str:
+        if manifest is not None:
+            manifest["status"] = "failed"
+            manifest["error"] = why
+            self._save_manifest_quietly(manifest)
+        return f"{why}; {self._intact(completed if completed is not None else self._completed_now())}; " \
+               "--resume continues once it is fixed"
+
+    def _completed_now(self) -> dict:
+        try:
+            m = read_manifest(self.out) or {}
+        except InputError:
+            return {}
+        return {int(k): v for k, v in (m.get("frames") or {}).items()}
+
+    def _install_signals(self):
+        if threading.current_thread() is not threading.main_thread():
+            return None
+
+        def on_term(signum, frame):
+            raise KeyboardInterrupt
+
+        try:
+            return signal.signal(signal.SIGTERM, on_term)
+        except (ValueError, OSError):
+            return None
+
+    def _restore_signals(self, previous) -> None:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def bake(scene: Scene | str | Path, out: str | Path | None = None, **kw) -> BakeResult:
+    """Bake ``scene`` into ``out``; see :class:`Baker` for the options."""
+    return Baker(scene, out, **kw).run()

@@ -1,0 +1,92 @@
+"""A contact sheet of a bake, drawn without a renderer: ``saucepan preview DIR --out sheet.png``.
+
+Each panel is one frame seen from the side (looking along +y: x to the right, z up, metres), every particle a dot
+coloured by its mixture (the weighted mean of the constituents' display colours, from bake.json). The particles
+are read back from the frame's points file, so the sheet shows exactly what was cached.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import _core
+from .bake import frame_path, read_manifest
+from .errors import InputError
+
+
+def _rgb(color: str) -> tuple[float, float, float]:
+    c = color.lstrip("#")
+    try:
+        return tuple(int(c[i:i + 2], 16) / 255 for i in (0, 2, 4))  # type: ignore[return-value]
+    except ValueError:
+        return (0.78, 0.78, 0.78)
+
+
+def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count: int = 8) -> Path:
+    """Draw up to ``count`` frames of the bake in ``bake_dir``, evenly spread, to the PNG ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bake_dir, out = Path(bake_dir), Path(out)
+    if not bake_dir.is_dir():
+        raise InputError(f"{bake_dir}: no such bake folder")
+    m = read_manifest(bake_dir)
+    if m is None:
+        raise InputError(f"{bake_dir}: not a bake folder (no bake.json)")
+    if columns < 1 or count < 1:
+        raise InputError(f"--columns and --count: must be >= 1, got {columns} and {count}")
+    frames = [f for f in m.get("completed", []) if frame_path(bake_dir, "particles", f).exists()]
+    if not frames:
+        raise InputError(f"{bake_dir}: holds no finished frame with a points file (output.points)")
+    if len(frames) > count:
+        frames = [frames[round(i * (len(frames) - 1) / (count - 1))] for i in range(count)] if count > 1 \
+            else [frames[-1]]
+    colors = {mat["label"]: _rgb(mat.get("color", "#c8c8c8")) for mat in m.get("materials", [])}
+    dom = m.get("settings", {}).get("domain", {})
+    lo, hi = dom.get("min"), dom.get("max")
+
+    rows = (len(frames) + columns - 1) // columns
+    cols = min(columns, len(frames))
+    aspect = (hi[2] - lo[2]) / (hi[0] - lo[0]) if lo and hi else 0.75
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.2 * cols * aspect * rows / cols + 0.6),
+                             squeeze=False)
+    fps = m.get("settings", {}).get("fps", 50.0)
+    fs = m.get("settings", {}).get("frame_start", 1)
+    for ax in axes.flat:
+        ax.set_axis_off()
+    for ax, f in zip(axes.flat, frames):
+        d = _core.read_points(str(frame_path(bake_dir, "particles", f)))
+        x = d["positions"]
+        if len(x):
+            rgb = np.zeros((len(x), 3))
+            for j, label in enumerate(d["labels"]):
+                rgb += d["mixture"][:, j:j + 1] * np.array(colors.get(label, (0.78, 0.78, 0.78)))
+            w = d["mixture"].sum(1, keepdims=True)
+            rgb = np.clip(rgb / np.where(w > 0, w, 1), 0, 1)
+            order = np.argsort(x[:, 1])[::-1]  # far particles first, near ones on top
+            ax.scatter(x[order, 0], x[order, 2], c=rgb[order], s=1.5, linewidths=0)
+        if lo and hi:
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[2], hi[2])
+        ax.set_facecolor("#2b2b2b")  # light sauces (mayo) show on a dark ground
+        ax.set_aspect("equal")
+        ax.set_axis_on()
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_title(f"frame {f}  t = {(f - fs) / fps:.2f} s  ({len(x):,} particles)", fontsize=7)
+    names = ", ".join(f"{mat['label']} ({mat.get('name', '')})" for mat in m.get("materials", []))
+    fig.suptitle(f"{m.get('scene', {}).get('name', bake_dir.name)}: side view (x right, z up); {names}",
+                 fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        fig.savefig(out, dpi=110)
+    except OSError as e:
+        raise InputError(f"--out {out}: cannot write ({e.strerror or e})") from None
+    finally:
+        plt.close(fig)
+    return out

@@ -1,0 +1,354 @@
+"""Scene files: one versioned JSON format (``"format": "saucepan.scene/1"``) that ``saucepan bake`` runs, pipelines
+write and the Blender add-on exports. docs/scenes.md documents every field; docs/scene.schema.json is its JSON Schema.
+
+A scene is data only: it never executes code. It is validated in full before anything runs, and every error names
+the path of the bad field, the value and what is allowed, e.g. ``emitters[0].mixture.Ho_b: weight must be >= 0,
+got -1``. Units are SI: metres, seconds, kilograms, pascals.
+
+On top of the simulation description of :mod:`saucepan.sim` a scene adds:
+
+    format      "saucepan.scene/1"
+    name        a display name; description: free text
+    units       "SI" (the only system; stated so that a file says what its numbers mean)
+    time        fps [1/s], frame_start, frame_end (inclusive): frame f shows the state at t = (f - frame_start) / fps
+    surfacing   voxel_size [m], particle_radius [m], erode [m], half_width [voxels], smoothing [iterations]
+    output      surface, points (write those files), checkpoint_every [frames]
+    meshes      a mesh fill or collider gives ``file`` (OBJ or PLY, relative to the scene file) or embedded
+                ``vertices`` and ``triangles``; coordinates in metres (``scale`` converts, e.g. 0.01 for cm)
+    motion      a collider's motion may give ``frames`` instead of ``times`` (one pose per listed frame: Blender's
+                per-frame samples)
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import sim as _sim
+from .errors import InputError
+from .presets import Library
+
+SCENE_FORMAT = "saucepan.scene/1"
+TOP_FIELDS = ("format", "name", "description", "units", "time", "domain", "materials", "blending", "calibration",
+              "solver", "fills", "emitters", "colliders", "surfacing", "output")
+SIM_FIELDS = ("domain", "materials", "blending", "calibration", "solver", "fills", "emitters", "colliders")
+TIME_FIELDS = ("fps", "frame_start", "frame_end")
+SURFACING_FIELDS = ("voxel_size", "particle_radius", "erode", "half_width", "smoothing")
+OUTPUT_FIELDS = ("surface", "points", "checkpoint_every")
+MESH_FILE_SUFFIXES = (".obj", ".ply")
+
+
+@dataclass(frozen=True)
+class Surfacing:
+    """How the surface file is made from the particles (vdb/cache.h). Lengths in metres."""
+
+    voxel_size: float       # [m]
+    particle_radius: float  # radius of each particle's sphere [m]
+    erode: float            # inward offset after rasterizing [m]
+    half_width: float       # narrow band half width [voxels]
+    smoothing: int          # LevelSetFilter mean-curvature iterations
+
+
+@dataclass
+class Scene:
+    """A validated scene: the data (meshes loaded, frames turned into times), its timing and outputs."""
+
+    data: dict                      # the simulation description for saucepan.sim (meshes embedded)
+    source: str                     # where it came from (a path or "<scene>")
+    name: str
+    fps: float                      # [1/s]
+    frame_start: int
+    frame_end: int
+    surfacing: Surfacing
+    write_surface: bool = True
+    write_points: bool = True
+    checkpoint_every: int = 10      # [frames]
+    raw: dict = field(default_factory=dict)  # the file as written
+    mesh_digests: dict = field(default_factory=dict)  # relative path -> sha256 of the mesh file
+
+    def time_of(self, frame: int) -> float:
+        """Simulation time [s] that frame @a frame shows."""
+        return (frame - self.frame_start) / self.fps
+
+    @property
+    def frames(self) -> range:
+        return range(self.frame_start, self.frame_end + 1)
+
+    def simulation(self, library: Library | None = None) -> _sim.Simulation:
+        """Build the simulation (fills seeded, colliders and emitters added)."""
+        return _sim.Simulation(self.data, library)
+
+    def digest(self) -> str:
+        """sha256 of what shapes the frames: the scene without its frame_end and checkpoint interval (so that a bake
+        can be extended and resumed), plus the bytes of every mesh file it reads."""
+        d = copy.deepcopy(self.raw)
+        d.get("time", {}).pop("frame_end", None)
+        d.get("output", {}).pop("checkpoint_every", None)
+        for k in ("name", "description"):
+            d.pop(k, None)
+        text = json.dumps({"scene": d, "meshes": self.mesh_digests}, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+# --- meshes ---------------------------------------------------------------------------------------------------
+
+def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n by 3) and triangles (m by 3, polygons fanned) of a Wavefront OBJ file."""
+    verts: list[list[float]] = []
+    tris: list[list[int]] = []
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for lineno, line in enumerate(f, 1):
+            parts = line.split()
+            if not parts:
+                continue
+            if parts[0] == "v":
+                try:
+                    verts.append([float(a) for a in parts[1:4]])
+                except ValueError:
+                    raise InputError(f"{path}:{lineno}: a vertex must be 'v x y z', got {line.strip()!r}") from None
+            elif parts[0] == "f":
+                try:
+                    idx = [int(p.split("/")[0]) for p in parts[1:]]
+                except ValueError:
+                    raise InputError(f"{path}:{lineno}: a face must list vertex numbers, got {line.strip()!r}") \
+                        from None
+                idx = [i - 1 if i > 0 else len(verts) + i for i in idx]  # 1-based, negatives count back
+                if len(idx) < 3:
+                    raise InputError(f"{path}:{lineno}: a face needs at least 3 vertices")
+                tris.extend([idx[0], idx[j], idx[j + 1]] for j in range(1, len(idx) - 1))
+    return np.array(verts, float).reshape(-1, 3), np.array(tris, np.int64).reshape(-1, 3)
+
+
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+
+
+def read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of a PLY file (ascii or binary, little or big endian; polygons fanned)."""
+    data = path.read_bytes()
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise InputError(f"{path}: not a PLY file (no 'ply' ... 'end_header')")
+    header = data[:end].decode("ascii", "replace").splitlines()
+    body = data[data.index(b"\n", end) + 1:]
+    fmt, elements = "", []
+    for line in header:
+        p = line.split()
+        if not p:
+            continue
+        if p[0] == "format":
+            fmt = p[1]
+        elif p[0] == "element":
+            elements.append([p[1], int(p[2]), []])
+        elif p[0] == "property" and elements:
+            elements[-1][2].append(p[1:])
+    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
+        raise InputError(f"{path}: unknown PLY format {fmt!r}")
+    order = "<" if fmt == "binary_little_endian" else ">"
+    verts = np.zeros((0, 3))
+    tris: list[list[int]] = []
+    tokens = body.decode("ascii", "replace").split() if fmt == "ascii" else None
+    at = 0
+    for name, count, props in elements:
+        if name == "vertex":
+            names = [q[-1] for q in props]
+            if any(q[0] == "list" for q in props) or not {"x", "y", "z"} <= set(names):
+                raise InputError(f"{path}: vertices need scalar x, y, z properties")
+            if tokens is not None:
+                vals = np.array(tokens[at:at + count * len(props)], float).reshape(count, len(props))
+                at += count * len(props)
+            else:
+                dt = np.dtype([(q[-1], order + _PLY_TYPES[q[0]]) for q in props])
+                rec = np.frombuffer(body, dt, count, at)
+                at += count * dt.itemsize
+                vals = np.stack([rec[n].astype(float) for n in names], 1)
+            verts = vals[:, [names.index("x"), names.index("y"), names.index("z")]]
+        else:
+            for _ in range(count):
+                for q in props:
+                    if q[0] == "list":
+                        if tokens is not None:
+                            k = int(tokens[at])
+                            idx = [int(t) for t in tokens[at + 1:at + 1 + k]]
+                            at += 1 + k
+                        else:
+                            ct, it = np.dtype(order + _PLY_TYPES[q[1]]), np.dtype(order + _PLY_TYPES[q[2]])
+                            k = int(np.frombuffer(body, ct, 1, at)[0])
+                            idx = np.frombuffer(body, it, k, at + ct.itemsize).tolist()
+                            at += ct.itemsize + k * it.itemsize
+                        if name == "face" and q[-1] in ("vertex_indices", "vertex_index"):
+                            tris.extend([idx[0], idx[j], idx[j + 1]] for j in range(1, len(idx) - 1))
+                    else:
+                        at += 1 if tokens is not None else np.dtype(_PLY_TYPES[q[0]]).itemsize
+    return verts, np.array(tris, np.int64).reshape(-1, 3)
+
+
+def _load_mesh(item: dict, path: str, base: Path | None, digests: dict) -> None:
+    """Replace a mesh item's ``file`` (and ``scale``) by embedded vertices and triangles, in place."""
+    if item.get("shape") != "mesh":
+        return
+    if "file" in item:
+        if "vertices" in item or "triangles" in item:
+            raise InputError(f"{path}: give a mesh file or vertices and triangles, not both")
+        rel = item.pop("file")
+        if not isinstance(rel, str) or not rel:
+            raise InputError(f"{path}.file: must be a path to an OBJ or PLY file, got {rel!r}")
+        p = Path(rel)
+        if not p.is_absolute():
+            if base is None:
+                raise InputError(f"{path}.file: a relative path needs a scene file to be relative to, got {rel!r}")
+            p = base / p
+        if p.suffix.lower() not in MESH_FILE_SUFFIXES:
+            raise InputError(f"{path}.file: must end in .obj or .ply, got {rel!r}")
+        if not p.is_file():
+            raise InputError(f"{path}.file: no such file: {p}")
+        try:
+            v, t = read_obj(p) if p.suffix.lower() == ".obj" else read_ply(p)
+            digests[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
+        except OSError as e:
+            raise InputError(f"{path}.file: cannot read {p}: {e.strerror or e}") from None
+        except (ValueError, IndexError, KeyError) as e:
+            raise InputError(f"{path}.file: {p} is not a readable mesh ({e})") from None
+        if len(t) == 0:
+            raise InputError(f"{path}.file: {p} holds no faces")
+        item["vertices"], item["triangles"] = v, t
+    scale = item.pop("scale", 1.0)
+    _sim.number(scale, f"{path}.scale", 0, lo_open=True)
+    if scale != 1.0:
+        item["vertices"] = (np.asarray(item.get("vertices", []), float) * scale)
+
+
+def _int(v: Any, path: str, lo: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise InputError(f"{path}: must be a whole number, got {v!r}")
+    if lo is not None and v < lo:
+        raise InputError(f"{path}: must be >= {lo}, got {v!r}")
+    return v
+
+
+def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> Scene:
+    """Validate a parsed scene (its simulation part too) and return it; ``base`` resolves relative mesh paths."""
+    if not isinstance(raw, dict):
+        raise InputError(f"{source}: a scene must be a JSON object")
+    fmt = raw.get("format")
+    if fmt != SCENE_FORMAT:
+        raise InputError(f"format: must be {SCENE_FORMAT!r}, got {fmt!r}" if fmt is not None else
+                         f"format: missing; a scene file starts with \"format\": \"{SCENE_FORMAT}\"")
+    _sim._known(raw, "", TOP_FIELDS)
+    if raw.get("units", "SI") != "SI":
+        raise InputError(f"units: must be 'SI' (metres, seconds, kilograms, pascals), got {raw['units']!r}")
+    name = raw.get("name", Path(source).stem if source != "<scene>" else "scene")
+    if not isinstance(name, str):
+        raise InputError(f"name: must be a string, got {name!r}")
+
+    t = raw.get("time", {})
+    if not isinstance(t, dict):
+        raise InputError("time: must be an object with fps, frame_start, frame_end")
+    _sim._known(t, "time", TIME_FIELDS)
+    fps = _sim.number(t.get("fps", 50.0), "time.fps", 0, lo_open=True, unit="1/s")
+    fs = _int(t.get("frame_start", 1), "time.frame_start")
+    fe = _int(t.get("frame_end", fs + 49), "time.frame_end", fs)
+
+    data = {k: copy.deepcopy(raw[k]) for k in SIM_FIELDS if k in raw}
+    digests: dict[str, str] = {}
+    for group in ("fills", "colliders"):
+        items = data.get(group, [])
+        if isinstance(items, list):
+            for i, item in enumerate(items):
+                if isinstance(item, dict):
+                    _load_mesh(item, f"{group}[{i}]", base, digests)
+    for i, c in enumerate(data.get("colliders", []) if isinstance(data.get("colliders"), list) else []):
+        mo = c.get("motion") if isinstance(c, dict) else None
+        if isinstance(mo, dict) and "frames" in mo:
+            mp = f"colliders[{i}].motion"
+            if "times" in mo:
+                raise InputError(f"{mp}: give times [s] or frames, not both")
+            frames = mo.pop("frames")
+            if not isinstance(frames, list) or not frames:
+                raise InputError(f"{mp}.frames: must be a non-empty list of frame numbers")
+            mo["times"] = [(_sim.number(f, f"{mp}.frames[{j}]") - fs) / fps for j, f in enumerate(frames)]
+
+    dom = data.get("domain") if isinstance(data.get("domain"), dict) else {}
+    dx = dom.get("cell_size")
+    dx = dx if isinstance(dx, (int, float)) and not isinstance(dx, bool) and dx > 0 else None
+    s = raw.get("surfacing", {})
+    if not isinstance(s, dict):
+        raise InputError("surfacing: must be an object")
+    _sim._known(s, "surfacing", SURFACING_FIELDS)
+    spacing = dx / 2 if dx else 1e-3  # particle spacing [m]: 2 per cell and axis
+    vs = _sim.number(s.get("voxel_size", spacing / 2), "surfacing.voxel_size", 0, lo_open=True, unit="m")
+    pr = _sim.number(s.get("particle_radius", spacing), "surfacing.particle_radius", 0, lo_open=True, unit="m")
+    hw = _sim.number(s.get("half_width", 3.0), "surfacing.half_width", 1, unit="voxels")
+    er = _sim.number(s.get("erode", spacing / 2), "surfacing.erode", 0, unit="m")
+    if er >= hw * vs:
+        raise InputError(f"surfacing.erode: must be less than the narrow band, half_width x voxel_size = "
+                         f"{hw * vs:g} m, got {er:g}")
+    sm = _int(s.get("smoothing", 1), "surfacing.smoothing", 0)
+    if dx and vs < dx / 64:
+        raise InputError(f"surfacing.voxel_size: must be >= cell_size / 64 = {dx / 64:g} m, got {vs:g}")
+
+    o = raw.get("output", {})
+    if not isinstance(o, dict):
+        raise InputError("output: must be an object")
+    _sim._known(o, "output", OUTPUT_FIELDS)
+    for k in ("surface", "points"):
+        if not isinstance(o.get(k, True), bool):
+            raise InputError(f"output.{k}: must be true or false, got {o[k]!r}")
+    ce = _int(o.get("checkpoint_every", 10), "output.checkpoint_every", 1)
+
+    scene = Scene(data=data, source=source, name=name, fps=fps, frame_start=fs, frame_end=fe,
+                  surfacing=Surfacing(vs, pr, er, hw, sm), write_surface=o.get("surface", True),
+                  write_points=o.get("points", True), checkpoint_every=ce, raw=copy.deepcopy(raw),
+                  mesh_digests=digests)
+    return scene
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read, parse and validate a scene file (its simulation part is validated when it is built)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such scene file") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a folder, not a scene file") from None
+    except OSError as e:
+        raise InputError(f"{p}: cannot read ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{p}: not a text (UTF-8 JSON) file") from None
+    try:
+        raw = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(f"{p}:{e.lineno}:{e.colno}: not valid JSON: {e.msg}") from None
+    try:
+        return parse_scene(raw, p.parent, str(p))
+    except InputError as e:
+        raise InputError(f"{p}: {e}") from None
+
+
+def check_scene(scene: Scene, library: Library | None = None) -> dict:
+    """Validate the simulation part by building it; returns a summary (particles, materials, frames)."""
+    try:
+        s = scene.simulation(library)
+    except InputError as e:
+        raise InputError(f"{scene.source}: {e}") from None
+    return {"name": scene.name, "particles": int(s.num_particles), "materials": [m.label for m in s.materials],
+            "frames": [scene.frame_start, scene.frame_end], "fps": scene.fps,
+            "seconds": (scene.frame_end - scene.frame_start) / scene.fps}
+
+
+def write_obj(path: Path, vertices: np.ndarray, triangles: np.ndarray) -> None:
+    """Write a triangle mesh as OBJ (metres), e.g. for scene files made by code."""
+    lines = [f"v {x:.7g} {y:.7g} {z:.7g}" for x, y, z in np.asarray(vertices, float)]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(triangles, int)]
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
