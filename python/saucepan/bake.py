@@ -428,23 +428,34 @@ class Baker:
         return [k for k, on in (("surface", self.scene.write_surface), ("particles", self.scene.write_points)) if on]
 
     def _advance(self, sim, seconds: float) -> None:
-        """Advance in a worker thread so that the main thread can take Ctrl-C and SIGTERM at once."""
+        """Advance in a worker thread so that the main thread can take Ctrl-C and SIGTERM at once. However the
+        main thread is interrupted, the worker is cancelled and waited for: no solver thread outlives a bake."""
         err: list[BaseException] = []
+        started, finished = threading.Event(), threading.Event()
 
         def work():
+            started.set()
             try:
                 sim.core.advance(seconds)
             except BaseException as e:  # handed to the caller's thread
                 err.append(e)
+            finally:
+                finished.set()
 
         t = threading.Thread(target=work, name="saucepan-advance", daemon=True)
-        t.start()
         try:
-            while t.is_alive():
-                t.join(0.1)
+            t.start()
+            while not finished.wait(0.1):
+                pass
         except BaseException:
-            sim.core.cancel()
-            t.join()
+            sim.core.cancel()  # the solver polls it between substeps
+            if started.wait(5.0):
+                while True:
+                    try:
+                        if finished.wait(0.5):
+                            break
+                    except BaseException:  # a second Ctrl-C: keep waiting, the solver stops within a substep
+                        pass
             raise
         if err:
             raise err[0]

@@ -290,17 +290,24 @@ def cmd_scene_check(args) -> int:
 
 def cmd_main(args) -> int:
     """The main job: bake the default scene (preview resolution) and draw its contact sheet."""
-    from .bake import Baker
+    from .bake import Baker, read_manifest
     from .presets import builtin_dir
     from .preview import contact_sheet
+    from .scene import load_scene
 
-    scene = builtin_dir() / "scenes" / DEFAULT_SCENE
+    scene = load_scene(builtin_dir() / "scenes" / DEFAULT_SCENE)
     out = Path(args.out)
-    printer = _ProgressPrinter()
-    printer.log(f"baking {scene.name} into {out}")
     try:
-        result = Baker(scene, out, resume=True, threads=args.threads, library=_library(args), progress=printer,
-                       log=printer.log).run()
+        old = read_manifest(out) if out.is_dir() else None
+    except InputError:
+        old = None
+    # out/main is the main job's own folder: a bake of an older default scene there is replaced, not refused
+    stale = old is not None and old.get("scene", {}).get("sha256") != scene.digest()
+    printer = _ProgressPrinter()
+    printer.log(f"baking {DEFAULT_SCENE} into {out}")
+    try:
+        result = Baker(scene, out, resume=not stale, overwrite=stale, threads=args.threads, library=_library(args),
+                       progress=printer, log=printer.log).run()
     finally:
         printer.end()
     print(_bake_summary(result))

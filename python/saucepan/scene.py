@@ -89,8 +89,11 @@ class Scene:
         """sha256 of what shapes the frames: the scene without its frame_end and checkpoint interval (so that a bake
         can be extended and resumed), plus the bytes of every mesh file it reads."""
         d = copy.deepcopy(self.raw)
-        d.get("time", {}).pop("frame_end", None)
-        d.get("output", {}).pop("checkpoint_every", None)
+        for group, key in (("time", "frame_end"), ("output", "checkpoint_every")):
+            if isinstance(d.get(group), dict):
+                d[group].pop(key, None)
+                if not d[group]:
+                    del d[group]
         for k in ("name", "description"):
             d.pop(k, None)
         text = json.dumps({"scene": d, "meshes": self.mesh_digests}, sort_keys=True, separators=(",", ":"))

@@ -1,0 +1,401 @@
+"""saucepan bake: the files (read by Debian's pyopenvdb and OpenVDB's tools), bake.json, resume after kill -9 and
+Ctrl-C giving the frames an uninterrupted bake gives, refusals, unwritable folders and full disks, the preview."""
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from saucepan import _core
+from saucepan.bake import Baker, BakeError, read_manifest
+from saucepan.scene import SCENE_FORMAT, parse_scene
+
+from conftest import ROOT, SAUCEPAN, run_cli
+
+R = 0.005      # sphere radius [m]
+DX = 0.002     # cell size [m]
+CENTRE = [0.01, 0.01, 0.008]
+
+
+def scene(frames=12, checkpoint_every=3, **extra):
+    d = {
+        "format": SCENE_FORMAT, "name": "drop and pour", "units": "SI",
+        "time": {"fps": 50, "frame_start": 1, "frame_end": frames},
+        "domain": {"min": [0, 0, 0], "max": [0.02, 0.02, 0.02], "cell_size": DX, "walls": {"z-": "sticky"}},
+        "solver": {"moduli_scale": 0.1},
+        "fills": [{"shape": "sphere", "center": CENTRE, "radius": R, "mixture": {"Ho": 1, "My": 1}}],
+        "emitters": [{"center": [0.01, 0.01, 0.018], "radius": 0.002, "speed": 0.2, "mixture": {"Ho": 1}}],
+        "output": {"checkpoint_every": checkpoint_every},
+    }
+    d.update(extra)
+    return d
+
+
+def write_scene(tmp_path, d, name="scene.json"):
+    p = tmp_path / name
+    p.write_text(json.dumps(d))
+    return p
+
+
+def pyopenvdb(script):
+    """Run a script under Debian's system Python, where Debian's pyopenvdb lives (TOOLCHAIN.md)."""
+    r = subprocess.run(["/usr/bin/python3", "-c", script], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def surface_digest(path):
+    """Grid names, classes, transforms, active voxel counts and a hash of every active (coord, value)."""
+    return pyopenvdb(f"""
+import hashlib, json, pyopenvdb as vdb
+out = {{}}
+for g in vdb.readAll({str(path)!r})[0]:
+    h = hashlib.sha256()
+    for item in g.citerOnValues():
+        h.update(repr((item["min"], item["value"])).encode())
+    out[g.name] = dict(cls=str(g.gridClass), type=g.valueTypeName, voxel=list(g.transform.voxelSize()),
+                       active=g.activeVoxelCount(), sha=h.hexdigest())
+print(json.dumps(out))
+""")
+
+
+def states(out):
+    m = read_manifest(out)
+    return {int(k): v["state_sha256"] for k, v in m["frames"].items()}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """One uninterrupted bake of the test scene, the yardstick of the resume tests."""
+    tmp = tmp_path_factory.mktemp("reference")
+    p = write_scene(tmp, scene())
+    r = run_cli("bake", p, "--out", tmp / "out")
+    assert r.returncode == 0, r.stderr
+    return tmp / "out"
+
+
+def test_bake_writes_every_frame_with_the_documented_grids(reference):
+    out = reference
+    for f in range(1, 13):
+        assert (out / f"surface_{f:04d}.vdb").is_file() and (out / f"particles_{f:04d}.vdb").is_file()
+    assert not list(out.glob("*.tmp*"))
+    d = surface_digest(out / "surface_0012.vdb")
+    assert set(d) == {"surface", "velocity", "mix_Ho", "mix_My"}
+    assert d["surface"]["cls"] == "level set" and d["surface"]["type"] == "float"
+    assert d["velocity"]["type"] == "vec3s"
+    voxel = DX / 4  # the default: a quarter cell, half the particle spacing
+    for g in d.values():
+        assert g["voxel"] == pytest.approx([voxel] * 3)  # one transform for all grids, world units
+    m = read_manifest(out)
+    assert m["format"] == "saucepan.bake/1" and m["saucepan_version"] and len(m["scene"]["sha256"]) == 64
+    assert m["status"] == "done" and m["completed"] == list(range(1, 13))
+    assert m["settings"]["fps"] == 50 and m["settings"]["surfacing"]["voxel_size"] == voxel
+    assert [x["label"] for x in m["materials"]] == ["Ho", "My"] and m["materials"][0]["color"].startswith("#")
+    recs = [m["frames"][str(f)] for f in range(1, 13)]
+    assert recs[0]["substeps"] == 0 and all(r["substeps"] > 10 for r in recs[1:])
+    assert all(r["wall_s"] >= r["sim_s"] + r["surfacing_s"] for r in recs)
+    assert [r["time"] for r in recs] == pytest.approx([(f - 1) / 50 for f in range(1, 13)], abs=1e-12)
+    counts = [r["particles"] for r in recs]
+    assert counts == sorted(counts) and counts[-1] > counts[0]  # the emitter adds particles
+
+
+def test_first_frame_surface_of_a_sphere_fill_crosses_zero_at_its_radius(reference):
+    # Frame 1 is the initial state: the sphere of particles the fill seeded. Probe phi along rays.
+    rays = [[1, 0, 0], [0, -1, 0], [0, 0, 1], [1, 1, 0], [-1, 1, 1]]
+    voxel = DX / 4
+    radii = np.arange(R - 4 * voxel, R + 4 * voxel, voxel / 4).tolist()
+    d = pyopenvdb(f"""
+import json, math, pyopenvdb as vdb
+g = vdb.read({str(reference / 'surface_0001.vdb')!r}, "surface")
+acc = g.getConstAccessor()
+c = {CENTRE!r}
+def phi(p):  # trilinear from voxel values
+    x = [p[i] / {voxel!r} for i in range(3)]
+    i0 = [math.floor(v) for v in x]
+    t = [x[i] - i0[i] for i in range(3)]
+    s = 0.0
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                w = (t[0] if dx else 1 - t[0]) * (t[1] if dy else 1 - t[1]) * (t[2] if dz else 1 - t[2])
+                s += w * acc.getValue((i0[0] + dx, i0[1] + dy, i0[2] + dz))
+    return s
+out = {{"centre": phi(c), "rays": []}}
+for d in {rays!r}:
+    n = math.sqrt(sum(a * a for a in d))
+    out["rays"].append([phi([c[i] + d[i] / n * r for i in range(3)]) for r in {radii!r}])
+print(json.dumps(out))
+""")
+    assert d["centre"] < 0  # negative inside
+    for row in d["rays"]:
+        row = np.array(row)
+        i = np.nonzero(np.diff(np.sign(row)))[0]
+        assert len(i) >= 1
+        r0 = radii[i[0]] - row[i[0]] * (radii[i[0] + 1] - radii[i[0]]) / (row[i[0] + 1] - row[i[0]])
+        assert abs(r0 - R) < voxel, (r0, R)  # within one voxel of the sphere
+
+
+def test_points_file_holds_every_particle(reference, tmp_path):
+    m = read_manifest(reference)
+    n = m["frames"]["12"]["particles"]
+    path = reference / "particles_0012.vdb"
+    r = subprocess.run(["vdb_print", "-l", str(path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "particles" in r.stdout and "ptdataidx" in r.stdout, r.stdout + r.stderr
+    ply = tmp_path / "p.ply"
+    r = subprocess.run(["vdb_tool", "-read", str(path), "-vdb2points", "-write", str(ply)], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"element vertex {n}".encode() in ply.read_bytes().partition(b"end_header")[0]  # OpenVDB's count
+    d = _core.read_points(str(path))
+    assert len(d["ids"]) == n and sorted(d["ids"]) == list(range(n))  # every particle once
+    assert d["labels"] == ["Ho", "My"] and np.allclose(d["mixture"].sum(1), 1, atol=1e-5)
+
+
+def _bake_proc(p, out, *extra, env=None):
+    e = dict(os.environ)
+    e.update(env or {})
+    return subprocess.Popen([str(SAUCEPAN), "bake", str(p), "--out", str(out), *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=e)
+
+
+def _wait_for_frames(out, n, proc, timeout=120):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        try:
+            m = read_manifest(out)
+            if m and len(m.get("completed", [])) >= n:
+                return m
+        except Exception:
+            pass
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.01)
+    raise AssertionError("the bake did not get there in time")
+
+
+def test_kill_9_then_resume_gives_the_frames_of_an_uninterrupted_bake(reference, tmp_path):
+    p = write_scene(tmp_path, scene())
+    out = tmp_path / "out"
+    proc = _bake_proc(p, out)
+    _wait_for_frames(out, 6, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate()
+    m = read_manifest(out)
+    done = m["completed"]
+    assert 6 <= len(done) < 12 and m["status"] == "baking"  # really killed mid-bake
+    before = {f: (out / f"surface_{f:04d}.vdb").stat().st_mtime_ns for f in done}
+    r = run_cli("bake", p, "--out", out)  # without --resume: refused, nothing touched
+    assert r.returncode == 2 and "--resume" in r.stderr
+    r = run_cli("bake", p, "--out", out, "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "resuming from the checkpoint of frame" in r.stderr
+    assert {f: (out / f"surface_{f:04d}.vdb").stat().st_mtime_ns for f in done} == before  # kept as they were
+    assert states(out) == states(reference)
+    for f in (done[-1] + 1, 12):
+        assert surface_digest(out / f"surface_{f:04d}.vdb") == surface_digest(reference / f"surface_{f:04d}.vdb")
+        a, b = (_core.read_points(str(d / f"particles_{f:04d}.vdb")) for d in (out, reference))
+        ia, ib = np.argsort(a["ids"]), np.argsort(b["ids"])
+        assert np.array_equal(a["positions"][ia], b["positions"][ib])
+        assert np.array_equal(a["mixture"][ia], b["mixture"][ib])
+
+
+def test_ctrl_c_checkpoints_the_last_frame_and_resume_matches(reference, tmp_path):
+    p = write_scene(tmp_path, scene(checkpoint_every=100))  # no periodic checkpoint: only the one Ctrl-C writes
+    out = tmp_path / "out"
+    proc = _bake_proc(p, out)
+    _wait_for_frames(out, 4, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "cancelled" in err and "are intact" in err and "--resume" in err and "Traceback" not in err
+    m = read_manifest(out)
+    assert m["status"] == "cancelled" and m["checkpoints"] == [m["completed"][-1]]
+    r = run_cli("bake", p, "--out", out, "--resume")
+    assert r.returncode == 0, r.stderr
+    assert f"resuming from the checkpoint of frame {m['completed'][-1]}" in r.stderr
+    assert states(out) == states(reference)
+
+
+def test_sigterm_stops_like_ctrl_c(tmp_path):
+    p = write_scene(tmp_path, scene())
+    out = tmp_path / "out"
+    proc = _bake_proc(p, out)
+    _wait_for_frames(out, 2, proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "cancelled" in err, err
+
+
+def test_full_disk_stops_with_a_message_and_keeps_finished_frames(reference, tmp_path):
+    # A file-size limit makes writes fail as a full disk does (EFBIG instead of ENOSPC), from a chosen size on.
+    size = {f: max((reference / f"{k}_{f:04d}.vdb").stat().st_size for k in ("surface", "particles"))
+            for f in range(1, 13)}
+    limit = max(size[f] for f in range(1, 7)) + 1  # frames 1-6 fit
+    g = next(f for f in range(7, 13) if size[f] > limit)  # the first frame that does not
+
+    def limited():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    p = write_scene(tmp_path, scene())
+    out = tmp_path / "out"
+    r = subprocess.run([str(SAUCEPAN), "bake", str(p), "--out", str(out)], capture_output=True, text=True,
+                       preexec_fn=limited, timeout=300)
+    assert r.returncode == 2, r.stderr
+    errors = [x for x in r.stderr.splitlines() if not x.startswith("frame ")]  # the rest is the progress log
+    assert len(errors) == 1 and errors[0].startswith("saucepan: error: ") and "Traceback" not in r.stderr
+    assert f"frame {g}: cannot write" in r.stderr and f"_{g:04d}.vdb" in r.stderr and "too large" in r.stderr
+    assert f"finished frames 1-{g - 1} are intact" in r.stderr
+    assert not list(out.glob("*.tmp*"))
+    m = read_manifest(out)
+    assert m["status"] == "failed" and m["completed"] == list(range(1, g))
+    ref = states(reference)
+    assert states(out) == {f: ref[f] for f in range(1, g)}
+    r = run_cli("bake", p, "--out", out, "--resume")  # space again: it carries on
+    assert r.returncode == 0, r.stderr
+    assert states(out) == ref
+
+
+def test_unwritable_folder_is_a_clear_error(tmp_path):
+    p = write_scene(tmp_path, scene(frames=2))
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    for out, message in ((blocker, "is a file, not a folder"), (blocker / "sub", "the folder is not writable")):
+        r = run_cli("bake", p, "--out", out)
+        assert r.returncode == 2 and message in r.stderr and str(out) in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr
+
+
+def test_another_scenes_folder_is_refused_without_overwrite(tmp_path):
+    a = write_scene(tmp_path, scene(frames=2), "a.json")
+    b = write_scene(tmp_path, scene(frames=2, blending="linear"), "b.json")
+    out = tmp_path / "out"
+    assert run_cli("bake", a, "--out", out).returncode == 0
+    ha = read_manifest(out)["scene"]["sha256"]
+    r = run_cli("bake", b, "--out", out)
+    assert r.returncode == 2 and "holds the bake of another scene" in r.stderr and "--overwrite" in r.stderr
+    assert read_manifest(out)["scene"]["sha256"] == ha  # untouched
+    (out / "notes.txt").write_text("mine")
+    r = run_cli("bake", b, "--out", out, "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert read_manifest(out)["scene"]["sha256"] != ha
+    assert (out / "notes.txt").read_text() == "mine"  # --overwrite deletes only the bake's own files
+    # frame files without a manifest are somebody's too
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "surface_0001.vdb").write_text("x")
+    r = run_cli("bake", a, "--out", other)
+    assert r.returncode == 2 and "no bake.json" in r.stderr
+
+
+def test_frames_are_numbered_as_the_scene_says_and_ranges_are_inclusive(tmp_path):
+    d = scene(frames=0)
+    d["time"] = {"fps": 25, "frame_start": 10, "frame_end": 20}
+    p = write_scene(tmp_path, d)
+    out = tmp_path / "out"
+    r = run_cli("bake", p, "--out", out, "--frames", "12:14")
+    assert r.returncode == 0, r.stderr
+    assert sorted(x.name for x in out.glob("surface_*.vdb")) == [f"surface_{f:04d}.vdb" for f in (12, 13, 14)]
+    m = read_manifest(out)
+    assert m["status"] == "partial" and m["frames"]["12"]["time"] == pytest.approx(2 / 25)
+    # extend the same bake: frame_end moves, the hash does not
+    d["time"]["frame_end"] = 30
+    write_scene(tmp_path, d)
+    r = run_cli("bake", p, "--out", out, "--frames", "12:16", "--resume")
+    assert r.returncode == 0, r.stderr
+    assert read_manifest(out)["completed"] == [12, 13, 14, 15, 16]
+    for bad, msg in (("9:12", "the scene starts at frame 10"), ("14:12", "the last frame must be >="),
+                     ("a:b", "--frames: must be A:B")):
+        r = run_cli("bake", p, "--out", tmp_path / "x", "--frames", bad)
+        assert r.returncode == 2 and msg in r.stderr, r.stderr
+
+
+def test_log_lines_when_not_a_terminal(tmp_path):
+    p = write_scene(tmp_path, scene(frames=3))
+    r = run_cli("bake", p, "--out", tmp_path / "out", "--threads", "1")
+    assert r.returncode == 0
+    lines = [x for x in r.stderr.splitlines() if x.startswith("frame ")]
+    assert len(lines) == 3 and "substeps" in lines[-1] and "surfacing" in lines[-1] and "\r" not in r.stderr
+    assert "per frame: simulation" in r.stdout
+
+
+def test_one_thread_bakes_the_same_frames_as_two(tmp_path):
+    p = write_scene(tmp_path, scene(frames=4))
+    for n in (1, 2):
+        assert run_cli("bake", p, "--out", tmp_path / f"t{n}", "--threads", n).returncode == 0
+    assert states(tmp_path / "t1") == states(tmp_path / "t2")
+
+
+def test_cancel_from_another_thread_keeps_finished_frames(tmp_path):
+    import threading
+
+    s = parse_scene(scene(frames=40), tmp_path, str(tmp_path / "s.json"))
+    out = tmp_path / "out"
+    done = []
+
+    def progress(p):
+        done.append(p.frame)
+        if len(done) == 3:
+            threading.Timer(0.05, baker.cancel).start()
+
+    baker = Baker(s, out, progress=progress)
+    from saucepan.bake import BakeCancelled
+
+    with pytest.raises(BakeCancelled, match="finished frames 1-"):
+        baker.run()
+    m = read_manifest(out)
+    assert m["status"] == "cancelled" and 3 <= len(m["completed"]) < 40
+    for f in m["completed"]:
+        assert "surface" in _core.vdb_grid_names(str(out / f"surface_{f:04d}.vdb"))
+
+
+def test_preview_draws_the_mixture_colours(tmp_path):
+    import matplotlib.image as mpimg
+
+    d = scene(frames=3)
+    d["fills"] = [{"shape": "box", "min": [0.002, 0.004, 0], "max": [0.008, 0.016, 0.008], "mixture": {"My": 1}},
+                  {"shape": "box", "min": [0.012, 0.004, 0], "max": [0.018, 0.016, 0.008], "mixture": {"Ho": 1}}]
+    d["emitters"] = []
+    p = write_scene(tmp_path, d)
+    out = tmp_path / "out"
+    assert run_cli("bake", p, "--out", out).returncode == 0
+    r = run_cli("preview", out, "--out", tmp_path / "sheet.png")
+    assert r.returncode == 0, r.stderr
+    img = mpimg.imread(tmp_path / "sheet.png")[..., :3]
+    px = img.reshape(-1, 3)
+
+    def share(hex_color):
+        c = np.array([int(hex_color[i:i + 2], 16) / 255 for i in (1, 3, 5)])
+        return np.mean(np.abs(px - c).max(1) < 0.06)
+
+    m = read_manifest(out)
+    colors = {x["label"]: x["color"] for x in m["materials"]}
+    assert share(colors["Ho"]) > 0.002 and share(colors["My"]) > 0.002  # both sauces drawn in their colours
+    r = run_cli("preview", tmp_path, "--out", tmp_path / "x.png")
+    assert r.returncode == 2 and "not a bake folder" in r.stderr
+
+
+def test_bake_error_of_an_unstable_scene_keeps_frames(tmp_path):
+    d = scene(frames=6)
+    d["solver"] = {"moduli_scale": 0.1, "max_speed": 0.05}  # a pour faster than this counts as blowing up
+    s = parse_scene(d, tmp_path, "s.json")
+    with pytest.raises(BakeError, match="unstable.*are intact"):
+        Baker(s, tmp_path / "out").run()
+    assert read_manifest(tmp_path / "out")["status"] == "failed"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", sorted((ROOT / "presets" / "scenes").glob("*.preview.json")), ids=lambda p: p.name)
+def test_every_example_bakes_its_first_preview_frames(path, tmp_path):
+    out = tmp_path / "out"
+    r = run_cli("bake", path, "--out", out, "--frames", "1:2")
+    assert r.returncode == 0, r.stderr
+    m = read_manifest(out)
+    assert m["completed"] == [1, 2] and m["frames"]["2"]["substeps"] > 0
+    assert m["frames"]["2"]["particles"] > 0
+    assert {"surface", "velocity"} <= set(_core.vdb_grid_names(str(out / "surface_0002.vdb")))
