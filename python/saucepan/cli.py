@@ -320,6 +320,22 @@ def cmd_main(args) -> int:
 DEFAULT_SCENE = "nozzle_honey50_mayo50.preview.json"
 
 
+def cmd_blender_install(args) -> int:
+    from .blender import install
+
+    info = install(args.blender)
+    print(f"installed the Saucepan add-on for {info['blender']}: {info['addon']} (enabled; saucepan "
+          f"{info['saucepan_version_in_blender']} imports there)")
+    return 0
+
+
+def cmd_blender_extension(args) -> int:
+    from .blender import build_extension
+
+    print(f"wrote {build_extension(args.out)} (Blender 4.2+: Preferences > Get Extensions > Install from Disk)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="saucepan", description="Sauce simulation: presets, blending, fitting, plots.")
     p.add_argument("--version", action="version", version=f"saucepan {__version__}")
@@ -401,6 +417,15 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("scenes", nargs="+", metavar="SCENE")
     ck.add_argument("--json", action="store_true")
     ck.set_defaults(func=cmd_scene_check)
+
+    bl = sub.add_parser("blender", help="the Blender add-on: install it, or package it as an extension")
+    bls = bl.add_subparsers(dest="blender_command", required=True, parser_class=_Parser)
+    bi = bls.add_parser("install", help="install and enable the add-on for a Blender (honours BLENDER_USER_SCRIPTS)")
+    bi.add_argument("--blender", help="the Blender program (default: blender on PATH, or $BLENDER)")
+    bi.set_defaults(func=cmd_blender_install)
+    be = bls.add_parser("extension", help="build the Blender 4.2+ extension package (.zip)")
+    be.add_argument("--out", required=True, help="output .zip")
+    be.set_defaults(func=cmd_blender_extension)
 
     mj = sub.add_parser("main", help=f"the main job: bake {DEFAULT_SCENE} and draw its contact sheet")
     mj.add_argument("--out", default="out/main", help="output folder (default out/main)")

@@ -62,3 +62,43 @@ def plot_flow_curves(materials: Sequence[Material], blends: Sequence[Blend], out
     finally:
         plt.close(fig)
     return out
+
+
+def flow_curve_image(curves: Sequence[tuple[object, str]], width: int = 256, height: int = 160,
+                     line: int = 2) -> np.ndarray:
+    """A small flow-curve plot as pixels, with numpy only, for UIs that cannot run matplotlib (the Blender add-on).
+
+    ``curves``: (anything with ``stress(rate)`` [Pa], "#RRGGBB") pairs, drawn in order (draw the blend last). The
+    axes are log-log: shear rate 1-200 [1/s] left to right, and stress over the curves' range, bottom to top.
+    Returns RGBA floats in [0, 1], shape (height, width, 4), the first row at the *bottom* (Blender's image order).
+    """
+    img = np.zeros((height, width, 4), np.float32)
+    img[..., :3] = 0.13
+    img[..., 3] = 1.0
+    if not curves:
+        return img
+    rate = np.geomspace(RATE_MIN, RATE_MAX, 4 * width)
+    stresses = [np.asarray(c.stress(rate), float) for c, _ in curves]
+    lo = np.log10(max(min(float(s.min()) for s in stresses), 1e-6))
+    hi = np.log10(max(max(float(s.max()) for s in stresses), 1e-6))
+    if hi - lo < 1e-9:
+        lo, hi = lo - 0.5, hi + 0.5
+    pad = 0.08 * (hi - lo)
+    lo, hi = lo - pad, hi + pad
+    # grid lines at the decades
+    for d in range(int(np.floor(lo)), int(np.ceil(hi)) + 1):
+        y = int(round((d - lo) / (hi - lo) * (height - 1)))
+        if 0 <= y < height:
+            img[y, :, :3] = 0.22
+    for d in (1, 10, 100):
+        x = int(round(np.log10(d / RATE_MIN) / np.log10(RATE_MAX / RATE_MIN) * (width - 1)))
+        img[:, x, :3] = 0.22
+    xs = np.round(np.log10(rate / RATE_MIN) / np.log10(RATE_MAX / RATE_MIN) * (width - 1)).astype(int)
+    for (_, color), s in zip(curves, stresses):
+        rgb = np.array([int(color.lstrip("#")[i:i + 2], 16) / 255 for i in (0, 2, 4)], np.float32)
+        ys = np.round((np.log10(np.maximum(s, 1e-6)) - lo) / (hi - lo) * (height - 1)).astype(int)
+        for dy in range(-(line // 2), line - line // 2):
+            for dx in range(-(line // 2), line - line // 2):
+                x, y = np.clip(xs + dx, 0, width - 1), np.clip(ys + dy, 0, height - 1)
+                img[y, x, :3] = rgb
+    return img

@@ -1,0 +1,228 @@
+"""Blender objects to a scene file (saucepan.scene/1, docs/scenes.md) and its meshes, in the domain's cache folder.
+
+Lengths are converted to metres with the scene's unit scale. Sauce volumes are written as world-space OBJ meshes at
+the start frame. Colliders are written as OBJ meshes in their local frame (object scale applied); when they move,
+their pose is sampled at every frame of the range. Emitters are nozzles at the object's origin, pointing along its
+-Z axis, with the radius of its extent in X and Y.
+"""
+
+import json
+import os
+
+import bpy
+
+from . import mixture
+
+SCENE_FILE = "scene.json"
+
+
+class ExportError(Exception):
+    """A setting that cannot be baked; the message names the object and the field."""
+
+
+def cache_dir(domain):
+    d = bpy.path.abspath(domain.saucepan.cache_dir or "//saucepan_cache/")
+    if not d:
+        raise ExportError(f"{domain.name}: Cache: no folder set")
+    return os.path.normpath(d)
+
+
+def frame_range(scene, domain):
+    s = domain.saucepan
+    return (scene.frame_start, scene.frame_end) if s.use_scene_frames else (s.frame_start, s.frame_end)
+
+
+def find_domain(context):
+    obj = context.object
+    if obj is not None and obj.saucepan.type == "DOMAIN":
+        return obj
+    domains = [o for o in context.scene.objects if o.saucepan.type == "DOMAIN"]
+    if not domains:
+        raise ExportError("no Saucepan domain: set an object's Physics > Saucepan type to Domain")
+    return domains[0]
+
+
+def _triangles(obj, depsgraph, world):
+    """Vertices [m] and triangles of the evaluated mesh (modifiers applied), in world or local (scaled) space."""
+    ev = obj.evaluated_get(depsgraph)
+    mesh = ev.to_mesh()
+    try:
+        mesh.calc_loop_triangles()
+        if world:
+            m = obj.matrix_world
+            verts = [tuple(m @ v.co) for v in mesh.vertices]
+        else:
+            sx, sy, sz = obj.matrix_world.to_scale()
+            verts = [(v.co.x * sx, v.co.y * sy, v.co.z * sz) for v in mesh.vertices]
+        tris = [tuple(t.vertices) for t in mesh.loop_triangles]
+    finally:
+        ev.to_mesh_clear()
+    if not tris:
+        raise ExportError(f"{obj.name}: the mesh has no faces")
+    return verts, tris
+
+
+def _write_obj(path, verts, tris, unit, comment):
+    lines = [f"# {comment}", "# units: metres; written by the Saucepan add-on"]
+    lines += [f"v {x * unit:.7g} {y * unit:.7g} {z * unit:.7g}" for x, y, z in verts]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in tris]
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+def _mixture(obj, labels):
+    s = obj.saucepan
+    if not len(s.constituents):
+        raise ExportError(f"{obj.name}: Mixture: add at least one constituent")
+    mix = {}
+    for m, w in mixture.materials(s):
+        mix[m.label] = mix.get(m.label, 0.0) + w
+        labels.setdefault(m.label, m)
+    if sum(mix.values()) <= 0:
+        raise ExportError(f"{obj.name}: Mixture: the weights must not all be zero")
+    return mix
+
+
+def _safe(name):
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name) or "mesh"
+
+
+def build_scene(context, domain):
+    """The scene dict for ``domain`` and the folder it belongs in; writes the mesh files there."""
+    scene = context.scene
+    unit = scene.unit_settings.scale_length or 1.0  # metres per Blender unit
+    s = domain.saucepan
+    out = cache_dir(domain)
+    os.makedirs(os.path.join(out, "meshes"), exist_ok=True)
+    fs, fe = frame_range(scene, domain)
+    if fe < fs:
+        raise ExportError(f"{domain.name}: Frame End: must be >= Frame Start ({fs}), got {fe}")
+    fps = scene.render.fps / scene.render.fps_base
+    dx = s.cell_size * unit
+    corners = [domain.matrix_world @ _vec(c) for c in domain.bound_box]
+    lo = [min(c[a] for c in corners) * unit for a in range(3)]
+    hi = [max(c[a] for c in corners) * unit for a in range(3)]
+    import math
+
+    cells = [max(2, math.ceil((hi[a] - lo[a]) / dx - 1e-6)) for a in range(3)]
+    hi = [lo[a] + cells[a] * dx for a in range(3)]  # whole cells: the box grows to the next cell
+
+    frame_now = scene.frame_current
+    scene.frame_set(fs)
+    depsgraph = context.evaluated_depsgraph_get()
+    labels = {}
+    fills, emitters, colliders, moving = [], [], [], []
+    try:
+        for obj in scene.objects:
+            t = obj.saucepan.type
+            if t == "SAUCE":
+                if obj.type != "MESH":
+                    raise ExportError(f"{obj.name}: a Sauce must be a mesh object")
+                rel = f"meshes/sauce_{_safe(obj.name)}.obj"
+                verts, tris = _triangles(obj, depsgraph, world=True)
+                _write_obj(os.path.join(out, rel), verts, tris, unit, f"sauce volume {obj.name}")
+                fills.append({"shape": "mesh", "file": rel, "mixture": _mixture(obj, labels)})
+            elif t == "EMITTER":
+                m = obj.matrix_world
+                axis = m.to_3x3() @ _vec((0.0, 0.0, -1.0))
+                if axis.length == 0:
+                    raise ExportError(f"{obj.name}: the emitter's scale is zero")
+                axis.normalize()
+                dims = obj.dimensions
+                radius = max(dims.x, dims.y) / 2 * unit
+                if radius <= 0:
+                    raise ExportError(f"{obj.name}: an Emitter needs an extent in X and Y (a disk or circle mesh)")
+                es = obj.saucepan
+                if es.emit_end <= es.emit_start:
+                    raise ExportError(f"{obj.name}: Emission End: must be after Start ({es.emit_start}), "
+                                      f"got {es.emit_end}")
+                emitters.append({"center": [c * unit for c in m.translation], "direction": list(axis),
+                                 "radius": radius, "speed": es.speed,
+                                 "start": max(0.0, (es.emit_start - fs) / fps), "stop": (es.emit_end - fs) / fps,
+                                 "mixture": _mixture(obj, labels)})
+            elif t == "COLLIDER":
+                if obj.type != "MESH":
+                    raise ExportError(f"{obj.name}: a Collider must be a mesh object")
+                rel = f"meshes/collider_{_safe(obj.name)}.obj"
+                verts, tris = _triangles(obj, depsgraph, world=False)
+                _write_obj(os.path.join(out, rel), verts, tris, unit, f"collider {obj.name} (local frame)")
+                c = {"shape": "mesh", "file": rel, "boundary": obj.saucepan.boundary,
+                     "friction": obj.saucepan.friction}
+                colliders.append(c)
+                moving.append((obj, c))
+        # poses: one per frame; a collider whose pose never changes keeps one
+        poses = {obj.name: [] for obj, _ in moving}
+        for f in range(fs, fe + 1):
+            if moving and f != fs:
+                scene.frame_set(f)
+            for obj, _ in moving:
+                m = obj.matrix_world
+                q = m.to_quaternion()
+                poses[obj.name].append(([c * unit for c in m.translation], [q.w, q.x, q.y, q.z]))
+        for obj, c in moving:
+            p = poses[obj.name]
+            if all(_same(a, p[0]) for a in p):
+                c["motion"] = {"frames": [fs], "positions": [p[0][0]], "rotations": [p[0][1]]}
+            else:
+                c["motion"] = {"frames": list(range(fs, fe + 1)), "positions": [a[0] for a in p],
+                               "rotations": [a[1] for a in p]}
+    finally:
+        scene.frame_set(frame_now)
+    if not fills and not emitters:
+        raise ExportError("no sauce: give a mesh the type Sauce or Emitter, with a mixture")
+
+    materials = []
+    for label, m in labels.items():
+        if label in {p.label for p in mixture.library()} and not _is_custom(scene, label):
+            materials.append(label)
+        else:
+            materials.append({"label": m.label, "name": m.name, "h": m.h, "eta": m.eta, "sigma_y": m.sigma_y,
+                              "density": m.density, "color": m.color})
+    surfacing = {"smoothing": s.smoothing}
+    if s.voxel_size > 0:
+        vs = s.voxel_size * unit
+        surfacing.update(voxel_size=vs, erode=min(dx / 4, 2.5 * vs))
+    d = {
+        "format": "saucepan.scene/1",
+        "name": f"{bpy.path.basename(bpy.data.filepath) or 'untitled'}: {domain.name}",
+        "description": "written by the Saucepan Blender add-on",
+        "units": "SI",
+        "time": {"fps": fps, "frame_start": fs, "frame_end": fe},
+        "domain": {"min": lo, "max": hi, "cell_size": dx,
+                   "gravity": [g * 1.0 for g in scene.gravity] if scene.use_gravity else [0.0, 0.0, 0.0],
+                   "walls": {"default": "separate", "z-": "sticky"}},
+        "materials": materials,
+        "blending": s.blending,
+        "solver": {"moduli_scale": s.moduli_scale},
+        "fills": fills,
+        "emitters": emitters,
+        "colliders": colliders,
+        "surfacing": surfacing,
+        "output": {"surface": True, "points": True, "checkpoint_every": s.checkpoint_every},
+    }
+    return d, out
+
+
+def _is_custom(scene, label):
+    return any(c.custom and (c.label or "custom") == label for o in scene.objects for c in o.saucepan.constituents)
+
+
+def _vec(c):
+    from mathutils import Vector
+
+    return Vector(c)
+
+
+def _same(a, b, tol=1e-9):
+    return all(abs(x - y) <= tol for x, y in zip(a[0] + a[1], b[0] + b[1]))
+
+
+def write_scene(context, domain):
+    """Write ``<cache>/scene.json`` (and meshes); returns its path. It re-bakes with ``saucepan bake``."""
+    d, out = build_scene(context, domain)
+    path = os.path.join(out, SCENE_FILE)
+    tmp = path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(d, f, indent=1)
+    os.replace(tmp, path)
+    return path

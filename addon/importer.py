@@ -1,0 +1,220 @@
+"""A bake's frames in Blender: a Volume object reading the surface_####.vdb sequence in step with the timeline, a
+mesh object whose Volume to Mesh modifier turns its level set `surface` into the sauce's surface (threshold 0), and
+a Cycles-ready material whose colour follows the mixture.
+
+The colour: a hidden helper mesh holds the frame's particles (read from particles_####.vdb, whose mixing ratios are
+the ones the mix_<label> grids sample) with a colour attribute, the mixture-weighted mean of the presets' display
+colours; a geometry-nodes modifier after Volume to Mesh gives each surface vertex the colour of the nearest
+particle (attribute ``sauce_color``), and the material reads it. A frame-change handler loads each frame's
+particles.
+"""
+
+import json
+import os
+
+import bpy
+from bpy.app.handlers import persistent
+
+COLOR_ATTR = "sauce_color"
+TAG = "saucepan_cache"  # custom property on the helper object: the bake folder it shows
+
+
+def _manifest(out):
+    with open(os.path.join(out, "bake.json"), encoding="utf-8") as f:
+        return json.load(f)
+
+
+def _rgb(hex_color):
+    c = hex_color.lstrip("#")
+    try:
+        return [int(c[i:i + 2], 16) / 255 for i in (0, 2, 4)]
+    except ValueError:
+        return [0.8, 0.8, 0.8]
+
+
+def _srgb_to_linear(c):
+    return [x / 12.92 if x <= 0.04045 else ((x + 0.055) / 1.055) ** 2.4 for x in c]
+
+
+def _link(context, obj):
+    context.scene.collection.objects.link(obj)
+
+
+def _names(domain):
+    return f"{domain.name} sauce", f"{domain.name} sauce volume", f"{domain.name} sauce particles"
+
+
+def remove_import(domain):
+    surface, volume, points = _names(domain)
+    for name in (surface, volume, points):
+        obj = bpy.data.objects.get(name)
+        if obj is not None:
+            data = obj.data
+            bpy.data.objects.remove(obj)
+            if data is not None and data.users == 0:
+                if isinstance(data, bpy.types.Volume):
+                    bpy.data.volumes.remove(data)
+                elif isinstance(data, bpy.types.Mesh):
+                    bpy.data.meshes.remove(data)
+
+
+def _socket(sockets, name, kind=None):
+    """The enabled socket called ``name`` (of type ``kind``): Blender 3.4 keeps one socket per data type."""
+    found = [s for s in sockets if s.name == name and getattr(s, "enabled", True)]
+    if kind is not None:
+        typed = [s for s in found if s.type == kind]
+        found = typed or found
+    if not found:
+        raise RuntimeError(f"node socket {name!r} not found")
+    return found[0]
+
+
+def _colour_nodes(points_obj):
+    """Geometry nodes: each vertex takes the colour attribute of the nearest particle of ``points_obj``."""
+    ng = bpy.data.node_groups.new("Saucepan mixture colour", "GeometryNodeTree")
+    if hasattr(ng, "interface"):  # Blender 4.0+
+        ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+        ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    else:
+        ng.inputs.new("NodeSocketGeometry", "Geometry")
+        ng.outputs.new("NodeSocketGeometry", "Geometry")
+    n, links = ng.nodes, ng.links
+    gin, gout = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
+    info = n.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = points_obj
+    info.transform_space = "RELATIVE"
+    pos = n.new("GeometryNodeInputPosition")
+    nearest = n.new("GeometryNodeSampleNearest")
+    nearest.domain = "POINT"
+    attr = n.new("GeometryNodeInputNamedAttribute")
+    attr.data_type = "FLOAT_COLOR"
+    attr.inputs["Name"].default_value = COLOR_ATTR
+    sample = n.new("GeometryNodeSampleIndex")
+    sample.data_type = "FLOAT_COLOR"
+    sample.domain = "POINT"
+    store = n.new("GeometryNodeStoreNamedAttribute")
+    store.data_type = "FLOAT_COLOR"
+    store.domain = "POINT"
+    store.inputs["Name"].default_value = COLOR_ATTR
+    links.new(info.outputs["Geometry"], _socket(nearest.inputs, "Geometry"))
+    links.new(pos.outputs["Position"], _socket(nearest.inputs, "Sample Position"))
+    links.new(info.outputs["Geometry"], _socket(sample.inputs, "Geometry"))
+    links.new(_socket(attr.outputs, "Attribute", "RGBA"), _socket(sample.inputs, "Value", "RGBA"))
+    links.new(nearest.outputs["Index"], _socket(sample.inputs, "Index"))
+    links.new(gin.outputs[0], _socket(store.inputs, "Geometry"))
+    links.new(_socket(sample.outputs, "Value", "RGBA"), _socket(store.inputs, "Value", "RGBA"))
+    links.new(store.outputs[0], gout.inputs[0])
+    return ng
+
+
+def _material(name):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    bsdf = next(nd for nd in nodes if nd.type == "BSDF_PRINCIPLED")
+    attr = nodes.new("ShaderNodeAttribute")
+    attr.attribute_name = COLOR_ATTR
+    attr.attribute_type = "GEOMETRY"
+    mat.node_tree.links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
+    bsdf.inputs["Roughness"].default_value = 0.35
+    return mat
+
+
+def import_cache(context, domain, out):
+    """Create (or recreate) the Volume, surface and particle objects for the bake in ``out``."""
+    remove_import(domain)
+    m = _manifest(out)
+    st = m["settings"]
+    fs, fe = st["frame_start"], st["frame_end"]
+    unit = context.scene.unit_settings.scale_length or 1.0
+    surface_name, volume_name, points_name = _names(domain)
+
+    vol = bpy.data.volumes.new(volume_name)
+    first = os.path.join(out, f"surface_{fs:04d}.vdb")
+    vol.filepath = bpy.path.relpath(first) if bpy.data.filepath else first
+    vol.is_sequence = True
+    vol.frame_start = fs      # the file numbers are the scene's frame numbers
+    vol.frame_offset = fs - 1
+    vol.frame_duration = fe - fs + 1
+    vol.sequence_mode = "CLIP"
+    vol_obj = bpy.data.objects.new(volume_name, vol)
+    vol_obj.hide_render = True  # the level set is drawn through its mesh, not as fog
+    vol_obj.display_type = "BOUNDS"
+    _link(context, vol_obj)
+
+    pts = bpy.data.objects.new(points_name, bpy.data.meshes.new(points_name))
+    pts[TAG] = out
+    pts["saucepan_colors"] = json.dumps({x["label"]: x["color"] for x in m.get("materials", [])})
+    pts.display_type = "BOUNDS"  # a cloud of vertices: nothing to render, but evaluated in renders (not hidden)
+    _link(context, pts)
+
+    surf = bpy.data.objects.new(surface_name, bpy.data.meshes.new(surface_name))
+    mod = surf.modifiers.new("Saucepan surface", "VOLUME_TO_MESH")
+    mod.object = vol_obj
+    mod.grid_name = "surface"
+    mod.threshold = 0.0  # the level set's zero crossing
+    mod.resolution_mode = "GRID"
+    gn = surf.modifiers.new("Saucepan mixture colour", "NODES")
+    gn.node_group = _colour_nodes(pts)
+    surf.data.materials.append(_material(f"{domain.name} sauce"))
+    _link(context, surf)
+    for o in (vol_obj, pts, surf):
+        o.scale = (1 / unit,) * 3  # files are in metres
+    domain.display_type = "WIRE"
+    domain.hide_render = True
+    for o in context.scene.objects:  # the sauce now renders through its mesh; its sources step aside
+        if o.saucepan.type in ("SAUCE", "EMITTER"):
+            o.display_type = "WIRE"
+            o.hide_render = True
+    load_particles(pts, context.scene.frame_current)
+    return surf
+
+
+def load_particles(pts, frame):
+    """Put frame ``frame``'s particles and their mixture colours into the helper mesh (empty if none)."""
+    import numpy as np
+
+    out = pts.get(TAG)
+    mesh = pts.data
+    path = os.path.join(out, f"particles_{frame:04d}.vdb") if out else ""
+    if not path or not os.path.isfile(path):
+        mesh.clear_geometry()
+        return 0
+    from saucepan import _core
+
+    d = _core.read_points(path)
+    colors = json.loads(pts.get("saucepan_colors", "{}"))
+    x, mix = d["positions"], d["mixture"]
+    rgb = np.zeros((len(x), 3))
+    for j, label in enumerate(d["labels"]):
+        rgb += mix[:, j:j + 1] * np.array(_srgb_to_linear(_rgb(colors.get(label, "#cccccc"))))
+    w = mix.sum(1, keepdims=True)
+    rgb /= np.where(w > 0, w, 1)
+    mesh.clear_geometry()
+    mesh.vertices.add(len(x))
+    mesh.vertices.foreach_set("co", x.astype(np.float32).ravel())
+    attr = mesh.attributes.get(COLOR_ATTR) or mesh.attributes.new(COLOR_ATTR, "FLOAT_COLOR", "POINT")
+    rgba = np.concatenate([rgb, np.ones((len(x), 1))], 1).astype(np.float32)
+    attr.data.foreach_set("color", rgba.ravel())
+    mesh.update()
+    return len(x)
+
+
+@persistent
+def on_frame_change(scene, depsgraph=None):
+    for obj in scene.objects:
+        if TAG in obj.keys() and obj.type == "MESH":
+            try:
+                load_particles(obj, scene.frame_current)
+            except Exception as e:  # a half-written or missing frame must not break playback
+                print(f"saucepan: frame {scene.frame_current}: {e}")
+
+
+def register():
+    if on_frame_change not in bpy.app.handlers.frame_change_post:
+        bpy.app.handlers.frame_change_post.append(on_frame_change)
+
+
+def unregister():
+    if on_frame_change in bpy.app.handlers.frame_change_post:
+        bpy.app.handlers.frame_change_post.remove(on_frame_change)

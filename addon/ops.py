@@ -1,0 +1,267 @@
+"""Operators: Bake, Resume, Free Bake, Cancel, Import, and the mixture editor's Add and Remove. A bake runs in its own
+process (job.py); in the UI a modal timer follows it (progress in the panel and the status bar, Esc cancels), and in
+background mode (blender -b) it runs to the end before the operator returns."""
+
+import os
+import time
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, IntProperty
+
+from . import export, importer, mixture, paths
+from .job import BakeJob
+
+JOBS = {}  # domain name -> BakeJob
+
+
+def _prefs(context):
+    addon = context.preferences.addons.get(__package__)
+    return addon.preferences if addon else None
+
+
+def has_bake(domain):
+    try:
+        return os.path.isfile(os.path.join(export.cache_dir(domain), "bake.json"))
+    except export.ExportError:
+        return False
+
+
+def _start(op, context, resume):
+    err = paths.ensure_importable()
+    if err:
+        op.report({"ERROR"}, err)
+        return None, None
+    try:
+        domain = export.find_domain(context)
+        scene_path = export.write_scene(context, domain)
+    except (export.ExportError, OSError) as e:
+        op.report({"ERROR"}, str(e))
+        return None, None
+    if domain.name in JOBS and JOBS[domain.name].running:
+        op.report({"ERROR"}, f"{domain.name}: a bake is running; cancel it first")
+        return None, None
+    job = BakeJob(paths.python_executable(_prefs(context)), scene_path, export.cache_dir(domain), resume=resume)
+    JOBS[domain.name] = job.start()
+    if job.error:
+        op.report({"ERROR"}, job.error)
+        return None, None
+    return domain, job
+
+
+def _finish(op, context, domain, job):
+    rc = job.wait()
+    wm = context.window_manager
+    if hasattr(wm, "progress_end") and not bpy.app.background:
+        wm.progress_end()
+    if context.workspace is not None and not bpy.app.background:
+        context.workspace.status_text_set(None)
+    out = export.cache_dir(domain)
+    if os.path.isfile(os.path.join(out, "bake.json")):
+        try:
+            importer.import_cache(context, domain, out)
+        except Exception as e:
+            op.report({"WARNING"}, f"baked, but the import failed: {e}")
+    if rc == 0:
+        op.report({"INFO"}, f"Saucepan: baked into {out}")
+        return {"FINISHED"}
+    if rc == 130 or job.cancelled:
+        op.report({"WARNING"}, f"Saucepan: {job.error or 'cancelled'}")
+        return {"CANCELLED"}
+    op.report({"ERROR"}, f"Saucepan: {job.error}")
+    return {"CANCELLED"}
+
+
+class SAUCEPAN_OT_bake(bpy.types.Operator):
+    """Write the scene file and bake it in a separate process (Esc cancels; finished frames are kept)"""
+
+    bl_idname = "saucepan.bake"
+    bl_label = "Bake"
+    resume: BoolProperty(name="Resume", default=False, options={"SKIP_SAVE"})
+
+    _timer = None
+    _domain = None
+    _job = None
+    _imported = False
+
+    def execute(self, context):
+        domain, job = _start(self, context, self.resume)
+        if job is None:
+            return {"CANCELLED"}
+        if bpy.app.background or context.window is None:
+            return _finish(self, context, domain, job)
+        self._domain, self._job, self._imported = domain.name, job, False
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        self._timer = wm.event_timer_add(0.25, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        job = self._job
+        domain = bpy.data.objects.get(self._domain)
+        if event.type == "ESC" or getattr(job, "cancel_requested", False):
+            job.cancel()
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        wm = context.window_manager
+        wm.progress_update(int(100 * job.progress))
+        if context.workspace is not None:
+            eta = ""
+            if job.done:
+                eta = f", ETA {int((time.time() - job.started) / job.done * (job.total - job.done))} s"
+            context.workspace.status_text_set(f"Saucepan: frame {job.frame} ({job.done}/{job.total}){eta}; "
+                                              "Esc cancels")
+        if not self._imported and domain is not None and job.done >= 1:
+            try:
+                importer.import_cache(context, domain, export.cache_dir(domain))  # watch it while it bakes
+                self._imported = True
+            except Exception:
+                pass
+        for area in context.screen.areas if context.screen else ():
+            if area.type == "PROPERTIES":
+                area.tag_redraw()
+        if job.running:
+            return {"PASS_THROUGH"}
+        wm.event_timer_remove(self._timer)
+        return _finish(self, context, domain, job)
+
+
+class SAUCEPAN_OT_resume(bpy.types.Operator):
+    """Continue a stopped bake from its newest checkpoint"""
+
+    bl_idname = "saucepan.resume"
+    bl_label = "Resume"
+
+    def execute(self, context):
+        return bpy.ops.saucepan.bake("INVOKE_DEFAULT" if not bpy.app.background else "EXEC_DEFAULT", resume=True)
+
+
+class SAUCEPAN_OT_cancel(bpy.types.Operator):
+    """Stop the running bake; finished frames are kept and Resume continues"""
+
+    bl_idname = "saucepan.cancel"
+    bl_label = "Cancel Bake"
+
+    def execute(self, context):
+        for job in JOBS.values():
+            if job.running:
+                job.cancel_requested = True
+                job.cancel()
+        return {"FINISHED"}
+
+
+class SAUCEPAN_OT_free_bake(bpy.types.Operator):
+    """Delete the bake's frames, checkpoints and manifest (nothing else in the folder)"""
+
+    bl_idname = "saucepan.free_bake"
+    bl_label = "Free Bake"
+
+    def execute(self, context):
+        err = paths.ensure_importable()
+        if err:
+            self.report({"ERROR"}, err)
+            return {"CANCELLED"}
+        from saucepan.bake import clear_bake
+
+        try:
+            domain = export.find_domain(context)
+            if domain.name in JOBS and JOBS[domain.name].running:
+                self.report({"ERROR"}, "a bake is running; cancel it first")
+                return {"CANCELLED"}
+            importer.remove_import(domain)
+            out = export.cache_dir(domain)
+            if os.path.isdir(out):
+                clear_bake(out)
+        except (export.ExportError, OSError) as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class SAUCEPAN_OT_import(bpy.types.Operator):
+    """Load the bake as a Volume object, a surface mesh (Volume to Mesh) and a mixture-coloured material"""
+
+    bl_idname = "saucepan.import_cache"
+    bl_label = "Import Bake"
+
+    def execute(self, context):
+        err = paths.ensure_importable()
+        if err:
+            self.report({"ERROR"}, err)
+            return {"CANCELLED"}
+        try:
+            domain = export.find_domain(context)
+            importer.import_cache(context, domain, export.cache_dir(domain))
+        except (export.ExportError, OSError, KeyError, ValueError) as e:
+            self.report({"ERROR"}, f"no bake to import: {e}")
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+def _preset_items(self, context):
+    try:
+        return mixture.preset_items() + [("__custom__", "Custom: measured parameters", "h, eta, sigma_Y yourself")]
+    except Exception as e:
+        return [("__error__", f"presets unavailable: {e}", "")]
+
+
+class SAUCEPAN_OT_constituent_add(bpy.types.Operator):
+    """Add a constituent (search the presets, yours included)"""
+
+    bl_idname = "saucepan.constituent_add"
+    bl_label = "Add Constituent"
+    bl_property = "preset"
+    preset: EnumProperty(name="Preset", items=_preset_items)
+
+    def invoke(self, context, event):
+        context.window_manager.invoke_search_popup(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        s = context.object.saucepan
+        if len(s.constituents) >= 8:
+            self.report({"ERROR"}, "Mixture: at most 8 constituents")
+            return {"CANCELLED"}
+        if self.preset == "__error__":
+            return {"CANCELLED"}
+        c = s.constituents.add()
+        if self.preset == "__custom__":
+            c.custom, c.label = True, f"custom{len(s.constituents)}"
+        else:
+            c.label = self.preset
+            m = mixture.library().resolve(self.preset)
+            c.color = [int(m.color.lstrip("#")[i:i + 2], 16) / 255 for i in (0, 2, 4)]
+        s.active_constituent = len(s.constituents) - 1
+        mixture.invalidate(context.object)
+        return {"FINISHED"}
+
+
+class SAUCEPAN_OT_constituent_remove(bpy.types.Operator):
+    """Remove the selected constituent"""
+
+    bl_idname = "saucepan.constituent_remove"
+    bl_label = "Remove Constituent"
+    index: IntProperty(default=-1)
+
+    def execute(self, context):
+        s = context.object.saucepan
+        i = self.index if self.index >= 0 else s.active_constituent
+        if 0 <= i < len(s.constituents):
+            s.constituents.remove(i)
+            s.active_constituent = max(0, min(s.active_constituent, len(s.constituents) - 1))
+            mixture.invalidate(context.object)
+        return {"FINISHED"}
+
+
+CLASSES = (SAUCEPAN_OT_bake, SAUCEPAN_OT_resume, SAUCEPAN_OT_cancel, SAUCEPAN_OT_free_bake, SAUCEPAN_OT_import,
+           SAUCEPAN_OT_constituent_add, SAUCEPAN_OT_constituent_remove)
+
+
+def register():
+    for c in CLASSES:
+        bpy.utils.register_class(c)
+
+
+def unregister():
+    for c in reversed(CLASSES):
+        bpy.utils.unregister_class(c)

@@ -1,0 +1,104 @@
+"""The add-on's properties: one Saucepan settings group per object (its type and the settings of that type) and the
+mixture's constituents. Units: Blender lengths are scene units (metres times the scene's unit scale); times are
+frames; the mixture's weights are masses (shown normalised as percentages)."""
+
+import bpy
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty,
+                       PointerProperty, StringProperty)
+
+from . import mixture
+
+TYPES = [
+    ("NONE", "None", "Not part of a Saucepan simulation"),
+    ("DOMAIN", "Domain", "The simulation box: cell size, frames, blending, cache"),
+    ("SAUCE", "Sauce", "The mesh volume is filled with a mixture at the start"),
+    ("EMITTER", "Emitter", "A nozzle: a disk or circle mesh that extrudes a mixture along its -Z axis"),
+    ("COLLIDER", "Collider", "A static or animated mesh the sauce cannot enter"),
+]
+BLENDING = [
+    ("nonlinear", "Nonlinear (paper)", "The paper's nonlinear blending model, eqs. (28)-(31)"),
+    ("linear", "Linear", "Linear blending of h, eta and sigma_Y, eq. (16)"),
+    ("labels", "Random labels", "Standard MPM: each particle is one pure constituent"),
+]
+BOUNDARY = [
+    ("sticky", "Sticky", "No slip: the sauce moves with the collider"),
+    ("slip", "Slip", "The sauce slides along the collider"),
+    ("separate", "Separate", "The sauce slides and may let go"),
+]
+
+
+def _changed(self, context):
+    mixture.invalidate(getattr(self, "id_data", None))
+
+
+class SAUCEPAN_PG_constituent(bpy.types.PropertyGroup):
+    label: StringProperty(name="Preset", description="Preset label (saucepan presets list)", update=_changed)
+    weight: FloatProperty(name="Weight", description="Mass weight (normalised over the mixture)", default=1.0,
+                          min=0.0, soft_max=1.0, precision=3, update=_changed)
+    custom: BoolProperty(name="Custom", description="Measured parameters instead of a preset", default=False,
+                         update=_changed)
+    h: FloatProperty(name="h", description="Flow index h [-]", default=0.5, min=0.01, max=3.0, update=_changed)
+    eta: FloatProperty(name="η", description="Consistency eta [Pa s^h]", default=10.0, min=1e-6, update=_changed)
+    sigma_y: FloatProperty(name="σY", description="Yield stress sigma_Y [Pa]", default=10.0, min=0.0,
+                           update=_changed)
+    density: FloatProperty(name="Density", description="Density [kg/m^3]", default=1000.0, min=1.0,
+                           update=_changed)
+    color: bpy.props.FloatVectorProperty(name="Colour", subtype="COLOR", size=3, min=0, max=1,
+                                         default=(0.8, 0.8, 0.8))
+
+
+class SAUCEPAN_PG_object(bpy.types.PropertyGroup):
+    type: EnumProperty(name="Type", items=TYPES, default="NONE")
+    # domain
+    cell_size: FloatProperty(name="Cell Size", description="Grid cell width dx [scene length units]",
+                             default=0.002, min=1e-5, precision=4, step=0.01, subtype="DISTANCE")
+    use_scene_frames: BoolProperty(name="Scene Frame Range", default=True)
+    frame_start: IntProperty(name="Start", default=1)
+    frame_end: IntProperty(name="End", default=50)
+    blending: EnumProperty(name="Blending", items=BLENDING, default="nonlinear", update=_changed)
+    moduli_scale: FloatProperty(name="Moduli Scale", description="Factor on every bulk and shear modulus [-]",
+                                default=0.1, min=1e-4, max=10.0)
+    cache_dir: StringProperty(name="Cache", subtype="DIR_PATH", default="//saucepan_cache/",
+                              description="Bake folder (// is relative to the .blend file)")
+    voxel_size: FloatProperty(name="Voxel Size", description="Surface voxel size; 0 is a quarter cell",
+                              default=0.0, min=0.0, precision=5, subtype="DISTANCE")
+    smoothing: IntProperty(name="Smoothing", description="Surface smoothing iterations", default=1, min=0, max=10)
+    checkpoint_every: IntProperty(name="Checkpoint Every", description="Frames between solver checkpoints",
+                                  default=10, min=1)
+    # sauce and emitter
+    constituents: CollectionProperty(type=SAUCEPAN_PG_constituent)
+    active_constituent: IntProperty(default=0)
+    # emitter
+    speed: FloatProperty(name="Speed", description="Outflow speed [m/s]", default=0.15, min=1e-4,
+                         unit="VELOCITY")
+    emit_start: IntProperty(name="Start", description="First frame of emission", default=1)
+    emit_end: IntProperty(name="End", description="Frame emission stops", default=25)
+    # collider
+    boundary: EnumProperty(name="Boundary", items=BOUNDARY, default="sticky")
+    friction: FloatProperty(name="Friction", description="Coulomb friction coefficient [-]", default=0.0, min=0.0)
+
+
+class SaucepanPreferences(bpy.types.AddonPreferences):
+    bl_idname = __package__
+
+    python: StringProperty(name="Python", subtype="FILE_PATH",
+                           description="The Python that has saucepan (empty: the one 'saucepan blender install' "
+                                       "recorded)")
+
+    def draw(self, context):
+        self.layout.prop(self, "python")
+
+
+CLASSES = (SAUCEPAN_PG_constituent, SAUCEPAN_PG_object, SaucepanPreferences)
+
+
+def register():
+    for c in CLASSES:
+        bpy.utils.register_class(c)
+    bpy.types.Object.saucepan = PointerProperty(type=SAUCEPAN_PG_object)
+
+
+def unregister():
+    del bpy.types.Object.saucepan
+    for c in reversed(CLASSES):
+        bpy.utils.unregister_class(c)

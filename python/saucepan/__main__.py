@@ -1,0 +1,7 @@
+"""``python -m saucepan``: the command line (what the Blender add-on runs in its own process)."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,149 @@
+"""Driven by tests/test_addon.py inside a real Blender (Debian's blender 3.4, or the PyPI bpy module 4.5):
+
+    blender -b --python addon_scene.py -- build OUT     build the test scene with the add-on, save OUT/scene.blend
+    blender -b OUT/scene.blend --python addon_scene.py -- check OUT     import the bake, check, render frame 3
+    python addon_scene.py -- all OUT                    (the bpy module) build, bake, check in one process
+
+Results go to OUT/<step>.json for the test to assert on.
+"""
+
+import json
+import os
+import sys
+import time
+
+import bpy
+
+argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+STEP, OUT = argv[0], argv[1]
+ADDON = os.environ.get("SAUCEPAN_ADDON", "saucepan_blender")
+
+
+def enable():
+    import addon_utils
+
+    if not addon_utils.check(ADDON)[1]:
+        addon_utils.enable(ADDON, default_set=True)
+    assert addon_utils.check(ADDON)[1], "the add-on did not enable"
+    return sys.modules[ADDON]
+
+
+def box(name, size, location):
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=location)
+    o = bpy.context.object
+    o.name = name
+    o.scale = size
+    bpy.ops.object.transform_apply(location=False, rotation=False, scale=True)
+    return o
+
+
+def build():
+    addon = enable()
+    for o in list(bpy.data.objects):
+        bpy.data.objects.remove(o)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, 3
+    scene.render.fps = 50
+    dom = box("Domain", (0.04, 0.04, 0.04), (0.0, 0.0, 0.02))
+    dom.saucepan.type = "DOMAIN"
+    dom.saucepan.cell_size = 0.004
+    dom.saucepan.cache_dir = "//cache/"
+    sauce = box("Sauce", (0.02, 0.02, 0.02), (0.0, 0.0, 0.018))
+    sauce.saucepan.type = "SAUCE"
+    bpy.context.view_layer.objects.active = sauce
+    for label in ("Ho", "My"):
+        c = sauce.saucepan.constituents.add()
+        c.label = label
+        c.weight = 0.5
+    col = box("Plate", (0.03, 0.03, 0.004), (0.0, 0.0, 0.004))
+    col.saucepan.type = "COLLIDER"
+    col.saucepan.boundary = "sticky"
+    bpy.ops.object.camera_add(location=(0.0, -0.09, 0.05), rotation=(1.15, 0.0, 0.0))
+    scene.camera = bpy.context.object
+    scene.camera.data.clip_start = 0.001  # the scene is centimetres across: the default 0.1 m would clip it
+    bpy.ops.object.light_add(type="SUN", location=(0, 0, 1), rotation=(1.0, 0.0, 0.3))
+    bpy.context.object.data.energy = 4.0
+    r = addon.mixture.readout(sauce, dom.saucepan.blending)
+    img = addon.mixture.update_plot(sauce, dom.saucepan.blending)
+    px = list(img.pixels)
+    white = sum(1 for i in range(0, len(px), 4) if px[i] > 0.99 and px[i + 1] > 0.99 and px[i + 2] > 0.99)
+    sauce.saucepan.constituents[0].weight = 0.9  # the plot follows the sliders
+    moved = list(bpy.data.images[f"Saucepan flow {sauce.name}"].pixels) != px
+    sauce.saucepan.constituents[0].weight = 0.5
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "scene.blend"))
+    return {"readout": {k: r[k] for k in ("h", "eta", "sigma_y", "density", "model")}, "plot_white_px": white,
+            "plot_follows_sliders": moved, "blender": bpy.app.version_string}
+
+
+def bake():
+    enable()
+    t0 = time.time()
+    assert bpy.ops.saucepan.bake() == {"FINISHED"}
+    return {"seconds": time.time() - t0}
+
+
+def check():
+    addon = enable()
+    scene = bpy.context.scene
+    dom = bpy.data.objects["Domain"]
+    cache = addon.export.cache_dir(dom)
+    files = sorted(f for f in os.listdir(cache) if f.endswith(".vdb"))
+    surf = addon.importer.import_cache(bpy.context, dom, cache)
+    scene.frame_set(3)
+    dg = bpy.context.evaluated_depsgraph_get()
+    ev = surf.evaluated_get(dg)
+    mesh = ev.to_mesh()
+    nverts = len(mesh.vertices)
+    color = None
+    attr = mesh.attributes.get("sauce_color")
+    if attr is not None and nverts:
+        vals = [0.0] * (4 * len(attr.data))
+        attr.data.foreach_get("color", vals)
+        n = len(attr.data)
+        color = [sum(vals[i::4]) / n for i in range(3)]
+    ev.to_mesh_clear()
+    vol = bpy.data.objects["Domain sauce volume"]
+    scene.render.engine = "CYCLES"
+    scene.cycles.samples = 8
+    scene.cycles.device = "CPU"
+    if hasattr(scene.cycles, "use_denoising"):
+        scene.cycles.use_denoising = False
+    scene.render.resolution_x, scene.render.resolution_y = 160, 120
+    scene.render.resolution_percentage = 100
+    scene.render.filepath = os.path.join(OUT, "frame3.png")
+    scene.render.image_settings.file_format = "PNG"
+    bpy.ops.render.render(write_still=True)
+
+    # cancelling mid-bake (the job the Bake operator runs) keeps the finished frames valid
+    from saucepan import _core
+
+    dom.saucepan.cache_dir = "//cache_cancel/"
+    scene.frame_end = 200
+    scene_path = addon.export.write_scene(bpy.context, dom)
+    job = addon.job.BakeJob(addon.paths.python_executable(), scene_path, addon.export.cache_dir(dom)).start()
+    t0 = time.time()
+    while job.done < 3 and job.running and time.time() - t0 < 120:
+        time.sleep(0.05)
+    job.cancel()
+    rc = job.wait(120)
+    with open(os.path.join(addon.export.cache_dir(dom), "bake.json")) as f:
+        m = json.load(f)
+    valid = all("surface" in _core.vdb_grid_names(os.path.join(addon.export.cache_dir(dom), f"surface_{k:04d}.vdb"))
+                for k in m["completed"])
+    return {"files": files, "verts_frame3": nverts, "color_frame3": color, "volume_is_sequence": vol.data.is_sequence,
+            "volume_frame_duration": vol.data.frame_duration, "modifier": surf.modifiers[0].type,
+            "threshold": surf.modifiers[0].threshold, "render": scene.render.filepath,
+            "cancel_rc": rc, "cancel_error": job.error, "cancel_status": m["status"], "cancel_completed": m["completed"],
+            "cancel_frames_valid": valid}
+
+
+results = {}
+if STEP in ("build", "all"):
+    results["build"] = build()
+if STEP == "all":
+    results["bake"] = bake()
+if STEP in ("check", "all"):
+    results["check"] = check()
+for k, v in results.items():
+    with open(os.path.join(OUT, f"{k}.json"), "w") as f:
+        json.dump(v, f, indent=1)

@@ -1,0 +1,149 @@
+"""The Blender add-on in real Blenders, headless: Debian's blender 3.4 (installed by 'saucepan blender install') and
+Blender 4.5 LTS as the PyPI bpy module (.venv-bpy, set up by ./run test). The script tests/blender/addon_scene.py
+builds a domain, a sauce volume with a 50:50 honey-mayo mixture and a collider, bakes 3 frames, imports the cache,
+renders frame 3 with Cycles and cancels a second bake mid-way."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from saucepan import _core
+from saucepan.bake import read_manifest
+
+from conftest import ROOT, run_cli
+
+SCRIPT = ROOT / "tests" / "blender" / "addon_scene.py"
+BPY_PYTHON = ROOT / ".venv-bpy" / "bin" / "python"
+BLENDER = shutil.which("blender") or "/usr/bin/blender"
+
+
+def blender_env(tmp):
+    e = dict(os.environ)
+    e.update(BLENDER_USER_SCRIPTS=str(tmp / "scripts"), BLENDER_USER_CONFIG=str(tmp / "config"))
+    return e
+
+
+def run(args, env, timeout=600):
+    r = subprocess.run([str(a) for a in args], capture_output=True, text=True, env=env, timeout=timeout)
+    assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])
+    return r
+
+
+def blend_json():
+    r = run_cli("blend", "Ho=0.5", "My=0.5", "--json")
+    assert r.returncode == 0
+    return json.loads(r.stdout)
+
+
+def check_results(out, env_cli=None):
+    build = json.loads((out / "build.json").read_text())
+    check = json.loads((out / "check.json").read_text())
+    # the UI's blended read-out is saucepan blend's
+    want = blend_json()
+    for k in ("h", "eta", "sigma_y", "density"):
+        assert build["readout"][k] == pytest.approx(want[k], rel=1e-12), k
+    assert build["readout"]["model"] == "nonlinear"
+    assert build["plot_white_px"] > 100 and build["plot_follows_sliders"]  # the blend's curve, redrawn on change
+    # the cache, the Volume sequence and the surface mesh
+    assert check["files"] == [f"{k}_{f:04d}.vdb" for k in ("particles", "surface") for f in (1, 2, 3)]
+    assert check["volume_is_sequence"] and check["volume_frame_duration"] == 3
+    assert check["modifier"] == "VOLUME_TO_MESH" and check["threshold"] == 0.0
+    assert check["verts_frame3"] > 100
+    # the colour follows the mixture: the mean of honey's and mayo's display colours (linear RGB), not grey
+    lin = lambda h: [(int(h[i:i + 2], 16) / 255 / 12.92) if int(h[i:i + 2], 16) / 255 <= 0.04045 else
+                     ((int(h[i:i + 2], 16) / 255 + 0.055) / 1.055) ** 2.4 for i in (1, 3, 5)]
+    cache = out / "cache"
+    colors = {m["label"]: m["color"] for m in read_manifest(cache)["materials"]}
+    expect = (np.array(lin(colors["Ho"])) + np.array(lin(colors["My"]))) / 2
+    assert np.allclose(check["color_frame3"], expect, atol=0.03), (check["color_frame3"], expect)
+    # the render: the sauce in the middle, not the background
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(check["render"])[..., :3]
+    h, w = img.shape[:2]
+    centre, corner = img[h // 2 - 3:h // 2 + 3, w // 2 - 3:w // 2 + 3].mean((0, 1)), img[:6, :6].mean((0, 1))
+    assert np.abs(centre - corner).max() > 0.1, (centre, corner)
+    assert centre[0] > centre[2] + 0.05  # warm: honey and mayo, not the grey world
+    # cancelling mid-bake: status 130, the finished frames valid, and the bake says so
+    assert check["cancel_rc"] == 130 and check["cancel_status"] == "cancelled"
+    assert len(check["cancel_completed"]) >= 3 and check["cancel_frames_valid"]
+    assert "--resume continues" in check["cancel_error"]
+    # the scene file the add-on wrote re-bakes with saucepan bake, to the same frames
+    r = run_cli("bake", cache / "scene.json", "--out", out / "rebake")
+    assert r.returncode == 0, r.stderr
+    a, b = read_manifest(cache), read_manifest(out / "rebake")
+    assert {k: v["state_sha256"] for k, v in a["frames"].items()} == \
+        {k: v["state_sha256"] for k, v in b["frames"].items()}
+
+
+@pytest.mark.slow
+def test_debian_blender_34_bakes_imports_renders_and_cancels(tmp_path):
+    env = blender_env(tmp_path)
+    r = run([sys.executable, "-m", "saucepan", "blender", "install", "--blender", BLENDER], env)
+    assert "enabled" in r.stdout
+    assert (tmp_path / "scripts" / "addons" / "saucepan_blender" / "saucepan_paths.json").is_file()
+    out = tmp_path / "work"
+    out.mkdir()
+    run([BLENDER, "-b", "--python-exit-code", "1", "--python", SCRIPT, "--", "build", out], env)
+    # the headless command of the README: what the UI's Bake button does
+    r = run([BLENDER, "-b", out / "scene.blend", "--python-exit-code", "1", "--python-expr",
+             "import bpy; bpy.ops.saucepan.bake()"], env)
+    assert "Saucepan: baked into" in r.stdout
+    run([BLENDER, "-b", out / "scene.blend", "--python-exit-code", "1", "--python", SCRIPT, "--", "check", out], env)
+    assert json.loads((out / "build.json").read_text())["blender"].startswith("3.4")
+    check_results(out)
+
+
+@pytest.mark.slow
+def test_bpy_45_module_bakes_imports_renders_and_cancels(tmp_path):
+    assert BPY_PYTHON.is_file(), "./run test sets up .venv-bpy with the bpy module"
+    from saucepan.blender import copy_addon
+
+    copy_addon(tmp_path / "scripts" / "addons" / "saucepan_blender")
+    out = tmp_path / "work"
+    out.mkdir()
+    env = blender_env(tmp_path)
+    r = run([BPY_PYTHON, SCRIPT, "--", "all", out], env)
+    assert json.loads((out / "build.json").read_text())["blender"].startswith("4.5")
+    check_results(out)
+
+
+def test_extension_package_and_manifest(tmp_path):
+    r = run_cli("blender", "extension", "--out", tmp_path / "saucepan.zip")
+    assert r.returncode == 0, r.stderr
+    with zipfile.ZipFile(tmp_path / "saucepan.zip") as z:
+        names = set(z.namelist())
+        manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
+        paths = json.loads(z.read("saucepan_paths.json"))
+    assert {"__init__.py", "blender_manifest.toml", "ops.py", "ui.py", "export.py", "importer.py", "job.py",
+            "saucepan_paths.json"} <= names
+    assert manifest["id"] == "saucepan_blender" and manifest["type"] == "add-on"
+    assert manifest["blender_version_min"] == "4.2.0" and manifest["schema_version"] == "1.0.0"
+    assert Path(paths["python"]).is_file()
+    r = run_cli("blender", "extension", "--out", tmp_path / "x.tar")
+    assert r.returncode == 2 and "must be a .zip" in r.stderr
+
+
+def test_addon_is_relative_and_thin():
+    addon = ROOT / "addon"
+    init = (addon / "__init__.py").read_text()
+    assert "bl_info" in init and '"blender": (3, 4, 0)' in init
+    for p in addon.glob("*.py"):
+        text = p.read_text()
+        assert "import saucepan_blender" not in text and "from saucepan_blender" not in text, p.name  # relative
+        for forbidden in ("_core.Simulation", "advance(", "write_surface("):
+            assert forbidden not in text, (p.name, forbidden)  # the bake runs in saucepan, in its own process
+    assert "bl_idname = __package__" in (addon / "props.py").read_text()
+
+
+def test_install_reports_a_missing_blender(tmp_path):
+    r = run_cli("blender", "install", "--blender", tmp_path / "no-blender")
+    assert r.returncode == 2 and "no such program" in r.stderr
