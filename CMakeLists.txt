@@ -39,5 +39,6 @@ if(SKBUILD)
   target_link_options(_core PRIVATE "-Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/exports.map")
   install(TARGETS _core DESTINATION saucepan)
   install(DIRECTORY presets/ DESTINATION saucepan/presets)
-  install(DIRECTORY addon/ DESTINATION saucepan/addon PATTERN "__pycache__" EXCLUDE)
+  # under data/ (no __init__.py): the add-on imports bpy and must not look like a subpackage of saucepan
+  install(DIRECTORY addon/ DESTINATION saucepan/data/addon PATTERN "__pycache__" EXCLUDE)
 endif()

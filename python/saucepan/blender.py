@@ -27,7 +27,7 @@ PATHS_FILE = "saucepan_paths.json"
 def addon_source() -> Path:
     """The add-on's files: packaged beside the module in a wheel, or the repository's ``addon/``."""
     here = Path(__file__).resolve().parent
-    for candidate in (here / "addon", here.parent.parent / "addon"):
+    for candidate in (here / "data" / "addon", here.parent.parent / "addon"):
         if (candidate / "__init__.py").is_file() and (candidate / "blender_manifest.toml").is_file():
             return candidate
     raise InputError(f"the Blender add-on's files were not found beside {here}")
