@@ -76,6 +76,20 @@ def check_results(out, env_cli=None):
     assert check["cancel_rc"] == 130 and check["cancel_status"] == "cancelled"
     assert len(check["cancel_completed"]) >= 3 and check["cancel_frames_valid"]
     assert "--resume continues" in check["cancel_error"]
+    # what the add-on exported: the emitter (a disk of radius 3 mm pointing down) and the animated collider
+    sc = json.loads((cache / "scene.json").read_text())
+    assert sc["format"] == "saucepan.scene/1" and sc["time"] == {"fps": 50.0, "frame_start": 1, "frame_end": 3}
+    (e,) = sc["emitters"]
+    assert e["radius"] == pytest.approx(0.003, rel=1e-3) and e["direction"] == pytest.approx([0, 0, -1])
+    assert e["mixture"] == {"Ho": 1.0} and e["speed"] == pytest.approx(0.2) and e["stop"] == pytest.approx(0.04)
+    (f,) = sc["fills"]
+    assert f["mixture"] == {"Ho": 0.5, "My": 0.5} and (cache / f["file"]).is_file()
+    (c,) = sc["colliders"]
+    assert c["motion"]["frames"] == [1, 2, 3] and c["boundary"] == "sticky"
+    xs = [p[0] for p in c["motion"]["positions"]]
+    assert xs[0] == pytest.approx(0.0, abs=1e-9) and xs[2] == pytest.approx(0.002) and 0 < xs[1] < 0.002
+    m = read_manifest(cache)
+    assert m["frames"]["3"]["particles"] > m["frames"]["1"]["particles"]  # the nozzle poured
     # the scene file the add-on wrote re-bakes with saucepan bake, to the same frames
     r = run_cli("bake", cache / "scene.json", "--out", out / "rebake")
     assert r.returncode == 0, r.stderr
@@ -114,6 +128,28 @@ def test_bpy_45_module_bakes_imports_renders_and_cancels(tmp_path):
     r = run([BPY_PYTHON, SCRIPT, "--", "all", out], env)
     assert json.loads((out / "build.json").read_text())["blender"].startswith("4.5")
     check_results(out)
+
+
+@pytest.mark.slow
+def test_extension_installs_in_blender_45(tmp_path):
+    assert run_cli("blender", "extension", "--out", tmp_path / "saucepan.zip").returncode == 0
+    code = f"""
+import bpy, sys
+assert bpy.ops.extensions.package_install_files(filepath={str(tmp_path / 'saucepan.zip')!r}, repo="user_default",
+                                               enable_on_install=True) == {{"FINISHED"}}
+mod = sys.modules["bl_ext.user_default.saucepan_blender"]
+assert hasattr(bpy.ops.saucepan, "bake") and "saucepan" in bpy.types.Object.bl_rna.properties
+o = bpy.data.objects.new("s", bpy.data.meshes.new("s"))
+o.saucepan.type = "SAUCE"
+c = o.saucepan.constituents.add(); c.label = "Ho"; c.weight = 1
+c = o.saucepan.constituents.add(); c.label = "My"; c.weight = 1
+print("H=%r" % mod.mixture.readout(o)["h"])
+"""
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(tmp_path / "s"), BLENDER_USER_CONFIG=str(tmp_path / "c"),
+               BLENDER_USER_RESOURCES=str(tmp_path / "r"))
+    r = run([BPY_PYTHON, "-c", code], env)
+    h = float(next(x for x in r.stdout.splitlines() if x.startswith("H="))[2:])
+    assert h == pytest.approx(blend_json()["h"], rel=1e-12)
 
 
 def test_extension_package_and_manifest(tmp_path):

@@ -399,3 +399,28 @@ def test_every_example_bakes_its_first_preview_frames(path, tmp_path):
     assert m["completed"] == [1, 2] and m["frames"]["2"]["substeps"] > 0
     assert m["frames"]["2"]["particles"] > 0
     assert {"surface", "velocity"} <= set(_core.vdb_grid_names(str(out / "surface_0002.vdb")))
+
+
+def test_progress_bar_on_a_terminal(tmp_path):
+    import pty
+
+    p = write_scene(tmp_path, scene(frames=3))
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([str(SAUCEPAN), "bake", str(p), "--out", str(tmp_path / "out")], stdout=subprocess.PIPE,
+                            stderr=slave, text=True)
+    os.close(slave)
+    out, _ = proc.communicate(timeout=120)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 65536)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    tty = b"".join(chunks).decode()
+    assert proc.returncode == 0
+    assert "\r" in tty and "frame 3/3 [" in tty and "substeps/s" in tty and "particles" in tty and "ETA" in tty
+    assert "per frame: simulation" in out

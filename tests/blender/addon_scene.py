@@ -58,6 +58,18 @@ def build():
     col = box("Plate", (0.03, 0.03, 0.004), (0.0, 0.0, 0.004))
     col.saucepan.type = "COLLIDER"
     col.saucepan.boundary = "sticky"
+    col.keyframe_insert("location", frame=1)  # an animated collider: sampled per frame into the scene file
+    col.location.x = 0.002
+    col.keyframe_insert("location", frame=3)
+    bpy.ops.mesh.primitive_circle_add(vertices=16, radius=0.003, fill_type="NGON", location=(0.0, 0.0, 0.036))
+    noz = bpy.context.object
+    noz.name = "Nozzle"
+    noz.saucepan.type = "EMITTER"
+    noz.saucepan.speed = 0.2
+    noz.saucepan.emit_start, noz.saucepan.emit_end = 1, 3
+    c = noz.saucepan.constituents.add()
+    c.label = "Ho"
+    c.weight = 1.0
     bpy.ops.object.camera_add(location=(0.0, -0.09, 0.05), rotation=(1.15, 0.0, 0.0))
     scene.camera = bpy.context.object
     scene.camera.data.clip_start = 0.001  # the scene is centimetres across: the default 0.1 m would clip it
