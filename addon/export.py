@@ -70,6 +70,16 @@ def _write_obj(path, verts, tris, unit, comment):
         f.write("\n".join(lines) + "\n")
 
 
+def _export_mesh(obj, depsgraph, out, unit, kind, world):
+    """Write the object's mesh to ``out/meshes/<kind>_<name>.obj`` (world or local frame); returns the relative path."""
+    if obj.type != "MESH":
+        raise ExportError(f"{obj.name}: a {kind.capitalize()} must be a mesh object")
+    rel = f"meshes/{kind}_{_safe(obj.name)}.obj"
+    verts, tris = _triangles(obj, depsgraph, world=world)
+    _write_obj(os.path.join(out, rel), verts, tris, unit, f"{kind} {obj.name} ({'world' if world else 'local'} frame)")
+    return rel
+
+
 def _mixture(obj, labels):
     s = obj.saucepan
     if not len(s.constituents):
@@ -116,11 +126,7 @@ def build_scene(context, domain):
         for obj in scene.objects:
             t = obj.saucepan.type
             if t == "SAUCE":
-                if obj.type != "MESH":
-                    raise ExportError(f"{obj.name}: a Sauce must be a mesh object")
-                rel = f"meshes/sauce_{_safe(obj.name)}.obj"
-                verts, tris = _triangles(obj, depsgraph, world=True)
-                _write_obj(os.path.join(out, rel), verts, tris, unit, f"sauce volume {obj.name}")
+                rel = _export_mesh(obj, depsgraph, out, unit, "sauce", world=True)
                 fills.append({"shape": "mesh", "file": rel, "mixture": _mixture(obj, labels)})
             elif t == "EMITTER":
                 m = obj.matrix_world
@@ -141,11 +147,7 @@ def build_scene(context, domain):
                                  "start": max(0.0, (es.emit_start - fs) / fps), "stop": (es.emit_end - fs) / fps,
                                  "mixture": _mixture(obj, labels)})
             elif t == "COLLIDER":
-                if obj.type != "MESH":
-                    raise ExportError(f"{obj.name}: a Collider must be a mesh object")
-                rel = f"meshes/collider_{_safe(obj.name)}.obj"
-                verts, tris = _triangles(obj, depsgraph, world=False)
-                _write_obj(os.path.join(out, rel), verts, tris, unit, f"collider {obj.name} (local frame)")
+                rel = _export_mesh(obj, depsgraph, out, unit, "collider", world=False)
                 c = {"shape": "mesh", "file": rel, "boundary": obj.saucepan.boundary,
                      "friction": obj.saucepan.friction}
                 colliders.append(c)

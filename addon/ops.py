@@ -26,6 +26,19 @@ def has_bake(domain):
         return False
 
 
+def _domain(op, context):
+    """The domain to act on, once saucepan imports; None (reported) otherwise."""
+    err = paths.ensure_importable()
+    if err:
+        op.report({"ERROR"}, err)
+        return None
+    try:
+        return export.find_domain(context)
+    except export.ExportError as e:
+        op.report({"ERROR"}, str(e))
+        return None
+
+
 def _start(op, context, resume):
     err = paths.ensure_importable()
     if err:
@@ -157,14 +170,12 @@ class SAUCEPAN_OT_free_bake(bpy.types.Operator):
     bl_label = "Free Bake"
 
     def execute(self, context):
-        err = paths.ensure_importable()
-        if err:
-            self.report({"ERROR"}, err)
+        domain = _domain(self, context)
+        if domain is None:
             return {"CANCELLED"}
         from saucepan.bake import clear_bake
 
         try:
-            domain = export.find_domain(context)
             if domain.name in JOBS and JOBS[domain.name].running:
                 self.report({"ERROR"}, "a bake is running; cancel it first")
                 return {"CANCELLED"}
@@ -185,12 +196,10 @@ class SAUCEPAN_OT_import(bpy.types.Operator):
     bl_label = "Import Bake"
 
     def execute(self, context):
-        err = paths.ensure_importable()
-        if err:
-            self.report({"ERROR"}, err)
+        domain = _domain(self, context)
+        if domain is None:
             return {"CANCELLED"}
         try:
-            domain = export.find_domain(context)
             importer.import_cache(context, domain, export.cache_dir(domain))
         except (export.ExportError, OSError, KeyError, ValueError) as e:
             self.report({"ERROR"}, f"no bake to import: {e}")
@@ -256,12 +265,4 @@ class SAUCEPAN_OT_constituent_remove(bpy.types.Operator):
 CLASSES = (SAUCEPAN_OT_bake, SAUCEPAN_OT_resume, SAUCEPAN_OT_cancel, SAUCEPAN_OT_free_bake, SAUCEPAN_OT_import,
            SAUCEPAN_OT_constituent_add, SAUCEPAN_OT_constituent_remove)
 
-
-def register():
-    for c in CLASSES:
-        bpy.utils.register_class(c)
-
-
-def unregister():
-    for c in reversed(CLASSES):
-        bpy.utils.unregister_class(c)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -92,13 +92,14 @@ class SaucepanPreferences(bpy.types.AddonPreferences):
 CLASSES = (SAUCEPAN_PG_constituent, SAUCEPAN_PG_object, SaucepanPreferences)
 
 
+_register, _unregister = bpy.utils.register_classes_factory(CLASSES)
+
+
 def register():
-    for c in CLASSES:
-        bpy.utils.register_class(c)
+    _register()
     bpy.types.Object.saucepan = PointerProperty(type=SAUCEPAN_PG_object)
 
 
 def unregister():
     del bpy.types.Object.saucepan
-    for c in reversed(CLASSES):
-        bpy.utils.unregister_class(c)
+    _unregister()

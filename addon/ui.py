@@ -132,12 +132,4 @@ class SAUCEPAN_PT_physics(bpy.types.Panel):
 
 CLASSES = (SAUCEPAN_UL_constituents, SAUCEPAN_PT_physics)
 
-
-def register():
-    for c in CLASSES:
-        bpy.utils.register_class(c)
-
-
-def unregister():
-    for c in reversed(CLASSES):
-        bpy.utils.unregister_class(c)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -337,7 +337,8 @@ def cmd_blender_extension(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="saucepan", description="Sauce simulation: presets, blending, fitting, plots.")
+    p = _Parser(prog="saucepan", description="Sauce simulation: presets, blending, fitting, scene bakes to OpenVDB, "
+                                              "the Blender add-on.")
     p.add_argument("--version", action="version", version=f"saucepan {__version__}")
     p.add_argument("--presets", metavar="DIR", action="append",
                    help="a folder of user presets (repeatable; also SAUCEPAN_PRESETS)")
