@@ -402,25 +402,11 @@ def test_every_example_bakes_its_first_preview_frames(path, tmp_path):
 
 
 def test_progress_bar_on_a_terminal(tmp_path):
-    import pty
-
+    # SAUCEPAN_PROGRESS=bar is what a terminal gets (a test machine may have no pty to offer)
     p = write_scene(tmp_path, scene(frames=3))
-    master, slave = pty.openpty()
-    proc = subprocess.Popen([str(SAUCEPAN), "bake", str(p), "--out", str(tmp_path / "out")], stdout=subprocess.PIPE,
-                            stderr=slave, text=True)
-    os.close(slave)
-    out, _ = proc.communicate(timeout=120)
-    chunks = []
-    while True:
-        try:
-            data = os.read(master, 65536)
-        except OSError:
-            break
-        if not data:
-            break
-        chunks.append(data)
-    os.close(master)
-    tty = b"".join(chunks).decode()
-    assert proc.returncode == 0
-    assert "\r" in tty and "frame 3/3 [" in tty and "substeps/s" in tty and "particles" in tty and "ETA" in tty
-    assert "per frame: simulation" in out
+    r = run_cli("bake", p, "--out", tmp_path / "out", env={"SAUCEPAN_PROGRESS": "bar"})
+    assert r.returncode == 0, r.stderr
+    bar = r.stderr
+    assert "\x1b[K" in bar and "frame 3/3 [" in bar and "substeps/s" in bar and "particles" in bar and "ETA" in bar
+    assert "frame 2 (2/3)" not in bar  # no log lines
+    assert "per frame: simulation" in r.stdout

@@ -190,11 +190,15 @@ def _duration(seconds: float) -> str:
 
 
 class _ProgressPrinter:
-    """A progress bar on a terminal; one log line per frame otherwise (both on stderr)."""
+    """A progress bar on a terminal; one log line per frame otherwise (both on stderr). SAUCEPAN_PROGRESS=bar or
+    =lines chooses either regardless."""
 
     def __init__(self, stream=None):
+        import os
+
         self.stream = stream or sys.stderr
-        self.tty = self.stream.isatty()
+        mode = os.environ.get("SAUCEPAN_PROGRESS", "")
+        self.tty = mode == "bar" or (mode != "lines" and self.stream.isatty())
         self.dirty = False
 
     def __call__(self, p) -> None:
