@@ -1,5 +1,5 @@
-"""Operators: Bake, Resume, Free Bake, Cancel, Import, and the mixture editor's Add and Remove. A bake runs in its own
-process (job.py); in the UI a modal timer follows it (progress in the panel and the status bar, Esc cancels), and in
+"""Operators: Bake (Resume is Bake with resume=True), Free Bake, Cancel, Import, and the mixture editor's Add and
+Remove. A bake runs in its own process (job.py); in the UI a modal timer follows it (progress in the panel and the status bar, Esc cancels), and in
 background mode (blender -b) it runs to the end before the operator returns."""
 
 import os
@@ -139,16 +139,6 @@ class SAUCEPAN_OT_bake(bpy.types.Operator):
         return _finish(self, context, domain, job)
 
 
-class SAUCEPAN_OT_resume(bpy.types.Operator):
-    """Continue a stopped bake from its newest checkpoint"""
-
-    bl_idname = "saucepan.resume"
-    bl_label = "Resume"
-
-    def execute(self, context):
-        return bpy.ops.saucepan.bake("INVOKE_DEFAULT" if not bpy.app.background else "EXEC_DEFAULT", resume=True)
-
-
 class SAUCEPAN_OT_cancel(bpy.types.Operator):
     """Stop the running bake; finished frames are kept and Resume continues"""
 
@@ -262,7 +252,7 @@ class SAUCEPAN_OT_constituent_remove(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (SAUCEPAN_OT_bake, SAUCEPAN_OT_resume, SAUCEPAN_OT_cancel, SAUCEPAN_OT_free_bake, SAUCEPAN_OT_import,
+CLASSES = (SAUCEPAN_OT_bake, SAUCEPAN_OT_cancel, SAUCEPAN_OT_free_bake, SAUCEPAN_OT_import,
            SAUCEPAN_OT_constituent_add, SAUCEPAN_OT_constituent_remove)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -106,7 +106,7 @@ class SAUCEPAN_PT_physics(bpy.types.Panel):
                 row.operator("saucepan.cancel", icon="CANCEL")
             else:
                 row.operator("saucepan.bake", icon="PHYSICS")
-                row.operator("saucepan.resume", icon="PLAY")
+                row.operator("saucepan.bake", text="Resume", icon="PLAY").resume = True
                 row.operator("saucepan.free_bake", icon="TRASH")
                 layout.operator("saucepan.import_cache", icon="IMPORT")
                 if job is not None and job.error:

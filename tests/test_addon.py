@@ -51,6 +51,7 @@ def check_results(out, env_cli=None):
     for k in ("h", "eta", "sigma_y", "density"):
         assert build["readout"][k] == pytest.approx(want[k], rel=1e-12), k
     assert build["readout"]["model"] == "nonlinear"
+    assert "no sauce: give a mesh the type Sauce or Emitter" in build["no_sauce_error"]
     assert build["plot_white_px"] > 100 and build["plot_follows_sliders"]  # the blend's curve, redrawn on change
     # the cache, the Volume sequence and the surface mesh
     assert check["files"] == [f"{k}_{f:04d}.vdb" for k in ("particles", "surface") for f in (1, 2, 3)]

@@ -48,6 +48,11 @@ def build():
     dom.saucepan.type = "DOMAIN"
     dom.saucepan.cell_size = 0.004
     dom.saucepan.cache_dir = "//cache/"
+    try:  # a domain alone: the operator reports what is missing (headless, as an exception)
+        bpy.ops.saucepan.bake()
+        no_sauce = ""
+    except RuntimeError as e:
+        no_sauce = str(e)
     sauce = box("Sauce", (0.02, 0.02, 0.02), (0.0, 0.0, 0.018))
     sauce.saucepan.type = "SAUCE"
     bpy.context.view_layer.objects.active = sauce
@@ -84,7 +89,7 @@ def build():
     sauce.saucepan.constituents[0].weight = 0.5
     bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "scene.blend"))
     return {"readout": {k: r[k] for k in ("h", "eta", "sigma_y", "density", "model")}, "plot_white_px": white,
-            "plot_follows_sliders": moved, "blender": bpy.app.version_string}
+            "plot_follows_sliders": moved, "blender": bpy.app.version_string, "no_sauce_error": no_sauce}
 
 
 def bake():
