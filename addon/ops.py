@@ -1,6 +1,6 @@
 """Operators: Bake (Resume is Bake with resume=True), Free Bake, Cancel, Import, and the mixture editor's Add and
-Remove. A bake runs in its own process (job.py); in the UI a modal timer follows it (progress in the panel and the status bar, Esc cancels), and in
-background mode (blender -b) it runs to the end before the operator returns."""
+Remove. A bake runs in its own process (job.py). In the UI a modal timer follows it (progress in the panel and the
+status bar, Esc cancels); in background mode (blender -b) it runs to the end before the operator returns."""
 
 import os
 import time
