@@ -53,6 +53,18 @@ def check_results(out, env_cli=None):
     assert build["readout"]["model"] == "nonlinear"
     assert "no sauce: give a mesh the type Sauce or Emitter" in build["no_sauce_error"]
     assert build["plot_white_px"] > 100 and build["plot_follows_sliders"]  # the blend's curve, redrawn on change
+    # the panel: each type shows its settings; with a bake in the cache they are locked, and the read-out is there
+    panels = check["panels"]
+    dom = {x[1]: x[2] for x in panels["Domain"] if x[0] == "prop"}
+    assert {"type", "cell_size", "blending", "moduli_scale", "cache_dir", "smoothing"} <= set(dom)
+    assert dom["cell_size"] is False and dom["blending"] is False  # locked while a bake exists
+    assert ["operator", "saucepan.bake"] in [list(x) for x in panels["Domain"]]
+    labels = " ".join(x[1] for x in panels["Sauce"] if x[0] == "label")
+    assert f"h = {want['h']:.4g}" in labels and "50.0 %" in labels and "Baked" not in labels
+    assert ["list", "constituents"] in [list(x) for x in panels["Sauce"]]
+    assert not any(x[2] for x in panels["Sauce"] if x[0] == "prop")  # the mixture is locked too
+    assert {"speed", "emit_start", "emit_end"} <= {x[1] for x in panels["Nozzle"] if x[0] == "prop"}
+    assert {"boundary", "friction"} <= {x[1] for x in panels["Plate"] if x[0] == "prop"}
     # the cache, the Volume sequence and the surface mesh
     assert check["files"] == [f"{k}_{f:04d}.vdb" for k in ("particles", "surface") for f in (1, 2, 3)]
     assert check["volume_is_sequence"] and check["volume_frame_duration"] == 3

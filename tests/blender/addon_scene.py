@@ -99,6 +99,57 @@ def bake():
     return {"seconds": time.time() - t0}
 
 
+class Layout:
+    """Stands in for bpy.types.UILayout, which only a window can make: it records the panel's calls and checks that
+    every property and operator the panel names exists (a misspelt name would fail in the UI, unseen headless)."""
+
+    def __init__(self, log, parent=None):
+        self.log, self.enabled, self.active, self.parent = log, True, True, parent
+
+    def _on(self):  # as in Blender, a disabled layout disables everything inside it
+        return self.enabled and (self.parent is None or self.parent._on())
+
+    def _sub(self, *a, **k):
+        return Layout(self.log, self)
+
+    row = column = box = split = _sub
+
+    def prop(self, data, name, **k):
+        assert name in data.bl_rna.properties, f"panel draws missing property {name!r} of {data!r}"
+        self.log.append(("prop", name, self._on()))
+
+    def label(self, text="", **k):
+        self.log.append(("label", text))
+
+    def operator(self, idname, **k):
+        mod, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, mod), name), f"panel names missing operator {idname}"
+        self.log.append(("operator", idname))
+        return type("Props", (), {})()
+
+    def template_list(self, uilist, list_id, data, prop, active_data, active_prop, **k):
+        assert prop in data.bl_rna.properties and active_prop in active_data.bl_rna.properties
+        assert hasattr(bpy.types, uilist)
+        for i, item in enumerate(getattr(data, prop)):
+            getattr(bpy.types, uilist).draw_item(None, bpy.context, Layout(self.log, self), data, item, 0, active_data,
+                                                 active_prop, i)
+        self.log.append(("list", prop))
+
+    def template_icon(self, icon_value=0, **k):
+        self.log.append(("icon", icon_value))
+
+
+def draw_panel(obj):
+    """The Physics > Saucepan panel's calls for ``obj`` (made active)."""
+    bpy.context.view_layer.objects.active = obj
+    log = []
+    panel = bpy.types.SAUCEPAN_PT_physics
+    fake = type("Panel", (), {"layout": Layout(log)})()
+    ctx = type("Ctx", (), {"object": obj, "scene": bpy.context.scene, "window_manager": bpy.context.window_manager})()
+    panel.draw(fake, ctx)
+    return log
+
+
 def check():
     addon = enable()
     scene = bpy.context.scene
@@ -147,7 +198,8 @@ def check():
         m = json.load(f)
     valid = all("surface" in _core.vdb_grid_names(os.path.join(addon.export.cache_dir(dom), f"surface_{k:04d}.vdb"))
                 for k in m["completed"])
-    return {"files": files, "verts_frame3": nverts, "color_frame3": color, "volume_is_sequence": vol.data.is_sequence,
+    panels = {name: draw_panel(bpy.data.objects[name]) for name in ("Domain", "Sauce", "Nozzle", "Plate")}
+    return {"panels": panels, "files": files, "verts_frame3": nverts, "color_frame3": color, "volume_is_sequence": vol.data.is_sequence,
             "volume_frame_duration": vol.data.frame_duration, "modifier": surf.modifiers[0].type,
             "threshold": surf.modifiers[0].threshold, "render": scene.render.filepath,
             "cancel_rc": rc, "cancel_error": job.error, "cancel_status": m["status"], "cancel_completed": m["completed"],
