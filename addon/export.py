@@ -62,21 +62,17 @@ def _triangles(obj, depsgraph, world):
     return verts, tris
 
 
-def _write_obj(path, verts, tris, unit, comment):
-    lines = [f"# {comment}", "# units: metres; written by the Saucepan add-on"]
-    lines += [f"v {x * unit:.7g} {y * unit:.7g} {z * unit:.7g}" for x, y, z in verts]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in tris]
-    with open(path, "w", encoding="utf-8") as f:
-        f.write("\n".join(lines) + "\n")
-
-
 def _export_mesh(obj, depsgraph, out, unit, kind, world):
     """Write the object's mesh to ``out/meshes/<kind>_<name>.obj`` (world or local frame); returns the relative path."""
     if obj.type != "MESH":
         raise ExportError(f"{obj.name}: a {kind.capitalize()} must be a mesh object")
     rel = f"meshes/{kind}_{_safe(obj.name)}.obj"
     verts, tris = _triangles(obj, depsgraph, world=world)
-    _write_obj(os.path.join(out, rel), verts, tris, unit, f"{kind} {obj.name} ({'world' if world else 'local'} frame)")
+    from saucepan.scene import write_obj
+
+    frame = "world" if world else "local"
+    write_obj(os.path.join(out, rel), [(x * unit, y * unit, z * unit) for x, y, z in verts], tris,
+              [f"{kind} {obj.name} ({frame} frame)", "units: metres; written by the Saucepan add-on"])
     return rel
 
 

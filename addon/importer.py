@@ -24,14 +24,6 @@ def _manifest(out):
         return json.load(f)
 
 
-def _rgb(hex_color):
-    c = hex_color.lstrip("#")
-    try:
-        return [int(c[i:i + 2], 16) / 255 for i in (0, 2, 4)]
-    except ValueError:
-        return [0.8, 0.8, 0.8]
-
-
 def _srgb_to_linear(c):
     return [x / 12.92 if x <= 0.04045 else ((x + 0.055) / 1.055) ** 2.4 for x in c]
 
@@ -181,13 +173,14 @@ def load_particles(pts, frame):
         mesh.clear_geometry()
         return 0
     from saucepan import _core
+    from saucepan.materials import hex_rgb
 
     d = _core.read_points(path)
     colors = json.loads(pts.get("saucepan_colors", "{}"))
     x, mix = d["positions"], d["mixture"]
     rgb = np.zeros((len(x), 3))
     for j, label in enumerate(d["labels"]):
-        rgb += mix[:, j:j + 1] * np.array(_srgb_to_linear(_rgb(colors.get(label, "#cccccc"))))
+        rgb += mix[:, j:j + 1] * np.array(_srgb_to_linear(hex_rgb(colors.get(label, ""))))
     w = mix.sum(1, keepdims=True)
     rgb /= np.where(w > 0, w, 1)
     mesh.clear_geometry()

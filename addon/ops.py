@@ -229,7 +229,9 @@ class SAUCEPAN_OT_constituent_add(bpy.types.Operator):
         else:
             c.label = self.preset
             m = mixture.library().resolve(self.preset)
-            c.color = [int(m.color.lstrip("#")[i:i + 2], 16) / 255 for i in (0, 2, 4)]
+            from saucepan.materials import hex_rgb
+
+            c.color = hex_rgb(m.color)
         s.active_constituent = len(s.constituents) - 1
         mixture.invalidate(context.object)
         return {"FINISHED"}

@@ -336,7 +336,7 @@ class Baker:
                     completed[f] = rec
         todo = [f for f in range(first, last + 1) if not (self.resume and f in completed)]
         result = BakeResult(out=out, skipped=[f for f in range(first, last + 1) if f not in todo])
-        manifest = self._manifest(digest, threads, sim, completed, old)
+        manifest = self._manifest(digest, threads, sim, completed)
         if not todo:
             self.log(f"frames {first}-{last} are baked already in {out}")
             result.manifest = manifest
@@ -479,7 +479,7 @@ class Baker:
                            surfacing_s=surf_s, write_s=write_s, wall_s=time.perf_counter() - t0,
                            state_sha256=state_digest(sim))
 
-    def _manifest(self, digest: str, threads, sim, completed: dict, old: dict | None) -> dict:
+    def _manifest(self, digest: str, threads, sim, completed: dict) -> dict:
         sc = self.scene
         s = sc.surfacing
         return {
@@ -516,27 +516,18 @@ class Baker:
         except OSError:
             pass
 
-    def _intact(self, completed: dict | None) -> str:
+    def _intact(self, completed: dict) -> str:
         done = sorted(completed) if completed else []
         if not done:
             return "no frame was finished"
         return f"finished frames {done[0]}-{done[-1]} are intact" if len(done) == done[-1] - done[0] + 1 \
             else f"{len(done)} finished frames are intact"
 
-    def _failed(self, manifest: dict | None, why: str, completed: dict | None) -> str:
-        if manifest is not None:
-            manifest["status"] = "failed"
-            manifest["error"] = why
-            self._save_manifest_quietly(manifest)
-        return f"{why}; {self._intact(completed if completed is not None else self._completed_now())}; " \
-               "--resume continues once it is fixed"
-
-    def _completed_now(self) -> dict:
-        try:
-            m = read_manifest(self.out) or {}
-        except InputError:
-            return {}
-        return {int(k): v for k, v in (m.get("frames") or {}).items()}
+    def _failed(self, manifest: dict, why: str, completed: dict) -> str:
+        manifest["status"] = "failed"
+        manifest["error"] = why
+        self._save_manifest_quietly(manifest)
+        return f"{why}; {self._intact(completed)}; --resume continues once it is fixed"
 
     def _install_signals(self):
         if threading.current_thread() is not threading.main_thread():

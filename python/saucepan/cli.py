@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -194,8 +195,6 @@ class _ProgressPrinter:
     =lines chooses either regardless."""
 
     def __init__(self, stream=None):
-        import os
-
         self.stream = stream or sys.stderr
         mode = os.environ.get("SAUCEPAN_PROGRESS", "")
         self.tty = mode == "bar" or (mode != "lines" and self.stream.isatty())

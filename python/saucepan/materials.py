@@ -70,3 +70,14 @@ UNITS = {
     "mu": "Pa",
     "temperature_c": "degC",
 }
+
+
+def hex_rgb(color: str, default: tuple[float, float, float] = (0.78, 0.78, 0.78)) -> tuple[float, float, float]:
+    """sRGB "#RRGGBB" as floats in [0, 1]; ``default`` (light grey) if it is not such a colour."""
+    c = color.lstrip("#") if isinstance(color, str) else ""
+    try:
+        if len(c) != 6:
+            raise ValueError(c)
+        return (int(c[0:2], 16) / 255, int(c[2:4], 16) / 255, int(c[4:6], 16) / 255)
+    except ValueError:
+        return default

@@ -11,7 +11,7 @@ import numpy as np
 
 from .blending import Blend
 from .errors import InputError
-from .materials import Material
+from .materials import Material, hex_rgb
 
 RATE_MIN, RATE_MAX = 1.0, 200.0  # shear rate range [1/s]
 
@@ -95,7 +95,7 @@ def flow_curve_image(curves: Sequence[tuple[object, str]], width: int = 256, hei
         img[:, x, :3] = 0.22
     xs = np.round(np.log10(rate / RATE_MIN) / np.log10(RATE_MAX / RATE_MIN) * (width - 1)).astype(int)
     for (_, color), s in zip(curves, stresses):
-        rgb = np.array([int(color.lstrip("#")[i:i + 2], 16) / 255 for i in (0, 2, 4)], np.float32)
+        rgb = np.array(hex_rgb(color), np.float32)
         ys = np.round((np.log10(np.maximum(s, 1e-6)) - lo) / (hi - lo) * (height - 1)).astype(int)
         for dy in range(-(line // 2), line - line // 2):
             for dx in range(-(line // 2), line - line // 2):

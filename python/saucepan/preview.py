@@ -14,14 +14,7 @@ import numpy as np
 from . import _core
 from .bake import frame_path, read_manifest
 from .errors import InputError
-
-
-def _rgb(color: str) -> tuple[float, float, float]:
-    c = color.lstrip("#")
-    try:
-        return tuple(int(c[i:i + 2], 16) / 255 for i in (0, 2, 4))  # type: ignore[return-value]
-    except ValueError:
-        return (0.78, 0.78, 0.78)
+from .materials import hex_rgb
 
 
 def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count: int = 8) -> Path:
@@ -45,7 +38,7 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
     if len(frames) > count:
         frames = [frames[round(i * (len(frames) - 1) / (count - 1))] for i in range(count)] if count > 1 \
             else [frames[-1]]
-    colors = {mat["label"]: _rgb(mat.get("color", "#c8c8c8")) for mat in m.get("materials", [])}
+    colors = {mat["label"]: hex_rgb(mat.get("color", "")) for mat in m.get("materials", [])}
     dom = m.get("settings", {}).get("domain", {})
     lo, hi = dom.get("min"), dom.get("max")
 
@@ -64,7 +57,7 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
         if len(x):
             rgb = np.zeros((len(x), 3))
             for j, label in enumerate(d["labels"]):
-                rgb += d["mixture"][:, j:j + 1] * np.array(colors.get(label, (0.78, 0.78, 0.78)))
+                rgb += d["mixture"][:, j:j + 1] * np.array(colors.get(label, hex_rgb("")))
             w = d["mixture"].sum(1, keepdims=True)
             rgb = np.clip(rgb / np.where(w > 0, w, 1), 0, 1)
             order = np.argsort(x[:, 1])[::-1]  # far particles first, near ones on top

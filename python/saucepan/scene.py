@@ -348,9 +348,11 @@ def check_scene(scene: Scene, library: Library | None = None) -> dict:
             "seconds": (scene.frame_end - scene.frame_start) / scene.fps}
 
 
-def write_obj(path: Path, vertices: np.ndarray, triangles: np.ndarray) -> None:
-    """Write a triangle mesh as OBJ (metres), e.g. for scene files made by code."""
-    lines = [f"v {x:.7g} {y:.7g} {z:.7g}" for x, y, z in np.asarray(vertices, float)]
+def write_obj(path: str | Path, vertices, triangles, comments=()) -> None:
+    """Write a triangle mesh as OBJ for a scene file: vertices in metres to 1 µm (far finer than any cell), 0-based
+    triangles, ``comments`` as '#' lines first. The example scenes and the Blender add-on write their meshes so."""
+    lines = [f"# {c}" for c in comments]
+    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(vertices, float)]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(triangles, int)]
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
