@@ -43,21 +43,28 @@ def find_domain(context):
 
 
 def _triangles(obj, depsgraph, world):
-    """Vertices [m] and triangles of the evaluated mesh (modifiers applied), in world or local (scaled) space."""
+    """Vertices (n by 3, scene units) and triangles (m by 3) of the evaluated mesh (modifiers applied), in world or
+    local (scaled) space; read in bulk with foreach_get, not vertex by vertex."""
+    import numpy as np
+
     ev = obj.evaluated_get(depsgraph)
     mesh = ev.to_mesh()
     try:
         mesh.calc_loop_triangles()
-        if world:
-            m = obj.matrix_world
-            verts = [tuple(m @ v.co) for v in mesh.vertices]
-        else:
-            sx, sy, sz = obj.matrix_world.to_scale()
-            verts = [(v.co.x * sx, v.co.y * sy, v.co.z * sz) for v in mesh.vertices]
-        tris = [tuple(t.vertices) for t in mesh.loop_triangles]
+        verts = np.empty(3 * len(mesh.vertices), np.float64)
+        mesh.vertices.foreach_get("co", verts)
+        verts = verts.reshape(-1, 3)
+        tris = np.empty(3 * len(mesh.loop_triangles), np.int64)
+        mesh.loop_triangles.foreach_get("vertices", tris)
+        tris = tris.reshape(-1, 3)
     finally:
         ev.to_mesh_clear()
-    if not tris:
+    m = np.array(obj.matrix_world)
+    if world:
+        verts = verts @ m[:3, :3].T + m[:3, 3]
+    else:
+        verts = verts * np.array(obj.matrix_world.to_scale())
+    if not len(tris):
         raise ExportError(f"{obj.name}: the mesh has no faces")
     return verts, tris
 
@@ -71,7 +78,7 @@ def _export_mesh(obj, depsgraph, out, unit, kind, world):
     from saucepan.scene import write_obj
 
     frame = "world" if world else "local"
-    write_obj(os.path.join(out, rel), [(x * unit, y * unit, z * unit) for x, y, z in verts], tris,
+    write_obj(os.path.join(out, rel), verts * unit, tris,
               [f"{kind} {obj.name} ({frame} frame)", "units: metres; written by the Saucepan add-on"])
     return rel
 

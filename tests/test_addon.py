@@ -97,7 +97,13 @@ def check_results(out, env_cli=None):
     assert e["mixture"] == {"Ho": 1.0} and e["speed"] == pytest.approx(0.2) and e["stop"] == pytest.approx(0.04)
     (f,) = sc["fills"]
     assert f["mixture"] == {"Ho": 0.5, "My": 0.5} and (cache / f["file"]).is_file()
+    from saucepan.scene import read_obj
+
+    v, t = read_obj(cache / f["file"])  # the sauce cube in world space [m]: 2 cm wide, centred at z = 1.8 cm
+    assert len(t) == 12 and np.allclose(v.min(0), [-0.01, -0.01, 0.008]) and np.allclose(v.max(0), [0.01, 0.01, 0.028])
     (c,) = sc["colliders"]
+    v, t = read_obj(cache / c["file"])  # the plate in its local frame, its scale applied
+    assert np.allclose(v.min(0), [-0.015, -0.015, -0.002]) and np.allclose(v.max(0), [0.015, 0.015, 0.002])
     assert c["motion"]["frames"] == [1, 2, 3] and c["boundary"] == "sticky"
     xs = [p[0] for p in c["motion"]["positions"]]
     assert xs[0] == pytest.approx(0.0, abs=1e-9) and xs[2] == pytest.approx(0.002) and 0 < xs[1] < 0.002
