@@ -16,7 +16,7 @@ from saucepan import _core
 from saucepan.bake import Baker, BakeError, read_manifest
 from saucepan.scene import SCENE_FORMAT, parse_scene
 
-from conftest import ROOT, SAUCEPAN, run_cli
+from tests.helpers import ROOT, SAUCEPAN, run_cli
 
 R = 0.005      # sphere radius [m]
 DX = 0.002     # cell size [m]

@@ -1,5 +1,5 @@
 """The Blender add-on in real Blenders, headless: Debian's blender 3.4 (installed by 'saucepan blender install') and
-Blender 4.5 LTS as the PyPI bpy module (.venv-bpy, set up by ./run test). The script tests/blender/addon_scene.py
+Blender 4.5 LTS as the PyPI bpy module (.venv-bpy, set up by ./run test). The script tests/addon/blender/addon_scene.py
 builds a domain, a sauce volume with a 50:50 honey-mayo mixture and a collider, bakes 3 frames, imports the cache,
 renders frame 3 with Cycles and cancels a second bake mid-way."""
 
@@ -18,9 +18,9 @@ import pytest
 from saucepan import _core
 from saucepan.bake import read_manifest
 
-from conftest import ROOT, run_cli
+from tests.helpers import ROOT, run_cli
 
-SCRIPT = ROOT / "tests" / "blender" / "addon_scene.py"
+SCRIPT = ROOT / "tests" / "addon" / "blender" / "addon_scene.py"
 BPY_PYTHON = ROOT / ".venv-bpy" / "bin" / "python"
 BLENDER = shutil.which("blender") or "/usr/bin/blender"
 

@@ -6,7 +6,7 @@ import pytest
 
 from saucepan import blend
 
-from conftest import run_cli
+from tests.helpers import run_cli
 
 RATES = [2, 5, 10, 30, 100]
 

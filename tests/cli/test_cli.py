@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from tests.helpers import run_cli
 
 
 def test_presets_list_json():

@@ -4,7 +4,7 @@ Poiseuille, Herschel-Bulkley Poiseuille with its plug, and a yield-stress film o
 import numpy as np
 import pytest
 
-from mpm_util import material, simulation
+from tests.helpers import material, simulation
 
 RHO = 1000.0  # [kg/m^3]
 

@@ -5,7 +5,7 @@ import pytest
 
 from saucepan import _core
 
-from mpm_util import material, simulation
+from tests.helpers import material, simulation
 
 DX = 0.01
 DOMAIN = {"min": [0, 0, 0], "max": [0.16, 0.16, 0.16], "cell_size": DX, "gravity": [0, 0, 0]}

@@ -13,7 +13,7 @@ from saucepan import InputError
 from saucepan.scene import (OUTPUT_FIELDS, SCENE_FORMAT, SURFACING_FIELDS, TIME_FIELDS, TOP_FIELDS, load_scene,
                             parse_scene, read_obj, read_ply)
 
-from conftest import ROOT, run_cli
+from tests.helpers import ROOT, run_cli
 
 SCENES = ROOT / "presets" / "scenes"
 

@@ -1,4 +1,4 @@
-"""Driven by tests/test_addon.py inside a real Blender (Debian's blender 3.4, or the PyPI bpy module 4.5):
+"""Driven by tests/addon/test_addon.py inside a real Blender (Debian's blender 3.4, or the PyPI bpy module 4.5):
 
     blender -b --python addon_scene.py -- build OUT     build the test scene with the add-on, save OUT/scene.blend
     blender -b OUT/scene.blend --python addon_scene.py -- check OUT     import the bake, check, render frame 3

@@ -9,7 +9,7 @@ import pytest
 from saucepan import InputError, _core
 from saucepan.sim import Simulation
 
-from mpm_util import material, simulation
+from tests.helpers import material, simulation
 
 DOMAIN = {"min": [0, 0, 0], "max": [0.04, 0.04, 0.04], "cell_size": 0.0025}
 

@@ -8,7 +8,7 @@ import pytest
 from saucepan import InputError, load_library, load_preset_file
 from saucepan.presets import PRESET_SCHEMA, builtin_dir, material_to_json
 
-from conftest import run_cli
+from tests.helpers import ROOT, run_cli
 
 PRESET_FILES = sorted((builtin_dir() / "sauces").glob("*.json"))
 
@@ -152,6 +152,6 @@ def test_material_round_trips_through_a_preset_file(tmp_path, library):
 
 
 def test_schema_document_names_every_field():
-    doc = (Path(__file__).resolve().parent.parent / "docs" / "presets.md").read_text()
+    doc = (ROOT / "docs" / "presets.md").read_text()
     for name in PRESET_SCHEMA:
         assert f"| `{name}` |" in doc, name

@@ -7,7 +7,7 @@ import pytest
 
 from saucepan import InputError, _core, fit_file, read_flow_curve
 
-from conftest import run_cli
+from tests.helpers import run_cli
 
 RATES = np.geomspace(1, 200, 21)  # the paper's range [1/s]
 

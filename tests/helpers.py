@@ -1,0 +1,38 @@
+"""Helpers shared by the tests (one copy, imported as ``tests.helpers``): paths, the installed command line, and
+small builders for solver tests."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from saucepan.materials import Material
+from saucepan.presets import Library
+from saucepan.sim import Simulation
+
+ROOT = Path(__file__).resolve().parent.parent  # the repository
+VENV_BIN = Path(sys.executable).parent
+SAUCEPAN = VENV_BIN / "saucepan"
+
+
+def run_cli(*args, env=None, cwd=None):
+    """Run the installed command line (.venv/bin/saucepan) as a user would."""
+    e = dict(os.environ)
+    if env:
+        e.update(env)
+    return subprocess.run([str(SAUCEPAN), *map(str, args)], capture_output=True, text=True, env=e, cwd=cwd,
+                          timeout=120)
+
+
+def material(label="M", h=1.0, eta=1.0, sigma_y=0.0, density=1000.0, kappa=1e6, mu=1e5):
+    """A material with rheometer-space parameters: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3],
+    kappa and mu [Pa]."""
+    return Material(label=label, name=label, h=h, eta=eta, sigma_y=sigma_y, density=density, kappa=kappa, mu=mu)
+
+
+def simulation(mats, domain, fills=(), **extra):
+    """A simulation of materials @a mats (a private preset library) in @a domain, with @a fills."""
+    lib = Library({m.label: m for m in mats}, {})
+    scene = {"domain": domain, "materials": [m.label for m in mats], "fills": list(fills)}
+    scene.update(extra)
+    return Simulation(scene, lib)
