@@ -4,6 +4,7 @@
 #include "../saucepan/blend.h"
 #include "../saucepan/errors.h"
 #include "../saucepan/fit.h"
+#include "../saucepan/limits.h"
 #include "../saucepan/mpm/solver.h"
 #include "../saucepan/vdb/cache.h"
 #include "../saucepan/vdb/levelset.h"
@@ -153,6 +154,7 @@ PYBIND11_MODULE(_core, m)
     m.def("nonlinear_h_domain", &blend::nonlinearHDomain,
           "The open interval of h where the paper's f(h) of eq. (31) is negative.");
     m.attr("SIGMA_Y_FLOOR") = blend::kSigmaYFloor;
+    m.attr("MAX_CONSTITUENTS") = kMaxConstituents; // the most constituents one Simulation accepts
 
     m.def(
         "fit_herschel_bulkley",

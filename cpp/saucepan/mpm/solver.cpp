@@ -40,8 +40,9 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
     : mDomain(domain), mMaterials(std::move(materials)), mSettings(settings), mRng(settings.seed)
 {
     if (mMaterials.empty()) throw DomainError("materials: need at least one material");
-    if (mMaterials.size() > 8)
-        throw DomainError("materials: at most 8 constituents per scene, got " + std::to_string(mMaterials.size()));
+    if (mMaterials.size() > kMaxConstituents)
+        throw DomainError("materials: at most " + std::to_string(kMaxConstituents) + " constituents per scene, got " +
+                          std::to_string(mMaterials.size()));
     if (!(mDomain.dx > 0)) throw DomainError("domain.cell_size: must be > 0 [m], got " + fmt(mDomain.dx));
     const double l = mSettings.particleHalfWidth;
     if (!(l > 0 && l <= 0.5))
@@ -313,7 +314,7 @@ void Simulation::updateParameters(std::size_t p)
     float change = 0;
     for (std::size_t i = 0; i < mK; ++i) change = std::max(change, std::abs(ah[i] - cached[i]));
     if (change <= mSettings.mixTolerance) return; // the mixture has not changed: keep the blended parameters
-    double a[8], sum = 0;
+    double a[kMaxConstituents], sum = 0;
     for (std::size_t i = 0; i < mK; ++i) sum += (a[i] = std::max(0.0f, ah[i]));
     double kappa = 0, mu = 0;
     for (std::size_t i = 0; i < mK; ++i) {
@@ -620,7 +621,7 @@ void Simulation::g2p(double dt, bool advect)
         weightsOf(p, W); // recomputed: cheaper than storing P2G's stencils and reading them back
         double v0 = 0, v1 = 0, v2 = 0;
         double B[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, G[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}; // row major
-        float ah[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        float ah[kMaxConstituents] = {};
         for (int k = 0; k < 3; ++k) {
             const double wz = W.w[2][k];
             if (wz == 0.0) continue;

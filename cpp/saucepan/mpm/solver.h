@@ -12,6 +12,7 @@
 
 #include "../blend.h"
 #include "../errors.h"
+#include "../limits.h"
 #include "ehb.h"
 #include "sdf.h"
 
