@@ -51,7 +51,9 @@ def measure(materials: Sequence[Material], weights: Sequence[float], rates: Sequ
     for rate in rates:
         H = cells * cell_size                    # gap [m]
         L = 8 * cell_size                        # periodic extent [m]
-        tau = float(expected_curve.stress(rate))  # only to pick a stiffness with tau/mu ~ 0.02 (REFERENCE.md 4.1)
+        # only to pick a stiffness with tau/mu ~ 0.02 [-], where the finite-strain deviation from the flow curve is
+        # 0.03% (docs/physics.md, Simple shear)
+        tau = float(expected_curve.stress(rate))  # [Pa]
         mu = max(m.mu for m in materials)
         scale = min(1.0, 50 * tau / mu)
         scene = {

@@ -1,5 +1,5 @@
-"""uGIMP kernel invariants (REFERENCE.md 1.1-1.2): partition of unity, zero gradient sum, linear reproduction,
-the APIC D_p, continuity; and the flow-rule relaxation of the return mapping."""
+"""uGIMP kernel invariants (docs/physics.md, Kernel (uGIMP) and APIC transfers): partition of unity, zero gradient
+sum, linear reproduction, the APIC D_p, continuity; and the flow-rule relaxation of the return mapping."""
 
 import numpy as np
 import pytest
@@ -29,7 +29,7 @@ def test_linear_reproduction_and_gradient_of_x(l):
 
 
 def test_kernel_values_match_the_closed_form_for_l_quarter():
-    # REFERENCE.md 1.1 with l = 1/4: S = 7/8 - 2 xi^2, 1 - |xi|, (5/4 - |xi|)^2
+    # docs/physics.md, Kernel (uGIMP), with l = 1/4: S = 7/8 - 2 xi^2, 1 - |xi|, (5/4 - |xi|)^2
     for x in XS:
         base, w, dw, d = _core.ugimp_axis_weights(x, 0.25, 1.0)
         for k in range(3):
@@ -63,7 +63,7 @@ def test_kernel_is_continuous_with_continuous_gradient():
             assert a[1] == pytest.approx(b[1], abs=1e-5)  # C1
 
 
-# --- the flow rule's relaxation (backward Euler, REFERENCE.md 2B) ----------------------------------------------
+# --- the flow rule's relaxation (backward Euler, docs/physics.md, Return mapping) ------------------------------
 
 @pytest.mark.parametrize("h", [0.04, 0.3, 0.5, 0.997, 1.0, 1.14, 2.5])
 @pytest.mark.parametrize("x0,a,eta", [(10.0, 1e-3, 1.0), (1e3, 5.0, 30.0), (1e-4, 1e-2, 0.01), (50.0, 1e3, 3.0)])

@@ -1,5 +1,5 @@
-"""The solver against analytic solutions (REFERENCE.md 1.3, 4.1, 4.2): elastic wave period, Newtonian Couette and
-Poiseuille, Herschel-Bulkley Poiseuille with its plug, and a yield-stress film on an incline."""
+"""The solver against analytic solutions (docs/physics.md, Time step and Analytic flows): elastic wave period,
+Newtonian Couette and Poiseuille, Herschel-Bulkley Poiseuille with its plug, and a yield-stress film on an incline."""
 
 import numpy as np
 import pytest
@@ -88,7 +88,8 @@ def test_newtonian_poiseuille_profile():
 
 @pytest.mark.slow
 def test_herschel_bulkley_poiseuille_with_plug():
-    """REFERENCE.md 4.2: u = c[(Hh - y0)^m - (|y| - y0)^m] outside the plug |y| <= y0 = tau0 / G."""
+    """docs/physics.md, Herschel-Bulkley plane Poiseuille flow: u = c[(Hh - y0)^m - (|y| - y0)^m] outside the plug
+    |y| <= y0 = tau0 / G."""
     dx, n = 5e-4, 16
     H = n * dx
     Hh = H / 2

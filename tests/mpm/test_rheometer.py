@@ -37,7 +37,7 @@ def test_rheometer_shows_the_honey_mayo_dip():
 
 def test_paper_calibration_feeds_raw_values():
     """With calibration 'paper' the raw (sigma_Y, eta) go to the 3D model, whose simple-shear consistency is
-    eta / 2^((h+1)/2) (REFERENCE.md 4.1): for Newtonian honey-like material, half the stress."""
+    eta / 2^((h+1)/2) (docs/physics.md, Calibration): for Newtonian honey-like material, half the stress."""
     r = run_cli("rheometer", "Ho=1", "--rates", "10", "--calibration", "paper", "--json")
     assert r.returncode == 0, r.stderr
     row = json.loads(r.stdout)[0]
