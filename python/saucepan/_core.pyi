@@ -1,0 +1,300 @@
+"""Types of ``saucepan._core``, the pybind11 module of the C++ core (``cpp/bindings``).
+
+Blending (Nagasawa et al. 2019, section 4), fitting (eq. 2), the MPM solver (section 5; docs/physics.md) and the
+OpenVDB caches. SI units throughout. ``tests/test_stub.py`` checks that every public name of the compiled module is
+here and the other way round, and that the parameter names match the bindings.
+"""
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+# --- errors: the core's exception family (cpp/saucepan/errors.h, mapped in cpp/bindings/module.cpp) ---------------
+
+class Error(RuntimeError):
+    """Base of the core's runtime errors."""
+
+class DomainError(ValueError):
+    """A value outside what the core accepts; the message names the field, the value and what is allowed."""
+
+class IoError(OSError):
+    """A file the core could not read or write; the message names the file and the reason."""
+
+class InstabilityError(Error):
+    """The simulation became unstable (a NaN, an inverted particle or a runaway speed)."""
+
+class Cancelled(Error):
+    """``Simulation.advance`` stopped because ``cancel()`` was called."""
+
+# --- constants ------------------------------------------------------------------------------------------------------
+
+SIGMA_Y_FLOOR: float
+"""Yield stresses below this [Pa] count as this in a logarithmic sigma_Y blend (docs/physics.md, Blending domain)."""
+
+MAX_CONSTITUENTS: int
+"""The most constituents (materials) one simulation accepts."""
+
+# --- blending and fitting -------------------------------------------------------------------------------------------
+
+class HerschelBulkley:
+    """Herschel-Bulkley parameters in simple-shear (rheometer) space, eq. (1): sigma = sigma_Y + eta rate^h."""
+
+    def __init__(self, h: float, eta: float, sigma_y: float) -> None: ...
+    @property
+    def h(self) -> float:
+        """Herschel-Bulkley power [-]."""
+    @h.setter
+    def h(self, value: float) -> None: ...
+    @property
+    def eta(self) -> float:
+        """Consistency [Pa s^h]."""
+    @eta.setter
+    def eta(self, value: float) -> None: ...
+    @property
+    def sigma_y(self) -> float:
+        """Yield stress [Pa]."""
+    @sigma_y.setter
+    def sigma_y(self, value: float) -> None: ...
+    def stress(self, rate: ArrayLike) -> Any:
+        """Shear stress [Pa] at shear rate ``rate`` [1/s], eq. (1): a float for a scalar, else an array."""
+
+class Model:
+    """A blending model: a map F of eq. (18) (docs/blending.md)."""
+
+    @staticmethod
+    def by_name(name: str) -> Model:
+        """A named model (``names()``); DomainError names the allowed ones."""
+    @staticmethod
+    def names() -> list[str]: ...
+    @staticmethod
+    def general(q: float, p: float, f_terms: Sequence[tuple[int, float]]) -> Model:
+        """The section 4.5 family F = (h^q, eta^f(h), sigma_Y^p), f(h) = sum of c h^k over (k, c) terms; q = 0 or
+        p = 0 mean the logarithm."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def q(self) -> float:
+        """Exponent of the h warp, eq. (29) [-]; 0 means ln h."""
+    @property
+    def p(self) -> float:
+        """Exponent of the sigma_Y warp, eq. (28) [-]; 0 means ln sigma_Y."""
+    @property
+    def f_terms(self) -> list[tuple[int, float]]:
+        """f(h) as (power k, coefficient c) pairs."""
+    @property
+    def eta_warp(self) -> str:
+        """One of "power" (eta^f(h)), "log" (ln eta) or "refutas" (eq. 23)."""
+    def f(self, h: ArrayLike) -> Any:
+        """The exponent f(h) of eq. (30) [-]: a float for a scalar, else an array."""
+    def describe(self) -> str: ...
+
+class Blender:
+    """A fixed set of constituents under one model, their warped parameters cached."""
+
+    def __init__(self, constituents: Sequence[tuple[str, float, float, float]], model: Model) -> None:
+        """``constituents``: (name, h [-], eta [Pa s^h], sigma_y [Pa]) rows; checked against the model's domain."""
+    @property
+    def size(self) -> int: ...
+    def blend(self, weights: Sequence[float]) -> HerschelBulkley:
+        """Blend with mass weights (finite, >= 0, not all zero)."""
+    def blend_many(self, alpha: ArrayLike) -> NDArray[np.float64]:
+        """Blend n rows of mass fractions ((n, size), rows normalised) in parallel; returns (n, 3): h [-],
+        eta [Pa s^h], sigma_y [Pa]."""
+
+def blend(constituents: Sequence[tuple[str, float, float, float]], weights: Sequence[float],
+          model: Model) -> HerschelBulkley:
+    """Blend (name, h [-], eta [Pa s^h], sigma_y [Pa]) rows with mass weights; zero-weight constituents are dropped
+    first (eq. 5)."""
+
+def nonlinear_h_domain() -> tuple[float, float]:
+    """The open interval of h [-] where f(h) of eq. (31) is negative: about (0.0374, 1.1478)."""
+
+def fit_herschel_bulkley(rates: Sequence[float], stresses: Sequence[float], h_min: float = 0.02,
+                         h_max: float = 3.0) -> dict[str, float]:
+    """Relative least-squares fit of eq. (2) to rates [1/s] and stresses [Pa], sigma_y >= 0: keys h [-],
+    eta [Pa s^h], sigma_y [Pa], relative_error [-], objective [-]."""
+
+# --- the MPM solver (docs/solver.md, docs/physics.md) ----------------------------------------------------------------
+
+def ugimp_axis_weights(xr: float, l: float, dx: float) -> tuple[int, list[float], list[float], float]:
+    """One axis of the uGIMP kernel at xr = (x - x_0)/dx [cells] for box half-width l [cells] and cell dx [m]:
+    (first node, 3 weights [-], 3 gradients [1/m], this axis' D_p entry [m^2])."""
+
+def relax_excess_stress(x0: float, a: float, eta: float, h: float, guess: float = -1.0) -> float:
+    """The return mapping's flow rule by backward Euler: the x [Pa] with x + a (x/eta)^(1/h) = x0, for x0 [Pa],
+    a = 2 mu_hat dt [Pa s], eta [Pa s^h], h [-]; ``guess`` [Pa] is a warm start (<= 0: none)."""
+
+class Sdf:
+    """A signed distance field [m], negative inside."""
+
+    def phi(self, x: Sequence[float]) -> float:
+        """Signed distance [m] at the point x [m]."""
+    def gradient(self, x: Sequence[float]) -> list[float]:
+        """Unit outward normal [-] at x [m]."""
+
+class PlaneSdf(Sdf):
+    """The half-space below a plane through ``point`` [m]; ``normal`` points out of the solid."""
+
+    def __init__(self, point: Sequence[float], normal: Sequence[float]) -> None: ...
+
+class BoxSdf(Sdf):
+    """An axis-aligned box from ``min`` to ``max`` [m]."""
+
+    def __init__(self, min: Sequence[float], max: Sequence[float]) -> None: ...
+
+class SphereSdf(Sdf):
+    def __init__(self, center: Sequence[float], radius: float) -> None:
+        """A ball of ``radius`` [m] about ``center`` [m]."""
+
+class CylinderSdf(Sdf):
+    def __init__(self, a: Sequence[float], b: Sequence[float], radius: float) -> None:
+        """A solid cylinder of ``radius`` [m] with axis end points a and b [m]."""
+
+class GridSdf(Sdf):
+    """A sampled SDF on a regular grid (trilinear): what ``mesh_sdf`` returns."""
+
+def mesh_sdf(vertices: ArrayLike, triangles: ArrayLike, voxel: float) -> GridSdf:
+    """A closed triangle mesh (vertices (n, 3) [m], triangles (m, 3) indices) as an SDF of voxel size ``voxel``
+    [m], through OpenVDB."""
+
+class Simulation:
+    """The MPM solver. Build it with ``saucepan.sim.Simulation``, not directly. The particle arrays are zero-copy
+    views; they stay valid until the particle count changes, so fetch them again after ``advance()``."""
+
+    def __init__(self, lo: Sequence[float], hi: Sequence[float], dx: float,
+                 walls: Sequence[tuple[str, float, Sequence[float]]], gravity: Sequence[float],
+                 materials: Sequence[tuple[str, float, float, float, float, float, float]], mixing: str = "blend",
+                 model: Model | None = None, calibration: str = "measured", cfl: float = 0.5, dt_max: float = 0.001,
+                 particle_half_width: float = 0.25, moduli_scale: float = 1.0, max_speed: float = 100.0,
+                 seed: int = 1) -> None:
+        """Domain lo, hi [m], cell dx [m]; 6 walls (-x, +x, -y, +y, -z, +z) as (boundary, friction [-],
+        velocity [m/s]); gravity [m/s^2]; materials as (name, h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3],
+        kappa [Pa], mu [Pa]) in rheometer space; mixing "blend" or "labels"; calibration "measured" or "paper";
+        cfl [-], dt_max [s], particle_half_width [cells], moduli_scale [-], max_speed [m/s]."""
+    def add_fill(self, sdf: Sdf, rotation: Sequence[float] = [1.0, 0.0, 0.0, 0.0],
+                 translation: Sequence[float] = [0.0, 0.0, 0.0], mixture: Sequence[float] = ...,
+                 velocity: Sequence[float] = [0.0, 0.0, 0.0], jitter: float = 0.5) -> int:
+        """Seed 8 particles per cell inside the SDF posed by ``rotation`` (w, x, y, z) and ``translation`` [m],
+        with initial ``velocity`` [m/s] and a jitter [fraction of the spacing]; returns how many. ``mixture`` (one
+        weight per material) is required."""
+    def add_particles(self, x: ArrayLike, v: ArrayLike, alpha: ArrayLike) -> None:
+        """Add particles at x (n, 3) [m] with velocities v (n, 3) [m/s] and mixing ratios alpha (n, K) [-]."""
+    def add_collider(self, sdf: Sdf, times: Sequence[float] = [0.0],
+                     positions: Sequence[Sequence[float]] = [[0.0, 0.0, 0.0]],
+                     rotations: Sequence[Sequence[float]] = [[1.0, 0.0, 0.0, 0.0]], boundary: str = "slip",
+                     friction: float = 0.0) -> None:
+        """A collider moved by keyframes: times [s], positions [m], rotations (w, x, y, z); boundary "sticky",
+        "slip" or "separate"; Coulomb friction [-]."""
+    def add_emitter(self, center: Sequence[float], direction: Sequence[float], radius: float, speed: float,
+                    start: float = 0.0, stop: float = 1e30, mixture: Sequence[float] = ...) -> None:
+        """A nozzle: a disk at ``center`` [m] of ``radius`` [m] pouring along ``direction`` at ``speed`` [m/s] from
+        ``start`` to ``stop`` [s]. ``mixture`` (one weight per material) is required."""
+    def advance(self, seconds: float) -> None:
+        """Advance by ``seconds`` [s]; releases the GIL; raises Cancelled if ``cancel()`` was called."""
+    def cancel(self) -> None:
+        """Ask a running ``advance()`` to stop (from any thread)."""
+    def reset_cancel(self) -> None: ...
+    def substep(self, dt_limit: float = 1e30) -> float:
+        """One substep of at most ``dt_limit`` [s]; returns the step taken [s]."""
+    def stable_dt(self) -> float:
+        """The step [s] the CFL bound allows now (docs/physics.md, Time step)."""
+    def save_state(self) -> bytes:
+        """The whole evolving state (a checkpoint)."""
+    def load_state(self, state: bytes) -> None:
+        """Restore ``save_state()`` of a simulation built from the same scene; fetch the views anew."""
+    def transfer_round_trip(self) -> None:
+        """P2G then G2P without forces or advection (for the conservation tests)."""
+    def grid_totals(self) -> tuple[float, list[float], list[float]]:
+        """(mass [kg], momentum [kg m/s], angular momentum [kg m^2/s]) on the grid after ``transfer_round_trip``."""
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+    @property
+    def num_particles(self) -> int: ...
+    @property
+    def num_materials(self) -> int: ...
+    @property
+    def substeps(self) -> int:
+        """Substeps taken so far."""
+    @property
+    def last_dt(self) -> float:
+        """The last substep [s]."""
+    @property
+    def max_speed(self) -> float:
+        """The largest particle speed of the last substep [m/s]."""
+    @property
+    def bytes_per_particle(self) -> int: ...
+    @property
+    def grid_bytes(self) -> int: ...
+    @property
+    def total_mass(self) -> float:
+        """[kg]"""
+    @property
+    def total_momentum(self) -> list[float]:
+        """[kg m/s]"""
+    @property
+    def total_angular_momentum(self) -> list[float]:
+        """About the origin, the APIC affine part included [kg m^2/s]."""
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """(n, 3) positions [m], a writable view."""
+    @property
+    def velocities(self) -> NDArray[np.float64]:
+        """(n, 3) velocities [m/s], a writable view."""
+    @property
+    def ids(self) -> NDArray[np.uint64]:
+        """(n,) persistent ids: ``advance()`` re-sorts the arrays by grid block, so track particles by id."""
+    @property
+    def J(self) -> NDArray[np.float64]:
+        """(n,) det F [-]."""
+    @property
+    def mass(self) -> NDArray[np.float64]:
+        """(n,) particle masses [kg]."""
+    @property
+    def kirchhoff_stress(self) -> NDArray[np.float64]:
+        """(n, 3, 3) Kirchhoff stress tau [Pa]; the Cauchy stress is tau / J."""
+    @property
+    def mixture(self) -> NDArray[np.float32]:
+        """(n, K) initial mixing ratios alpha_p [-]."""
+    @property
+    def dynamic_mixture(self) -> NDArray[np.float32]:
+        """(n, K) dynamic mixing ratios of eq. (44) [-]."""
+    @property
+    def parameters(self) -> NDArray[np.float64]:
+        """(n, 5) model-space kappa [Pa], mu [Pa], sigma_Y [Pa], eta [Pa s^h], h [-] per particle."""
+    @property
+    def affine(self) -> NDArray[np.float64]:
+        """(n, 3, 3) APIC affine matrices B_p [m^2/s], a writable view."""
+
+# --- OpenVDB --------------------------------------------------------------------------------------------------------
+
+def write_sphere_level_set(path: str, grid_name: str, center: Sequence[float], radius: float, voxel_size: float,
+                           half_width: float = 3.0) -> int:
+    """Write a sphere level set (center, radius, voxel_size [m]; half_width [voxels]); returns the active voxels."""
+
+def write_surface(path: str, positions: ArrayLike, velocities: ArrayLike, mixture: ArrayLike, labels: Sequence[str],
+                  voxel_size: float, particle_radius: float, erode: float = 0.0, half_width: float = 3.0,
+                  smoothing: int = 1) -> dict[str, Any]:
+    """Write the grids surface (level set [m]), velocity [m/s] and mix_<label> [-] from particles (positions [m],
+    velocities [m/s], mixture (n, K)); voxel_size, particle_radius, erode [m]; half_width [voxels]; smoothing
+    [iterations]. Returns active_voxels, surfacing_s and write_s (wall times [s])."""
+
+def write_points(path: str, positions: ArrayLike, velocities: ArrayLike, mixture: ArrayLike, ids: ArrayLike,
+                 labels: Sequence[str], voxel_size: float) -> int:
+    """Write a PointDataGrid "particles" (P [m], v [m/s], id, mix_<label> [-]); returns the point count."""
+
+def read_points(path: str, grid: str = "particles") -> dict[str, Any]:
+    """Read a points file: positions [m], velocities [m/s], ids, labels and mixture (n, K) [-]."""
+
+def read_level_set(path: str, grid: str = "surface", inside_only: bool = False) -> dict[str, Any]:
+    """Read the active voxels of a FloatGrid: positions (n, 3) voxel centres [m], values (n,) signed distance [m],
+    voxel_size [m], level_set (bool); ``inside_only`` keeps the negative ones."""
+
+def vdb_grid_names(path: str) -> list[str]: ...
+def openvdb_version() -> str: ...
+def eigen_version() -> str: ...
+def set_num_threads(n: int) -> None:
+    """OpenMP threads for the solver and the blends."""
+def openmp_max_threads() -> int: ...
