@@ -11,6 +11,10 @@ Nothing is lost: every file is written under a temporary name and renamed; bake.
 after each frame; Ctrl-C, SIGTERM or cancel() stop between substeps and checkpoint the last finished frame; after a
 crash or kill -9, ``resume`` continues from the newest checkpoint and writes the frames an uninterrupted bake would.
 A folder holding another scene's bake is refused unless ``overwrite`` is given.
+
+Progress goes to two optional callbacks: ``progress`` gets a :class:`Progress` per frame (the command line draws its
+bar or log lines from it), and ``events`` gets one plain dict per event, the machine-readable channel
+(``saucepan bake --progress-json``, :class:`JsonLines`, format ``saucepan.progress/1``; docs/scenes.md).
 """
 
 from __future__ import annotations
@@ -30,11 +34,12 @@ from typing import Callable
 import numpy as np
 
 from . import __version__, _core
-from .errors import InputError, SaucepanError
+from .errors import USER_ERRORS, InputError, SaucepanError
 from .presets import Library
 from .scene import Scene, load_scene
 
 BAKE_FORMAT = "saucepan.bake/1"
+PROGRESS_FORMAT = "saucepan.progress/1"
 MANIFEST = "bake.json"
 CHECKPOINTS = "checkpoints"
 _CKPT_MAGIC = b"SAUCEPAN-CHECKPOINT/1\n"
@@ -102,6 +107,48 @@ class BakeResult:
     skipped: list[int] = field(default_factory=list)  # frames already baked (resume)
     resumed_from: int | None = None                   # checkpoint frame the run started from
     manifest: dict = field(default_factory=dict)
+
+
+class JsonLines:
+    """The bake's events as JSON Lines (one object per line, flushed at once) on a file descriptor or a file.
+
+    ``target`` is a whole number (an open, writable file descriptor such as a pipe's, which this object then owns)
+    or a path (created or truncated). Every object has ``event``; the events are
+    ``start`` (format, scene, out, first, last, total, resumed_from, particles, threads),
+    ``frame`` (frame, index, total, written, time [s], substeps, particles, seconds, sim_seconds, substeps_per_s,
+    elapsed_s, eta_s; the record's fields are null for a frame only simulated, not written),
+    ``finished`` (frames written, skipped, status, seconds) and ``error`` (message, cancelled). NaN becomes null.
+    A reader that goes away does not stop the bake: writing just stops.
+    """
+
+    def __init__(self, target: str | int):
+        text = str(target).strip()
+        try:
+            if isinstance(target, int) or text.isdigit():
+                self._file = os.fdopen(int(text), "w", encoding="utf-8", buffering=1)
+            else:
+                self._file = open(text, "w", encoding="utf-8", buffering=1)
+        except OSError as e:
+            what = "file descriptor" if text.isdigit() else "file"
+            raise InputError(f"--progress-json {text}: cannot write to this {what} ({e.strerror or e})") from None
+
+    def __call__(self, event: dict) -> None:
+        if self._file is None:
+            return
+        clean = {k: (None if isinstance(v, float) and v != v else v) for k, v in event.items()}
+        try:
+            self._file.write(json.dumps(clean, allow_nan=False) + "\n")
+            self._file.flush()
+        except (OSError, ValueError):  # the reader closed its end (EPIPE): keep baking, stop reporting
+            self._file = None
+
+    def close(self) -> None:
+        if self._file is not None:
+            try:
+                self._file.close()
+            except OSError:
+                pass
+            self._file = None
 
 
 # --- files ----------------------------------------------------------------------------------------------------
@@ -251,7 +298,7 @@ class Baker:
     def __init__(self, scene: Scene | str | Path, out: str | Path | None = None, frames: tuple[int, int] | None = None,
                  resume: bool = False, overwrite: bool = False, threads: int | None = None,
                  library: Library | None = None, progress: Callable[[Progress], None] | None = None,
-                 log: Callable[[str], None] | None = None):
+                 log: Callable[[str], None] | None = None, events: Callable[[dict], None] | None = None):
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
         self.out = Path(out) if out is not None else default_out(self.scene.source)
         self.frames = frames
@@ -261,6 +308,7 @@ class Baker:
         self.library = library
         self.progress = progress
         self.log = log or (lambda s: None)
+        self.events = events
         self._cancel = threading.Event()
         self._sim = None
         if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
@@ -314,6 +362,25 @@ class Baker:
         return old
 
     def run(self) -> BakeResult:
+        """Bake; ``events`` hears ``error`` (then the exception propagates) however the bake stops early."""
+        try:
+            return self._run()
+        except BakeCancelled as e:
+            self._emit("error", message=str(e), cancelled=True)
+            raise
+        except KeyboardInterrupt:
+            self._emit("error", message="cancelled before the bake started", cancelled=True)
+            raise
+        except BaseException as e:
+            text = str(e) if isinstance(e, USER_ERRORS) else f"{type(e).__name__}: {e}"
+            self._emit("error", message=text, cancelled=False)
+            raise
+
+    def _emit(self, event: str, **fields) -> None:
+        if self.events is not None:
+            self.events({"event": event, **fields})
+
+    def _run(self) -> BakeResult:
         sc = self.scene
         digest = sc.digest()
         first, last = self.frames or (sc.frame_start, sc.frame_end)
@@ -337,9 +404,16 @@ class Baker:
         todo = [f for f in range(first, last + 1) if not (self.resume and f in completed)]
         result = BakeResult(out=out, skipped=[f for f in range(first, last + 1) if f not in todo])
         manifest = self._manifest(digest, threads, sim, completed)
+        t_begin = time.perf_counter()
+        start_event = {"format": PROGRESS_FORMAT, "scene": sc.name, "out": str(out), "first": first, "last": last,
+                       "total": len(todo), "particles": int(sim.num_particles),
+                       "threads": threads or _core.openmp_max_threads()}
         if not todo:
             self.log(f"frames {first}-{last} are baked already in {out}")
             result.manifest = manifest
+            self._emit("start", **start_event, resumed_from=None)
+            self._emit("finished", frames=[], skipped=result.skipped, status=manifest.get("status"),
+                       seconds=time.perf_counter() - t_begin)
             return result
 
         start = sc.frame_start
@@ -358,8 +432,8 @@ class Baker:
         self._sim = sim.core
         if self._cancel.is_set():
             sim.core.cancel()
+        self._emit("start", **start_event, resumed_from=result.resumed_from)
 
-        t_begin = time.perf_counter()
         done = 0
         last_state: tuple[int, bytes] | None = None
         previous_handlers = self._install_signals()
@@ -396,9 +470,14 @@ class Baker:
                         self._save_manifest(manifest)
                 except OSError as e:
                     raise BakeError(self._failed(manifest, _io_message(e, out), completed)) from None
+                p = Progress(f, first, last, rec, write, time.perf_counter() - t_begin, done, len(todo))
                 if self.progress:
-                    self.progress(Progress(f, first, last, rec, write, time.perf_counter() - t_begin, done,
-                                           len(todo)))
+                    self.progress(p)
+                self._emit("frame", frame=f, index=done, total=len(todo), written=write,
+                           time=rec.time if rec else sim.time, substeps=rec.substeps if rec else None,
+                           particles=rec.particles if rec else int(sim.num_particles),
+                           seconds=rec.wall_s if rec else None, sim_seconds=rec.sim_s if rec else None,
+                           substeps_per_s=p.substeps_per_s if rec else None, elapsed_s=p.elapsed_s, eta_s=p.eta_s)
         except (_core.Cancelled, KeyboardInterrupt):
             msg = "cancelled"
             if last_state is not None:
@@ -421,6 +500,8 @@ class Baker:
         except OSError as e:
             raise BakeError(self._failed(manifest, _io_message(e, out / MANIFEST), completed)) from None
         result.manifest = manifest
+        self._emit("finished", frames=result.frames, skipped=result.skipped, status=manifest["status"],
+                   seconds=time.perf_counter() - t_begin)
         return result
 
     # ---

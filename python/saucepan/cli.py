@@ -247,20 +247,31 @@ def _bake_summary(result) -> str:
 
 
 def cmd_bake(args) -> int:
-    from .bake import BakeCancelled, Baker, parse_frames
+    from .bake import BakeCancelled, Baker, JsonLines, parse_frames
 
-    frames = parse_frames(args.frames) if args.frames else None
+    events = JsonLines(args.progress_json) if args.progress_json is not None else None
     printer = _ProgressPrinter()
-    baker = Baker(args.scene, args.out, frames=frames, resume=args.resume, overwrite=args.overwrite,
-                  threads=args.threads, library=_library(args), progress=printer, log=printer.log)
     try:
-        result = baker.run()
-    except BakeCancelled as e:
-        printer.end()
-        print(f"saucepan: {e}", file=sys.stderr)
-        return 130
+        try:
+            frames = parse_frames(args.frames) if args.frames else None
+            baker = Baker(args.scene, args.out, frames=frames, resume=args.resume, overwrite=args.overwrite,
+                          threads=args.threads, library=_library(args), progress=printer, log=printer.log,
+                          events=events)
+        except USER_ERRORS as e:  # the bake never started: the JSON reader hears why too
+            if events:
+                events({"event": "error", "message": str(e), "cancelled": False})
+            raise
+        try:
+            result = baker.run()
+        except BakeCancelled as e:
+            printer.end()
+            print(f"saucepan: {e}", file=sys.stderr)
+            return 130
+        finally:
+            printer.end()
     finally:
-        printer.end()
+        if events:
+            events.close()
     print(_bake_summary(result))
     if args.preview:
         from .preview import contact_sheet
@@ -406,6 +417,9 @@ def build_parser() -> argparse.ArgumentParser:
     bk.add_argument("--overwrite", action="store_true", help="replace a bake (of this or another scene) in --out")
     bk.add_argument("--threads", type=int, help="OpenMP threads (default: the scene's solver.threads, or all cores)")
     bk.add_argument("--preview", metavar="PNG", help="also draw a contact sheet of the bake to this file")
+    bk.add_argument("--progress-json", metavar="FD|PATH",
+                    help="also write the bake's events as JSON Lines (start, frame, finished, error) to this open "
+                         "file descriptor or file, for programs (the Blender add-on reads them)")
     bk.set_defaults(func=cmd_bake)
 
     pv = sub.add_parser("preview", help="draw a contact sheet of a bake (particles coloured by mixture, side view)")
