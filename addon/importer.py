@@ -15,13 +15,31 @@ import os
 import bpy
 from bpy.app.handlers import persistent
 
+from .errors import user_errors
+
 COLOR_ATTR = "sauce_color"
 TAG = "saucepan_cache"  # custom property on the helper object: the bake folder it shows
 
 
+class CacheError(Exception):
+    """The cache folder holds no bake the add-on can load; the message names the folder and what is missing."""
+
+
 def _manifest(out):
-    with open(os.path.join(out, "bake.json"), encoding="utf-8") as f:
-        return json.load(f)
+    """The bake's manifest (bake.json, saucepan.bake/1): its frame range and its materials' colours."""
+    path = os.path.join(out, "bake.json")
+    try:
+        with open(path, encoding="utf-8") as f:
+            m = json.load(f)
+        st = m["settings"]
+        int(st["frame_start"]), int(st["frame_end"])  # what import_cache needs, checked here
+    except FileNotFoundError:
+        raise CacheError(f"Cache folder {out}: no bake yet (no bake.json); press Bake") from None
+    except OSError as e:
+        raise CacheError(f"{path}: cannot read it ({e.strerror or e})") from None
+    except (ValueError, KeyError, TypeError) as e:
+        raise CacheError(f"{path}: not a Saucepan bake manifest ({e}); Free Bake and bake again") from None
+    return m
 
 
 def _srgb_to_linear(c):
@@ -199,7 +217,7 @@ def on_frame_change(scene, depsgraph=None):
         if TAG in obj.keys() and obj.type == "MESH":
             try:
                 load_particles(obj, scene.frame_current)
-            except Exception as e:  # a half-written or missing frame must not break playback
+            except user_errors() as e:  # a damaged frame file must not break playback; the console says why
                 print(f"saucepan: frame {scene.frame_current}: {e}")
 
 

@@ -3,8 +3,10 @@
 
 import bpy
 
+from . import paths
+from .errors import user_errors
+
 _library = None
-_readouts = {}
 
 
 def library():
@@ -44,6 +46,9 @@ def materials(settings):
 
 def readout(obj, blending="nonlinear"):
     """The blended parameters the panel shows: {h, eta, sigma_y, density, model} or {error}."""
+    err = paths.ensure_importable()
+    if err:
+        return {"error": err}
     from saucepan.blending import blend
 
     s = obj.saucepan
@@ -55,26 +60,25 @@ def readout(obj, blending="nonlinear"):
             return {"error": "the weights are all zero"}
         model = "linear" if blending == "labels" else blending
         b = blend([m for m, _ in pairs], [w for _, w in pairs], model)
-    except Exception as e:  # shown in the panel, never raised into the UI
+    except user_errors() as e:  # an unknown preset, a value outside the model's domain: the panel shows it
         return {"error": str(e)}
     return {"h": b.h, "eta": b.eta, "sigma_y": b.sigma_y, "density": b.density, "model": b.model, "blend": b,
             "materials": [m for m, _ in pairs]}
 
 
 def domain_blending(context):
-    for o in context.scene.objects:
+    scene = getattr(context, "scene", None)  # None while a file loads
+    for o in scene.objects if scene is not None else ():
         if o.saucepan.type == "DOMAIN":
             return o.saucepan.blending
     return "nonlinear"
 
 
 def invalidate(obj):
-    if obj is not None:
-        _readouts.pop(obj.name, None)
-        try:
-            update_plot(obj, domain_blending(bpy.context))
-        except Exception:
-            pass
+    """Forget the object's read-out and redraw its flow curves (a slider moved)."""
+    if obj is None or not hasattr(obj, "saucepan"):
+        return
+    update_plot(obj, domain_blending(bpy.context))  # readout() catches the user's errors: no exception here
 
 
 def update_plot(obj, blending="nonlinear", width=256, height=160):

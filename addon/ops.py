@@ -3,13 +3,13 @@ Remove. A bake runs in its own process (job.py). In the UI a modal timer follows
 status bar, Esc cancels); in background mode (blender -b) it runs to the end before the operator returns."""
 
 import os
-import time
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from . import export, importer, mixture, paths
-from .job import BakeJob
+from .errors import user_errors
+from .job import BakeJob, ui_message
 
 JOBS = {}  # domain name -> BakeJob
 
@@ -47,8 +47,8 @@ def _start(op, context, resume):
     try:
         domain = export.find_domain(context)
         scene_path = export.write_scene(context, domain)
-    except (export.ExportError, OSError) as e:
-        op.report({"ERROR"}, str(e))
+    except (export.ExportError, *user_errors()) as e:  # a setting, an unknown preset, an unwritable folder
+        op.report({"ERROR"}, ui_message(str(e)))
         return None, None
     if domain.name in JOBS and JOBS[domain.name].running:
         op.report({"ERROR"}, f"{domain.name}: a bake is running; cancel it first")
@@ -59,6 +59,16 @@ def _start(op, context, resume):
         op.report({"ERROR"}, job.error)
         return None, None
     return domain, job
+
+
+def status_text(job):
+    """The status bar during a bake: the frame, the count and the bake's own estimate of the time left."""
+    text = f"Saucepan: frame {job.frame} ({job.done}/{job.total})"
+    if job.eta_s is not None:
+        text += f", ETA {int(round(job.eta_s))} s"
+    if job.substeps_per_s:
+        text += f", {job.substeps_per_s:,.0f} substeps/s"
+    return text + "; Esc cancels"
 
 
 def _finish(op, context, domain, job):
@@ -72,8 +82,8 @@ def _finish(op, context, domain, job):
     if os.path.isfile(os.path.join(out, "bake.json")):
         try:
             importer.import_cache(context, domain, out)
-        except Exception as e:
-            op.report({"WARNING"}, f"baked, but the import failed: {e}")
+        except (importer.CacheError, *user_errors()) as e:
+            op.report({"WARNING"}, f"Saucepan: the frames are baked, but loading them failed: {e}")
     if rc == 0:
         op.report({"INFO"}, f"Saucepan: baked into {out}")
         return {"FINISHED"}
@@ -119,17 +129,13 @@ class SAUCEPAN_OT_bake(bpy.types.Operator):
         wm = context.window_manager
         wm.progress_update(int(100 * job.progress))
         if context.workspace is not None:
-            eta = ""
-            if job.done:
-                eta = f", ETA {int((time.time() - job.started) / job.done * (job.total - job.done))} s"
-            context.workspace.status_text_set(f"Saucepan: frame {job.frame} ({job.done}/{job.total}){eta}; "
-                                              "Esc cancels")
+            context.workspace.status_text_set(status_text(job))
         if not self._imported and domain is not None and job.done >= 1:
             try:
                 importer.import_cache(context, domain, export.cache_dir(domain))  # watch it while it bakes
                 self._imported = True
-            except Exception:
-                pass
+            except (importer.CacheError, *user_errors()):
+                pass  # tried again next tick; _finish reports it if it still fails once the bake is done
         for area in context.screen.areas if context.screen else ():
             if area.type == "PROPERTIES":
                 area.tag_redraw()
@@ -173,8 +179,8 @@ class SAUCEPAN_OT_free_bake(bpy.types.Operator):
             out = export.cache_dir(domain)
             if os.path.isdir(out):
                 clear_bake(out)
-        except (export.ExportError, OSError) as e:
-            self.report({"ERROR"}, str(e))
+        except (export.ExportError, *user_errors()) as e:
+            self.report({"ERROR"}, f"Free Bake: {e}")
             return {"CANCELLED"}
         return {"FINISHED"}
 
@@ -191,16 +197,19 @@ class SAUCEPAN_OT_import(bpy.types.Operator):
             return {"CANCELLED"}
         try:
             importer.import_cache(context, domain, export.cache_dir(domain))
-        except (export.ExportError, OSError, KeyError, ValueError) as e:
-            self.report({"ERROR"}, f"no bake to import: {e}")
+        except (export.ExportError, importer.CacheError, *user_errors()) as e:
+            self.report({"ERROR"}, f"Saucepan: nothing to import: {e}")
             return {"CANCELLED"}
         return {"FINISHED"}
 
 
 def _preset_items(self, context):
+    err = paths.ensure_importable()
+    if err:
+        return [("__error__", err, "")]
     try:
         return mixture.preset_items() + [("__custom__", "Custom: measured parameters", "h, eta, sigma_Y yourself")]
-    except Exception as e:
+    except user_errors() as e:  # a broken preset file of the user's: the list says which
         return [("__error__", f"presets unavailable: {e}", "")]
 
 
@@ -218,19 +227,27 @@ class SAUCEPAN_OT_constituent_add(bpy.types.Operator):
 
     def execute(self, context):
         s = context.object.saucepan
-        if len(s.constituents) >= 8:
-            self.report({"ERROR"}, "Mixture: at most 8 constituents")
+        from saucepan._core import MAX_CONSTITUENTS  # the solver's limit
+
+        if len(s.constituents) >= MAX_CONSTITUENTS:
+            self.report({"ERROR"}, f"Mixture: at most {MAX_CONSTITUENTS} constituents")
             return {"CANCELLED"}
         if self.preset == "__error__":
+            self.report({"ERROR"}, "Mixture: the presets are unavailable (see the list)")
             return {"CANCELLED"}
-        c = s.constituents.add()
         if self.preset == "__custom__":
+            c = s.constituents.add()
             c.custom, c.label = True, f"custom{len(s.constituents)}"
         else:
-            c.label = self.preset
-            m = mixture.library().resolve(self.preset)
             from saucepan.materials import hex_rgb
 
+            try:
+                m = mixture.library().resolve(self.preset)
+            except user_errors() as e:  # the preset vanished or its file broke since the list was made
+                self.report({"ERROR"}, f"Mixture: {e}")
+                return {"CANCELLED"}
+            c = s.constituents.add()
+            c.label = self.preset
             c.color = hex_rgb(m.color)
         s.active_constituent = len(s.constituents) - 1
         mixture.invalidate(context.object)

@@ -52,6 +52,10 @@ def check_results(out, env_cli=None):
         assert build["readout"][k] == pytest.approx(want[k], rel=1e-12), k
     assert build["readout"]["model"] == "nonlinear"
     assert "no sauce: give a mesh the type Sauce or Emitter" in build["no_sauce_error"]
+    # the core's own errors reach the UI as reports, in the panel's words
+    assert "preset 'NoSuchSauce': no such label" in build["bad_preset_error"]
+    assert "see Add Constituent's list" in build["bad_preset_error"] and "saucepan presets" not in \
+        build["bad_preset_error"]
     assert build["plot_white_px"] > 100 and build["plot_follows_sliders"]  # the blend's curve, redrawn on change
     # the panel: each type shows its settings; with a bake in the cache they are locked, and the read-out is there
     panels = check["panels"]
@@ -88,7 +92,14 @@ def check_results(out, env_cli=None):
     # cancelling mid-bake: status 130, the finished frames valid, and the bake says so
     assert check["cancel_rc"] == 130 and check["cancel_status"] == "cancelled"
     assert len(check["cancel_completed"]) >= 3 and check["cancel_frames_valid"]
-    assert "--resume continues" in check["cancel_error"]
+    # the job followed the bake's JSON events, and says what to do in the panel's words, not the command line's
+    assert "Resume continues" in check["cancel_error"] and "--" not in check["cancel_error"]
+    events = check["cancel_events"]
+    assert events[0] == "start" and events[-1] == "error" and events.count("frame") == check["cancel_done"] >= 3
+    assert check["cancel_total"] == 200
+    rebake = check["rebake_error"]
+    assert "already holds frames 1-3" in rebake and "press Resume to continue it, or Free Bake" in rebake
+    assert "--" not in rebake
     # what the add-on exported: the emitter (a disk of radius 3 mm pointing down) and the animated collider
     sc = json.loads((cache / "scene.json").read_text())
     assert sc["format"] == "saucepan.scene/1" and sc["time"] == {"fps": 50.0, "frame_start": 1, "frame_end": 3}

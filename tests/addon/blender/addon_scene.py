@@ -53,6 +53,15 @@ def build():
         no_sauce = ""
     except RuntimeError as e:
         no_sauce = str(e)
+    bad = box("Bad sauce", (0.01, 0.01, 0.01), (0.0, 0.0, 0.018))  # an unknown preset: the core's InputError
+    bad.saucepan.type = "SAUCE"
+    bad.saucepan.constituents.add().label = "NoSuchSauce"
+    try:
+        bpy.ops.saucepan.bake()
+        bad_preset = ""
+    except RuntimeError as e:
+        bad_preset = str(e)
+    bpy.data.objects.remove(bad)
     sauce = box("Sauce", (0.02, 0.02, 0.02), (0.0, 0.0, 0.018))
     sauce.saucepan.type = "SAUCE"
     bpy.context.view_layer.objects.active = sauce
@@ -89,7 +98,8 @@ def build():
     sauce.saucepan.constituents[0].weight = 0.5
     bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "scene.blend"))
     return {"readout": {k: r[k] for k in ("h", "eta", "sigma_y", "density", "model")}, "plot_white_px": white,
-            "plot_follows_sliders": moved, "blender": bpy.app.version_string, "no_sauce_error": no_sauce}
+            "plot_follows_sliders": moved, "blender": bpy.app.version_string, "no_sauce_error": no_sauce,
+            "bad_preset_error": bad_preset}
 
 
 def bake():
@@ -199,11 +209,22 @@ def check():
     valid = all("surface" in _core.vdb_grid_names(os.path.join(addon.export.cache_dir(dom), f"surface_{k:04d}.vdb"))
                 for k in m["completed"])
     panels = {name: draw_panel(bpy.data.objects[name]) for name in ("Domain", "Sauce", "Nozzle", "Plate")}
-    return {"panels": panels, "files": files, "verts_frame3": nverts, "color_frame3": color, "volume_is_sequence": vol.data.is_sequence,
+    out = {"panels": panels, "files": files, "verts_frame3": nverts, "color_frame3": color, "volume_is_sequence": vol.data.is_sequence,
             "volume_frame_duration": vol.data.frame_duration, "modifier": surf.modifiers[0].type,
             "threshold": surf.modifiers[0].threshold, "render": scene.render.filepath,
             "cancel_rc": rc, "cancel_error": job.error, "cancel_status": m["status"], "cancel_completed": m["completed"],
-            "cancel_frames_valid": valid}
+            "cancel_frames_valid": valid, "cancel_events": [e["event"] for e in job.events],
+            "cancel_done": job.done, "cancel_total": job.total}
+    # Bake again over the finished bake (it re-imports, so after the checks above): the bake refuses, and the
+    # report names the panel's buttons
+    dom.saucepan.cache_dir = "//cache/"
+    scene.frame_end = 3
+    try:
+        bpy.ops.saucepan.bake()
+        out["rebake_error"] = ""
+    except RuntimeError as e:
+        out["rebake_error"] = str(e)
+    return out
 
 
 results = {}
