@@ -47,7 +47,8 @@ def build():
     dom = box("Domain", (0.04, 0.04, 0.04), (0.0, 0.0, 0.02))
     dom.saucepan.type = "DOMAIN"
     dom.saucepan.cell_size = 0.004
-    dom.saucepan.cache_dir = "//cache/"
+    # until the .blend is saved, "//" would be the current folder: the refused bakes below write under OUT
+    dom.saucepan.cache_dir = os.path.join(OUT, "refused") + os.sep
     try:  # a domain alone: the operator reports what is missing (headless, as an exception)
         bpy.ops.saucepan.bake()
         no_sauce = ""
@@ -62,6 +63,7 @@ def build():
     except RuntimeError as e:
         bad_preset = str(e)
     bpy.data.objects.remove(bad)
+    dom.saucepan.cache_dir = "//cache/"
     sauce = box("Sauce", (0.02, 0.02, 0.02), (0.0, 0.0, 0.018))
     sauce.saucepan.type = "SAUCE"
     bpy.context.view_layer.objects.active = sauce
