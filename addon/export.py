@@ -75,7 +75,7 @@ def _export_mesh(obj, depsgraph, out, unit, kind, world):
         raise ExportError(f"{obj.name}: a {kind.capitalize()} must be a mesh object")
     rel = f"meshes/{kind}_{_safe(obj.name)}.obj"
     verts, tris = _triangles(obj, depsgraph, world=world)
-    from saucepan.scene import write_obj
+    from saucepan.meshio import write_obj
 
     frame = "world" if world else "local"
     write_obj(os.path.join(out, rel), verts * unit, tris,

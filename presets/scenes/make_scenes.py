@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from saucepan.scene import write_obj
+from saucepan.meshio import write_obj
 
 HERE = Path(__file__).resolve().parent
 FPS = 50.0  # Table 2: a frame is 1/50 s

@@ -108,7 +108,7 @@ def check_results(out, env_cli=None):
     assert e["mixture"] == {"Ho": 1.0} and e["speed"] == pytest.approx(0.2) and e["stop"] == pytest.approx(0.04)
     (f,) = sc["fills"]
     assert f["mixture"] == {"Ho": 0.5, "My": 0.5} and (cache / f["file"]).is_file()
-    from saucepan.scene import read_obj
+    from saucepan.meshio import read_obj
 
     v, t = read_obj(cache / f["file"])  # the sauce cube in world space [m]: 2 cm wide, centred at z = 1.8 cm
     assert len(t) == 12 and np.allclose(v.min(0), [-0.01, -0.01, 0.008]) and np.allclose(v.max(0), [0.01, 0.01, 0.028])

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from saucepan import InputError
+from saucepan.meshio import read_obj, read_ply
 from saucepan.scene import (OUTPUT_FIELDS, SCENE_FORMAT, SURFACING_FIELDS, TIME_FIELDS, TOP_FIELDS, load_scene,
-                            parse_scene, read_obj, read_ply)
+                            parse_scene)
 
 from tests.helpers import ROOT, run_cli
 

@@ -1,0 +1,122 @@
+"""Triangle meshes on disk, for scene files: read Wavefront OBJ and PLY (ASCII or binary), write OBJ.
+
+Coordinates are whatever the file holds (a scene's ``scale`` converts them to metres); polygons are fanned into
+triangles; indices are 0-based in memory. Errors name the file (and line) and what is wrong.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+#: The mesh files a scene may name, by suffix (lower case).
+MESH_FILE_SUFFIXES = (".obj", ".ply")
+
+
+def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n by 3) and triangles (m by 3) of an OBJ or PLY file, by its suffix."""
+    return read_obj(path) if path.suffix.lower() == ".obj" else read_ply(path)
+
+
+def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n by 3) and triangles (m by 3, polygons fanned) of a Wavefront OBJ file."""
+    verts: list[list[float]] = []
+    tris: list[list[int]] = []
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for lineno, line in enumerate(f, 1):
+            parts = line.split()
+            if not parts:
+                continue
+            if parts[0] == "v":
+                try:
+                    verts.append([float(a) for a in parts[1:4]])
+                except ValueError:
+                    raise InputError(f"{path}:{lineno}: a vertex must be 'v x y z', got {line.strip()!r}") from None
+            elif parts[0] == "f":
+                try:
+                    idx = [int(p.split("/")[0]) for p in parts[1:]]
+                except ValueError:
+                    raise InputError(f"{path}:{lineno}: a face must list vertex numbers, got {line.strip()!r}") \
+                        from None
+                idx = [i - 1 if i > 0 else len(verts) + i for i in idx]  # 1-based, negatives count back
+                if len(idx) < 3:
+                    raise InputError(f"{path}:{lineno}: a face needs at least 3 vertices")
+                tris.extend([idx[0], idx[j], idx[j + 1]] for j in range(1, len(idx) - 1))
+    return np.array(verts, float).reshape(-1, 3), np.array(tris, np.int64).reshape(-1, 3)
+
+
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+
+
+def read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of a PLY file (ascii or binary, little or big endian; polygons fanned)."""
+    data = path.read_bytes()
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise InputError(f"{path}: not a PLY file (no 'ply' ... 'end_header')")
+    header = data[:end].decode("ascii", "replace").splitlines()
+    body = data[data.index(b"\n", end) + 1:]
+    fmt, elements = "", []
+    for line in header:
+        p = line.split()
+        if not p:
+            continue
+        if p[0] == "format":
+            fmt = p[1]
+        elif p[0] == "element":
+            elements.append([p[1], int(p[2]), []])
+        elif p[0] == "property" and elements:
+            elements[-1][2].append(p[1:])
+    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
+        raise InputError(f"{path}: unknown PLY format {fmt!r}")
+    order = "<" if fmt == "binary_little_endian" else ">"
+    verts = np.zeros((0, 3))
+    tris: list[list[int]] = []
+    tokens = body.decode("ascii", "replace").split() if fmt == "ascii" else None
+    at = 0
+    for name, count, props in elements:
+        if name == "vertex":
+            names = [q[-1] for q in props]
+            if any(q[0] == "list" for q in props) or not {"x", "y", "z"} <= set(names):
+                raise InputError(f"{path}: vertices need scalar x, y, z properties")
+            if tokens is not None:
+                vals = np.array(tokens[at:at + count * len(props)], float).reshape(count, len(props))
+                at += count * len(props)
+            else:
+                dt = np.dtype([(q[-1], order + _PLY_TYPES[q[0]]) for q in props])
+                rec = np.frombuffer(body, dt, count, at)
+                at += count * dt.itemsize
+                vals = np.stack([rec[n].astype(float) for n in names], 1)
+            verts = vals[:, [names.index("x"), names.index("y"), names.index("z")]]
+        else:
+            for _ in range(count):
+                for q in props:
+                    if q[0] == "list":
+                        if tokens is not None:
+                            k = int(tokens[at])
+                            idx = [int(t) for t in tokens[at + 1:at + 1 + k]]
+                            at += 1 + k
+                        else:
+                            ct, it = np.dtype(order + _PLY_TYPES[q[1]]), np.dtype(order + _PLY_TYPES[q[2]])
+                            k = int(np.frombuffer(body, ct, 1, at)[0])
+                            idx = np.frombuffer(body, it, k, at + ct.itemsize).tolist()
+                            at += ct.itemsize + k * it.itemsize
+                        if name == "face" and q[-1] in ("vertex_indices", "vertex_index"):
+                            tris.extend([idx[0], idx[j], idx[j + 1]] for j in range(1, len(idx) - 1))
+                    else:
+                        at += 1 if tokens is not None else np.dtype(_PLY_TYPES[q[0]]).itemsize
+    return verts, np.array(tris, np.int64).reshape(-1, 3)
+
+
+def write_obj(path: str | Path, vertices, triangles, comments=()) -> None:
+    """Write a triangle mesh as OBJ for a scene file: vertices in metres to 1 µm (far finer than any cell), 0-based
+    triangles, ``comments`` as '#' lines first. The example scenes and the Blender add-on write their meshes so."""
+    lines = [f"# {c}" for c in comments]
+    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(vertices, float)]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(triangles, int)]
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
