@@ -255,6 +255,30 @@ PYBIND11_MODULE(_core, m)
         },
         py::arg("path"), py::arg("grid") = "particles",
         "Read a points file: dict of positions [m], velocities [m/s], ids, labels and mixture (N by K).");
+    m.def(
+        "read_level_set",
+        [](const std::string& path, const std::string& grid, bool insideOnly) {
+            vdb::LevelSetData d;
+            {
+                py::gil_scoped_release release;
+                d = vdb::readLevelSet(path, grid, insideOnly);
+            }
+            const py::ssize_t n = static_cast<py::ssize_t>(d.phi.size());
+            py::array_t<double> x({n, py::ssize_t(3)});
+            py::array_t<float> phi(n);
+            std::copy(d.x.begin(), d.x.end(), x.mutable_data());
+            std::copy(d.phi.begin(), d.phi.end(), phi.mutable_data());
+            py::dict out;
+            out["positions"] = x;
+            out["values"] = phi;
+            out["voxel_size"] = d.voxelSize;
+            out["level_set"] = d.isLevelSet;
+            return out;
+        },
+        py::arg("path"), py::arg("grid") = "surface", py::arg("inside_only") = false,
+        "Read the active voxels of a FloatGrid (e.g. a surface file's level set 'surface'): dict of positions "
+        "(N by 3 voxel centres [m]), values (N; signed distance [m], negative inside), voxel_size [m] and "
+        "level_set (the grid class is level set). inside_only keeps the voxels with a negative value.");
     m.def("vdb_grid_names", &vdb::gridNames, py::arg("path"));
     m.def("openvdb_version", &vdb::libraryVersion);
     m.def("eigen_version", [] {

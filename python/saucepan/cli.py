@@ -288,6 +288,26 @@ def cmd_preview(args) -> int:
     return 0
 
 
+def cmd_measure_front(args) -> int:
+    from .measure import measure_front, parse_vector
+
+    direction = parse_vector(args.direction, "--direction") if args.direction is not None else None
+    origin = parse_vector(args.origin, "--origin") if args.origin is not None else None
+    axis, rows = measure_front(args.bake, direction, origin)
+    if args.json:
+        _print_json({"bake": str(args.bake), "origin_m": axis.origin.tolist(), "direction": axis.direction.tolist(),
+                     "axis": axis.why,
+                     "frames": [{"frame": f, "time_s": t, "front_m": fr if fr == fr else None} for f, t, fr in rows]})
+        return 0
+    o, d = axis.origin, axis.direction
+    print(f"front along ({d[0]:.4g}, {d[1]:.4g}, {d[2]:.4g}) from ({1e3 * o[0]:.4g}, {1e3 * o[1]:.4g}, "
+          f"{1e3 * o[2]:.4g}) mm: {axis.why}")
+    print(f"{'frame':>6} {'t [s]':>7} {'front [mm]':>11}")
+    for f, t, fr in rows:
+        print(f"{f:6d} {t:7.3f} {1e3 * fr:11.2f}" if fr == fr else f"{f:6d} {t:7.3f} {'-':>11}")
+    return 0
+
+
 def cmd_scene_check(args) -> int:
     from .scene import check_scene, load_scene
 
@@ -325,6 +345,7 @@ def cmd_main(args) -> int:
     finally:
         printer.end()
     print(_bake_summary(result))
+    print(_front_summary(out))
     sheet = contact_sheet(out, out / "contact_sheet.png")
     print(f"cache: {out.resolve()}")
     print(f"contact sheet: {sheet.resolve()}")
@@ -332,6 +353,20 @@ def cmd_main(args) -> int:
 
 
 DEFAULT_SCENE = "nozzle_honey50_mayo50.preview.json"
+
+
+def _front_summary(out: Path) -> str:
+    """How far the sauce of a nozzle bake flowed: its front at the last frame (``saucepan measure front``)."""
+    from .measure import measure_front
+
+    try:
+        axis, rows = measure_front(out)
+    except InputError as e:  # e.g. a scene without a plate: the bake itself is fine
+        return f"front: not measured ({e})"
+    f, t, fr = rows[-1]
+    d = axis.direction
+    return (f"front at frame {f} (t = {t:.2f} s): {1e3 * fr:.1f} mm down the plate from under the nozzle, along "
+            f"({d[0]:.3g}, {d[1]:.3g}, {d[2]:.3g}); per frame: saucepan measure front {out}")
 
 
 def cmd_blender_install(args) -> int:
@@ -428,6 +463,18 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--columns", type=int, default=4, help="frames per row (default 4)")
     pv.add_argument("--count", type=int, default=8, help="frames drawn, evenly spread (default 8)")
     pv.set_defaults(func=cmd_preview)
+
+    me = sub.add_parser("measure", help="measurements on a bake, from its files")
+    mes = me.add_subparsers(dest="measure_command", required=True, parser_class=_Parser)
+    mf = mes.add_parser("front", help="per frame, how far the sauce has come: the farthest point inside the surface "
+                                      "(surface_####.vdb) along a direction from an origin")
+    mf.add_argument("bake", help="a bake folder")
+    mf.add_argument("--direction", metavar="X,Y,Z", help="direction to measure along (normalised; default: downhill "
+                                                          "on the scene's first plane collider)")
+    mf.add_argument("--origin", metavar="X,Y,Z", help="origin [m] (default: the point on that plane under the first "
+                                                       "emitter)")
+    mf.add_argument("--json", action="store_true", help="print JSON (SI: front_m in metres)")
+    mf.set_defaults(func=cmd_measure_front)
 
     sc = sub.add_parser("scene", help="scene files")
     scs = sc.add_subparsers(dest="scene_command", required=True, parser_class=_Parser)

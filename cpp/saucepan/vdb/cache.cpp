@@ -215,5 +215,49 @@ PointsData readPoints(const std::string& path, const std::string& gridName)
     return out;
 }
 
+LevelSetData readLevelSet(const std::string& path, const std::string& gridName, bool insideOnly)
+{
+    ensureInitialized();
+    openvdb::FloatGrid::Ptr grid;
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        if (!file.hasGrid(gridName)) {
+            file.close();
+            throw IoError("'" + path + "': has no grid '" + gridName + "'");
+        }
+        auto base = file.readGrid(gridName);
+        file.close();
+        grid = openvdb::GridBase::grid<openvdb::FloatGrid>(base);
+    } catch (const openvdb::Exception& e) {
+        throw IoError("cannot read '" + path + "': " + e.what());
+    }
+    if (!grid) throw IoError("'" + path + "': grid '" + gridName + "' is not a FloatGrid");
+    LevelSetData out;
+    out.voxelSize = grid->voxelSize()[0];
+    out.isLevelSet = grid->getGridClass() == openvdb::GRID_LEVEL_SET;
+    const auto& xform = grid->transform();
+    const std::size_t n = grid->activeVoxelCount();
+    out.x.reserve(3 * n);
+    out.phi.reserve(n);
+    for (auto it = grid->cbeginValueOn(); it; ++it) {
+        const float value = *it;
+        if (insideOnly && !(value < 0.0f)) continue;
+        if (it.isVoxelValue()) {
+            const openvdb::Vec3d w = xform.indexToWorld(it.getCoord());
+            out.x.insert(out.x.end(), {w[0], w[1], w[2]});
+            out.phi.push_back(value);
+        } else { // an active tile: every voxel of it
+            const openvdb::CoordBBox box = it.getBoundingBox();
+            for (auto c = box.begin(); c; ++c) {
+                const openvdb::Vec3d w = xform.indexToWorld(*c);
+                out.x.insert(out.x.end(), {w[0], w[1], w[2]});
+                out.phi.push_back(value);
+            }
+        }
+    }
+    return out;
+}
+
 } // namespace vdb
 } // namespace saucepan

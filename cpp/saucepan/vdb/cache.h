@@ -55,5 +55,19 @@ struct PointsData {
 /// @brief Read the PointDataGrid @a gridName of a points file (ours, or any with a P attribute); throws IoError.
 PointsData readPoints(const std::string& path, const std::string& gridName = "particles");
 
+/// @brief What readLevelSet found: the active voxels of a FloatGrid, in tree order.
+struct LevelSetData {
+    std::vector<double> x;   ///< N by 3 world positions of the voxel centres [m]
+    std::vector<float> phi;  ///< N values (for a level set: signed distance [m], negative inside)
+    double voxelSize = 0.0;  ///< the grid's voxel size along x [m]
+    bool isLevelSet = false; ///< the grid's class is level set
+};
+
+/// @brief Read the active voxels of FloatGrid @a gridName of a file (our surface files, or any); throws IoError.
+///        With @a insideOnly, only voxels with a negative value. Interior tiles beyond the narrow band are inactive
+///        and not returned: the band holds the whole boundary, where every extreme of a linear function over the
+///        inside lies (a front, a height).
+LevelSetData readLevelSet(const std::string& path, const std::string& gridName = "surface", bool insideOnly = false);
+
 } // namespace vdb
 } // namespace saucepan

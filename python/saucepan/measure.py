@@ -1,0 +1,183 @@
+"""Measurements on a bake, read back from its files: ``saucepan measure front DIR``.
+
+The **front** of a frame is how far the sauce has come along a direction from an origin: the farthest point inside
+the surface (``surface_####.vdb``, grid ``surface``, a level set negative inside) along the direction, in metres.
+
+Each inside voxel (phi < 0) at distance s along the direction is the centre of a ball of radius -phi that lies inside
+the surface, so the point s - phi is inside too; the front is the largest s - phi over the inside voxels of the
+narrow band (the farthest inside point always lies on the boundary, which the band holds). On a flat front facing the
+direction this is exact to the accuracy of the level set, not just to a voxel.
+
+Defaults, from the bake's scene (bake.json names it; the file must still hold the scene that was baked):
+- direction: downhill on the first plane collider, gravity projected onto the plane (unit vector);
+- origin: the point on that plane under the first emitter's centre (along gravity).
+
+``front(bake_dir)`` is the function the command line and other comparisons call.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from . import _core
+from .bake import MANIFEST, frame_path, read_manifest
+from .errors import InputError
+
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # [m/s^2], as in the scene format
+
+
+@dataclass(frozen=True)
+class Axis:
+    """Where fronts are measured from and along: origin [m], unit direction [-], and how they were chosen."""
+
+    origin: np.ndarray     # [m]
+    direction: np.ndarray  # unit vector [-]
+    why: str               # e.g. "downhill on colliders[0] (plane), from under emitters[0]"
+
+
+def parse_vector(text: str, option: str) -> np.ndarray:
+    """``"X,Y,Z"`` as three finite numbers (an option's value, named in the error)."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        v = np.array([float(p) for p in parts], dtype=float)
+    except ValueError:
+        v = None
+    if v is None or v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise InputError(f"{option}: must be three numbers X,Y,Z, got {text!r}")
+    return v
+
+
+def _unit(v: Sequence[float], what: str) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    n = float(np.linalg.norm(v))
+    if not (n > 0) or not math.isfinite(n):
+        raise InputError(f"{what}: must not be zero, got {list(map(float, v))}")
+    return v / n
+
+
+def _rotate(q: Sequence[float], v: np.ndarray) -> np.ndarray:
+    """Rotate @a v by the quaternion q = [w, x, y, z] (normalised here)."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def scene_axis(data: dict, source: str = "scene") -> Axis:
+    """The default axis of a scene's simulation data (``Scene.data``): downhill on the first plane collider (posed by
+    its first motion keyframe), from the point on that plane under the first emitter."""
+    colliders = data.get("colliders") or []
+    planes = [(i, c) for i, c in enumerate(colliders) if isinstance(c, dict) and c.get("shape") == "plane"]
+    if not planes:
+        raise InputError(f"{source}: has no plane collider to measure along; give --direction X,Y,Z and "
+                         "--origin X,Y,Z")
+    i, plane = planes[0]
+    point = np.asarray(plane["point"], dtype=float)
+    normal = _unit(plane["normal"], f"{source}: colliders[{i}].normal")
+    motion = plane.get("motion")
+    if isinstance(motion, dict) and motion.get("positions") and motion.get("rotations"):
+        q, t = motion["rotations"][0], np.asarray(motion["positions"][0], dtype=float)
+        point, normal = _rotate(q, point) + t, _rotate(q, normal)
+    g = np.asarray((data.get("domain") or {}).get("gravity", DEFAULT_GRAVITY), dtype=float)
+    downhill = g - (g @ normal) * normal  # gravity's component along the plane [m/s^2]
+    if float(np.linalg.norm(downhill)) <= 1e-9 * max(1.0, float(np.linalg.norm(g))):
+        raise InputError(f"{source}: colliders[{i}] (plane) is level: gravity has no downhill direction on it; "
+                         "give --direction X,Y,Z")
+    direction = downhill / np.linalg.norm(downhill)
+    emitters = data.get("emitters") or []
+    if not emitters:
+        raise InputError(f"{source}: has no emitter to measure from; give --origin X,Y,Z")
+    c = np.asarray(emitters[0]["center"], dtype=float)
+    gn = float(np.linalg.norm(g))
+    down = g / gn if gn > 0 else -normal
+    if abs(down @ normal) > 1e-9:  # along gravity onto the plane
+        origin = c + ((point - c) @ normal) / (down @ normal) * down
+    else:  # gravity along the plane: straight onto it
+        origin = c - ((c - point) @ normal) * normal
+    return Axis(origin, direction, f"downhill on colliders[{i}] (plane), from under emitters[0]")
+
+
+def bake_axis(bake_dir: str | Path) -> Axis:
+    """The default axis of a bake: that of the scene its bake.json names (which must be unchanged since)."""
+    from .scene import load_scene
+
+    bake_dir = Path(bake_dir)
+    m = _manifest(bake_dir)
+    info = m.get("scene") or {}
+    path = info.get("path")
+    if not path or path == "<scene>" or not Path(path).is_file():
+        raise InputError(f"{bake_dir / MANIFEST}: the baked scene ({path or 'no path'}) is not a file here; give "
+                         "--direction X,Y,Z and --origin X,Y,Z")
+    scene = load_scene(path)
+    if info.get("sha256") and scene.digest() != info["sha256"]:
+        raise InputError(f"{path}: changed since it was baked into {bake_dir}; give --direction X,Y,Z and "
+                         "--origin X,Y,Z")
+    return scene_axis(scene.data, str(path))
+
+
+def _manifest(bake_dir: Path) -> dict:
+    if not bake_dir.is_dir():
+        raise InputError(f"{bake_dir}: no such bake folder")
+    m = read_manifest(bake_dir)
+    if m is None:
+        raise InputError(f"{bake_dir}: not a bake folder (no {MANIFEST})")
+    return m
+
+
+def front_of_file(path: str | Path, direction: Sequence[float], origin: Sequence[float]) -> float:
+    """The front [m] of one surface file along the unit @a direction from @a origin [m]; nan if nothing is inside."""
+    d = _core.read_level_set(str(path), "surface", inside_only=True)
+    x, phi = d["positions"], d["values"].astype(float)
+    if len(phi) == 0:
+        return float("nan")
+    s = (x - np.asarray(origin, dtype=float)) @ np.asarray(direction, dtype=float)
+    return float(np.max(s - phi))
+
+
+def front(bake_dir: str | Path, direction: Sequence[float] | None = None, origin: Sequence[float] | None = None,
+          frames: Sequence[int] | None = None) -> list[tuple[int, float, float]]:
+    """Per finished frame of the bake in @a bake_dir that has a surface file: (frame, time [s], front [m]).
+
+    @a direction (normalised here) and @a origin [m] default to those of the bake's scene (see :func:`bake_axis`);
+    @a frames restricts the frames. The front is nan for a frame with no sauce."""
+    return measure_front(bake_dir, direction, origin, frames)[1]
+
+
+def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None,
+                  origin: Sequence[float] | None = None, frames: Sequence[int] | None = None
+                  ) -> tuple[Axis, list[tuple[int, float, float]]]:
+    """:func:`front`, also returning the axis used."""
+    bake_dir = Path(bake_dir)
+    m = _manifest(bake_dir)
+    if direction is None or origin is None:
+        scene = bake_axis(bake_dir)
+        axis = Axis(scene.origin if origin is None else np.asarray(origin, dtype=float),
+                    scene.direction if direction is None else _unit(direction, "--direction"),
+                    scene.why if direction is None and origin is None else
+                    ("the given direction" if direction is not None else "downhill") + " from " +
+                    ("the given origin" if origin is not None else "under emitters[0]") + f" (scene: {scene.why})")
+    else:
+        axis = Axis(np.asarray(origin, dtype=float), _unit(direction, "--direction"),
+                    "the given direction and origin")
+    settings = m.get("settings") or {}
+    fps = float(settings.get("fps", 50.0))
+    fs = int(settings.get("frame_start", 1))
+    records = m.get("frames") or {}
+    done = sorted(int(f) for f in m.get("completed", []))
+    if frames is not None:
+        wanted = set(int(f) for f in frames)
+        done = [f for f in done if f in wanted]
+    rows = []
+    for f in done:
+        p = frame_path(bake_dir, "surface", f)
+        if not p.exists():
+            continue
+        t = float((records.get(str(f)) or {}).get("time", (f - fs) / fps))
+        rows.append((f, t, front_of_file(p, axis.direction, axis.origin)))
+    if not rows:
+        raise InputError(f"{bake_dir}: holds no finished frame with a surface file (output.surface)")
+    return axis, rows
