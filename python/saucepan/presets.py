@@ -2,8 +2,9 @@
 
 User presets live in folders named by ``--presets DIR`` on the command line, or by the ``SAUCEPAN_PRESETS``
 environment variable (several folders separated by ``os.pathsep``), and in ``$XDG_CONFIG_HOME/saucepan/presets``
-(default ``~/.config/saucepan/presets``). Every file, built-in or not, is validated by :data:`PRESET_SCHEMA`.
-Labels are unique across the library; artist names (aliases such as ``honey``) resolve to a label.
+(default ``~/.config/saucepan/presets``). Every file, built-in or not, is validated by
+:data:`saucepan.schema.PRESET_SCHEMA`. Labels are unique across the library; artist names (aliases such as
+``honey``) resolve to a label.
 """
 
 from __future__ import annotations
@@ -15,40 +16,8 @@ from pathlib import Path
 from typing import Iterable
 
 from .errors import InputError
-from .materials import DEFAULT_KAPPA, DEFAULT_MU, Material
-from .schema import Field, is_alias_list, is_color, is_label, non_negative, positive, validate
-
-SCHEMA_ID = "saucepan.preset/1"
-
-#: The one schema every preset file is validated against.
-PRESET_SCHEMA: dict[str, Field] = {
-    "schema": Field("string", choices=(SCHEMA_ID,), doc="format version"),
-    "label": Field("string", check=is_label, allowed="a label of letters, digits and _ starting with a letter",
-                   doc="the paper's label, superscripts written with an underscore (Ho_b)"),
-    "name": Field("string", check=lambda s: bool(s.strip()), allowed="a non-empty string", doc="display name"),
-    "aliases": Field("list[string]", required=False, default=[], check=is_alias_list,
-                     allowed="a list of lower-case names (letters, digits, -)", doc="artist names that resolve here"),
-    "h": Field("number", check=positive, allowed="a number > 0", unit="-", doc="Herschel-Bulkley power"),
-    "eta": Field("number", check=positive, allowed="a number > 0", unit="Pa s^h", doc="consistency"),
-    "sigma_y": Field("number", check=non_negative, allowed="a number >= 0", unit="Pa", doc="yield stress"),
-    "density": Field("number", check=lambda x: 100 <= x <= 5000, allowed="a number from 100 to 5000",
-                     unit="kg/m^3", doc="mass density"),
-    "kappa": Field("number", required=False, default=DEFAULT_KAPPA, check=positive, allowed="a number > 0",
-                   unit="Pa", doc="bulk modulus (section 4.6)"),
-    "mu": Field("number", required=False, default=DEFAULT_MU, check=positive, allowed="a number > 0", unit="Pa",
-                doc="shear modulus (section 4.6)"),
-    "color": Field("string", check=is_color, allowed='an sRGB colour "#RRGGBB"', doc="display colour"),
-    "specimen": Field("string", required=False, default="", doc="what was measured"),
-    "brand": Field("string", required=False, default="", doc="brand of the specimen"),
-    "temperature_c": Field("number", required=False, check=lambda t: -50 <= t <= 150,
-                           allowed="a number from -50 to 150", unit="degC", doc="temperature of the measurement"),
-    "geometry": Field("string", required=False, default="", choices=("", "cone", "parallel"),
-                      doc="rheometer geometry"),
-    "source": Field("string", doc="where h, eta and sigma_y come from"),
-    "density_source": Field("string", doc="where the density comes from"),
-    "density_from_paper": Field("bool", doc="false: the paper gives no densities"),
-    "notes": Field("string", required=False, default="", doc="anything else"),
-}
+from .materials import Material
+from .schema import PRESET_FORMAT, PRESET_SCHEMA, validate
 
 
 def builtin_dir() -> Path:
@@ -97,7 +66,7 @@ def load_preset_file(path: str | os.PathLike) -> Material:
 
 def material_to_json(m: Material) -> dict:
     """The preset-file form of a material (validates against :data:`PRESET_SCHEMA`)."""
-    d = {"schema": SCHEMA_ID}
+    d = {"schema": PRESET_FORMAT}
     for k in PRESET_SCHEMA:
         if k == "schema":
             continue

@@ -35,14 +35,8 @@ from . import sim as _sim
 from .errors import InputError
 from .meshio import MESH_FILE_SUFFIXES, read_mesh
 from .presets import Library
-
-SCENE_FORMAT = "saucepan.scene/1"
-TOP_FIELDS = ("format", "name", "description", "units", "time", "domain", "materials", "blending", "calibration",
-              "solver", "fills", "emitters", "colliders", "surfacing", "output")
-SIM_FIELDS = ("domain", "materials", "blending", "calibration", "solver", "fills", "emitters", "colliders")
-TIME_FIELDS = ("fps", "frame_start", "frame_end")
-SURFACING_FIELDS = ("voxel_size", "particle_radius", "erode", "half_width", "smoothing")
-OUTPUT_FIELDS = ("surface", "points", "checkpoint_every")
+from .schema import (OUTPUT, SCENE, SCENE_FORMAT, SIMULATION, SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME,
+                     check_field, check_known, check_number, check_section)
 
 
 @dataclass(frozen=True)
@@ -132,17 +126,9 @@ def _load_mesh(item: dict, path: str, base: Path | None, digests: dict) -> None:
             raise InputError(f"{path}.file: {p} holds no faces")
         item["vertices"], item["triangles"] = v, t
     scale = item.pop("scale", 1.0)
-    _sim.number(scale, f"{path}.scale", 0, lo_open=True)
+    check_number(scale, f"{path}.scale", 0, lo_open=True)
     if scale != 1.0:
         item["vertices"] = (np.asarray(item.get("vertices", []), float) * scale)
-
-
-def _int(v: Any, path: str, lo: int | None = None) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise InputError(f"{path}: must be a whole number, got {v!r}")
-    if lo is not None and v < lo:
-        raise InputError(f"{path}: must be >= {lo}, got {v!r}")
-    return v
 
 
 def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> Scene:
@@ -153,22 +139,16 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
     if fmt != SCENE_FORMAT:
         raise InputError(f"format: must be {SCENE_FORMAT!r}, got {fmt!r}" if fmt is not None else
                          f"format: missing; a scene file starts with \"format\": \"{SCENE_FORMAT}\"")
-    _sim._known(raw, "", TOP_FIELDS)
+    check_known(raw, "", tuple(SCENE))
     if raw.get("units", "SI") != "SI":
         raise InputError(f"units: must be 'SI' (metres, seconds, kilograms, pascals), got {raw['units']!r}")
-    name = raw.get("name", Path(source).stem if source != "<scene>" else "scene")
-    if not isinstance(name, str):
-        raise InputError(f"name: must be a string, got {name!r}")
+    name = check_field(raw, "", "name", SCENE["name"], {"file_stem": Path(source).stem if source != "<scene>"
+                                                        else "scene"})
+    t = check_section(check_field(raw, "", "time", SCENE["time"]), "time", TIME,
+                      "an object with fps, frame_start, frame_end")
+    fps, fs, fe = t["fps"], t["frame_start"], t["frame_end"]
 
-    t = raw.get("time", {})
-    if not isinstance(t, dict):
-        raise InputError("time: must be an object with fps, frame_start, frame_end")
-    _sim._known(t, "time", TIME_FIELDS)
-    fps = _sim.number(t.get("fps", 50.0), "time.fps", 0, lo_open=True, unit="1/s")
-    fs = _int(t.get("frame_start", 1), "time.frame_start")
-    fe = _int(t.get("frame_end", fs + 49), "time.frame_end", fs)
-
-    data = {k: copy.deepcopy(raw[k]) for k in SIM_FIELDS if k in raw}
+    data = {k: copy.deepcopy(raw[k]) for k in SIMULATION if k in raw}
     digests: dict[str, str] = {}
     for group in ("fills", "colliders"):
         items = data.get(group, [])
@@ -185,41 +165,26 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
             frames = mo.pop("frames")
             if not isinstance(frames, list) or not frames:
                 raise InputError(f"{mp}.frames: must be a non-empty list of frame numbers")
-            mo["times"] = [(_sim.number(f, f"{mp}.frames[{j}]") - fs) / fps for j, f in enumerate(frames)]
+            mo["times"] = [(check_number(f, f"{mp}.frames[{j}]") - fs) / fps for j, f in enumerate(frames)]
 
     dom = data.get("domain") if isinstance(data.get("domain"), dict) else {}
     dx = dom.get("cell_size")
     dx = dx if isinstance(dx, (int, float)) and not isinstance(dx, bool) and dx > 0 else None
-    s = raw.get("surfacing", {})
-    if not isinstance(s, dict):
-        raise InputError("surfacing: must be an object")
-    _sim._known(s, "surfacing", SURFACING_FIELDS)
     spacing = dx / 2 if dx else 1e-3  # particle spacing [m]: 2 per cell and axis
-    vs = _sim.number(s.get("voxel_size", spacing / 2), "surfacing.voxel_size", 0, lo_open=True, unit="m")
-    pr = _sim.number(s.get("particle_radius", spacing), "surfacing.particle_radius", 0, lo_open=True, unit="m")
-    hw = _sim.number(s.get("half_width", 3.0), "surfacing.half_width", 1, unit="voxels")
-    er = _sim.number(s.get("erode", spacing / 2), "surfacing.erode", 0, unit="m")
+    sf = check_section(check_field(raw, "", "surfacing", SCENE["surfacing"]), "surfacing", SURFACING,
+                       context={"spacing": spacing})
+    vs, hw, er = sf["voxel_size"], sf["half_width"], sf["erode"]
     if er >= hw * vs:
         raise InputError(f"surfacing.erode: must be less than the narrow band, half_width x voxel_size = "
                          f"{hw * vs:g} m, got {er:g}")
-    sm = _int(s.get("smoothing", 1), "surfacing.smoothing", 0)
-    if dx and vs < dx / 64:
-        raise InputError(f"surfacing.voxel_size: must be >= cell_size / 64 = {dx / 64:g} m, got {vs:g}")
+    if dx and vs < dx / SURFACE_VOXELS_PER_CELL_MAX:
+        raise InputError(f"surfacing.voxel_size: must be >= cell_size / {SURFACE_VOXELS_PER_CELL_MAX} = "
+                         f"{dx / SURFACE_VOXELS_PER_CELL_MAX:g} m, got {vs:g}")
+    o = check_section(check_field(raw, "", "output", SCENE["output"]), "output", OUTPUT)
 
-    o = raw.get("output", {})
-    if not isinstance(o, dict):
-        raise InputError("output: must be an object")
-    _sim._known(o, "output", OUTPUT_FIELDS)
-    for k in ("surface", "points"):
-        if not isinstance(o.get(k, True), bool):
-            raise InputError(f"output.{k}: must be true or false, got {o[k]!r}")
-    ce = _int(o.get("checkpoint_every", 10), "output.checkpoint_every", 1)
-
-    scene = Scene(data=data, source=source, name=name, fps=fps, frame_start=fs, frame_end=fe,
-                  surfacing=Surfacing(vs, pr, er, hw, sm), write_surface=o.get("surface", True),
-                  write_points=o.get("points", True), checkpoint_every=ce, raw=copy.deepcopy(raw),
-                  mesh_digests=digests)
-    return scene
+    return Scene(data=data, source=source, name=name, fps=fps, frame_start=fs, frame_end=fe,
+                 surfacing=Surfacing(**sf), write_surface=o["surface"], write_points=o["points"],
+                 checkpoint_every=o["checkpoint_every"], raw=copy.deepcopy(raw), mesh_digests=digests)
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -1,8 +1,15 @@
-"""A small declarative schema for Saucepan's data files (presets now, scenes later).
+"""The one validation path of Saucepan's data files: scenes (with the simulation description of :mod:`saucepan.sim`
+inside them) and presets.
 
-A schema is a mapping from field name to :class:`Field`. :func:`validate` checks a parsed JSON object against it and
-raises :class:`~saucepan.errors.InputError` whose message names the file, the field path, the value and what is
-allowed, e.g. ``presets/sauces/Ho.json: h: must be a number > 0 [-], got -1``.
+Every section is data: a mapping from field name to :class:`Field`, which says the field's kind, allowed range, unit,
+default and meaning. These specs are the single source of the defaults and the limits. :func:`check_section` checks
+one object of a scene against its spec. The ``check_*`` functions check one value. :func:`check_simulation` checks a
+whole simulation description and returns plain checked values, named like the core's arguments, for
+:func:`saucepan.sim.build` to construct. :func:`validate` checks a preset file against :data:`PRESET_SCHEMA`.
+
+Every error names the path of the bad field, the value and what is allowed, e.g.
+``emitters[0].mixture.Ho_b: weight must be >= 0, got -1``, or for a preset file
+``presets/sauces/Ho.json: h: must be a number > 0 [-], got -1``. Units are SI: metres, seconds, kilograms, pascals.
 """
 
 from __future__ import annotations
@@ -10,95 +17,645 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
+import numpy as np
+
+from . import _core
+from .blending import get_model
 from .errors import InputError
+from .materials import DEFAULT_KAPPA, DEFAULT_MU, Material
+
+if TYPE_CHECKING:
+    from .presets import Library
+
+# --- limits: each is defined here once ------------------------------------------------------------------------
+
+#: The most constituents one scene may hold: the core's limit (cpp/saucepan/limits.h), whose fixed-size arrays hold
+#: each particle's mixing ratios.
+MAX_CONSTITUENTS: int = _core.MAX_CONSTITUENTS
+#: The finest surface voxel is cell_size / this: a guard against a voxel_size typo exhausting memory.
+SURFACE_VOXELS_PER_CELL_MAX = 64
+
+BOUNDARIES = ("sticky", "slip", "separate", "periodic")
+COLLIDER_BOUNDARIES = ("sticky", "slip", "separate")  # periodic is for domain walls only
+WALLS = ("x-", "x+", "y-", "y+", "z-", "z+")
+
+
+# --- fields ---------------------------------------------------------------------------------------------------
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+#: The default of a field that must be given.
+REQUIRED: Any = _Required()
 
 
 @dataclass(frozen=True)
 class Field:
-    """One field of a schema.
+    """One field of a section.
 
-    kind: "number", "string", "bool", "list[string]", "object" (free-form mapping of strings to strings).
-    check: optional predicate on the value; ``allowed`` says in words what it accepts (used in the message).
+    kind: "number", "int" (a whole number), "vec3" (a list of 3 numbers), "string", "bool", "list", "list[string]"
+    or "any" (nested data that the section's own code checks).
+    lo, hi: the allowed range of a number (hi closed; lo closed, or open with lo_open). In a scene, lo may name an
+    earlier field of the same section whose value is the bound (an emitter's stop is >= its start).
+    unit: the SI unit that messages show ("" for none).
+    default: the value when the field is absent, checked like a given one; REQUIRED: absent is an error. In a scene
+    a callable default takes the values read so far and the section's context (e.g. the cell size), and a default
+    of None makes the field optional: absent and null both mean "not given".
+    choices: the allowed values of a string. check, allowed: a further test, and what it accepts in words.
+    one_message: in a scene, report any failure as "must be <describe()>" instead of first the type, then the range
+    (preset files always report so).
     """
 
     kind: str
-    required: bool = True
+    default: Any = REQUIRED
+    lo: float | str | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    unit: str = ""
+    choices: tuple = ()
     check: Callable[[Any], bool] | None = None
     allowed: str = ""
-    unit: str = ""
-    default: Any = None
+    one_message: bool = False
     doc: str = ""
-    choices: tuple[str, ...] = field(default_factory=tuple)
 
-
-def _type_ok(kind: str, value: Any) -> bool:
-    if kind == "number":
-        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if kind == "string":
-        return isinstance(value, str)
-    if kind == "bool":
-        return isinstance(value, bool)
-    if kind == "list[string]":
-        return isinstance(value, list) and all(isinstance(v, str) for v in value)
-    if kind == "object":
-        return isinstance(value, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in value.items())
-    raise AssertionError(f"unknown field kind {kind!r}")
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
 
 
 _KIND_TEXT = {
     "number": "a finite number",
+    "int": "a whole number",
+    "vec3": "a list of 3 numbers",
     "string": "a string",
     "bool": "true or false",
+    "list": "a list",
     "list[string]": "a list of strings",
-    "object": "an object of strings",
 }
 
 
-def describe(f: Field) -> str:
-    """What a field allows, in words."""
-    text = f.allowed or _KIND_TEXT[f.kind]
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _type_ok(kind: str, v: Any) -> bool:
+    if kind == "number":
+        return _is_number(v)
+    if kind == "int":
+        return isinstance(v, int) and not isinstance(v, bool)
+    if kind == "vec3":
+        return isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_number(x) for x in v)
+    if kind == "string":
+        return isinstance(v, str)
+    if kind == "bool":
+        return isinstance(v, bool)
+    if kind == "list":
+        return isinstance(v, list)
+    if kind == "list[string]":
+        return isinstance(v, list) and all(isinstance(x, str) for x in v)
+    if kind == "any":
+        return True
+    raise AssertionError(f"unknown field kind {kind!r}")
+
+
+def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
+    if lo is not None and hi is not None:
+        return f"> {lo:g} and <= {hi:g}" if lo_open else f"from {lo:g} to {hi:g}"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {lo:g}"
+    return f"<= {hi:g}"
+
+
+def describe(f: Field, lo: float | None = None) -> str:
+    """What a field allows, in words (``lo`` replaces a bound that names another field)."""
+    lo = f.lo if lo is None else lo
     if f.choices:
         text = "one of " + ", ".join(f.choices)
+    elif f.allowed:
+        text = f.allowed
+    elif f.kind in ("number", "int") and (lo is not None or f.hi is not None):
+        text = f"{'a number' if f.kind == 'number' else 'a whole number'} {_range_text(lo, f.hi, f.lo_open)}"
+    else:
+        text = _KIND_TEXT[f.kind]
     return text + (f" [{f.unit}]" if f.unit else "")
 
 
-def validate(data: Any, schema: Mapping[str, Field], where: str, path: str = "") -> dict[str, Any]:
-    """Validate ``data`` against ``schema``; return it with defaults filled in.
+def _accepts(f: Field, v: Any, lo: float | None) -> bool:
+    if not _type_ok(f.kind, v) or (f.choices and v not in f.choices) or (f.check and not f.check(v)):
+        return False
+    if f.kind in ("number", "int"):
+        if lo is not None and (v <= lo if f.lo_open else v < lo):
+            return False
+        if f.hi is not None and v > f.hi:
+            return False
+    return True
 
-    ``where`` names the file (or other source) for messages; ``path`` is the prefix of the field path.
-    Unknown fields are errors: a misspelt field must not be silently ignored.
-    """
-    prefix = f"{where}: " if where else ""
-    if not isinstance(data, dict):
-        raise InputError(f"{prefix}{path or 'top level'}: must be a JSON object, got {type(data).__name__}")
+
+# --- checks of one value, in a scene: each names the path of the field ----------------------------------------
+
+def field_path(path: str, key: str | int) -> str:
+    """The path of ``key`` inside ``path``: ``fills[0]``, ``fills[0].mixture``, or ``domain`` at the top."""
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else key
+
+
+def check_number(v: Any, path: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+                 unit: str = "") -> float:
+    u = f" [{unit}]" if unit else ""
+    if not _is_number(v):
+        raise InputError(f"{path}: must be a finite number{u}, got {v!r}")
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise InputError(f"{path}: must be {'>' if lo_open else '>='} {lo:g}{u}, got {v!r}")
+    if hi is not None and v > hi:
+        raise InputError(f"{path}: must be <= {hi:g}{u}, got {v!r}")
+    return float(v)
+
+
+def check_int(v: Any, path: str, lo: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise InputError(f"{path}: must be a whole number, got {v!r}")
+    if lo is not None and v < lo:
+        raise InputError(f"{path}: must be >= {lo}, got {v!r}")
+    return v
+
+
+def check_vec3(v: Any, path: str, unit: str = "") -> tuple[float, float, float]:
+    if not isinstance(v, (list, tuple)) or len(v) != 3:
+        raise InputError(f"{path}: must be a list of 3 numbers{f' [{unit}]' if unit else ''}, got {v!r}")
+    return tuple(check_number(x, f"{path}[{i}]", unit=unit) for i, x in enumerate(v))  # type: ignore[return-value]
+
+
+def check_nonzero(v: Sequence[float], path: str) -> Sequence[float]:
+    if not any(v):
+        raise InputError(f"{path}: must not be zero")
+    return v
+
+
+def check_choice(v: Any, path: str, allowed: Sequence[str]) -> str:
+    if v not in allowed:
+        raise InputError(f"{path}: must be one of {', '.join(allowed)}, got {v!r}")
+    return v
+
+
+def check_known(d: dict, path: str, allowed: Sequence[str]) -> None:
+    """Unknown fields are errors: a misspelt field must not be silently ignored."""
+    for k in d:
+        if k not in allowed:
+            raise InputError(f"{field_path(path, k)}: unknown field; allowed: {', '.join(allowed)}")
+
+
+def check_object(d: Any, path: str, must_be: str = "an object") -> dict:
+    if not isinstance(d, dict):
+        raise InputError(f"{path or 'scene'}: must be {must_be}")
+    return d
+
+
+def check_value(f: Field, v: Any, path: str, lo: float | None = None) -> Any:
+    """Check value ``v`` of field ``f`` (``lo`` replaces a bound that names another field)."""
+    lo = f.lo if lo is None else lo
+    if f.one_message:
+        if not _accepts(f, v, lo):
+            raise InputError(f"{path}: must be {describe(f, lo)}, got {v!r}")
+        return v
+    if f.kind == "number":
+        return check_number(v, path, lo, f.hi, f.lo_open, f.unit)
+    if f.kind == "int":
+        return check_int(v, path, lo)
+    if f.kind == "vec3":
+        return check_vec3(v, path, f.unit)
+    if f.choices:
+        return check_choice(v, path, f.choices)
+    if not _type_ok(f.kind, v):
+        raise InputError(f"{path}: must be {_KIND_TEXT[f.kind]}, got {v!r}")
+    return v
+
+
+def check_field(d: dict, path: str, name: str, f: Field, got: dict | None = None) -> Any:
+    """Read field ``name`` of object ``d`` (at ``path``) and check it; ``got`` holds the values read before it."""
+    p = field_path(path, name)
+    got = {} if got is None else got
+    if name in d and not (d[name] is None and f.default is None):
+        v = d[name]
+    elif f.required:
+        raise InputError(f"{p}: missing")
+    else:
+        v = f.default(got) if callable(f.default) else f.default
+        if v is None:
+            return None
+    return check_value(f, v, p, got[f.lo] if isinstance(f.lo, str) else None)
+
+
+def check_fields(d: dict, path: str, spec: Mapping[str, Field], context: dict | None = None) -> dict[str, Any]:
+    """Check the fields of ``spec`` in object ``d``, in order; returns them with the defaults filled in."""
+    got = dict(context or {})
     out: dict[str, Any] = {}
-    for key in data:
-        if key not in schema:
-            allowed = ", ".join(sorted(schema))
-            raise InputError(f"{prefix}{path}{key}: unknown field; allowed fields: {allowed}")
-    for name, f in schema.items():
-        full = f"{path}{name}"
-        if name not in data:
-            if f.required:
-                raise InputError(f"{prefix}{full}: missing; must be {describe(f)}")
-            out[name] = f.default
-            continue
-        value = data[name]
-        if not _type_ok(f.kind, value) or (f.choices and value not in f.choices) or (f.check and not f.check(value)):
-            raise InputError(f"{prefix}{full}: must be {describe(f)}, got {value!r}")
-        out[name] = value
+    for name, f in spec.items():
+        got[name] = out[name] = check_field(d, path, name, f, got)
     return out
 
 
-def positive(x: float) -> bool:
-    return x > 0
+def check_section(d: Any, path: str, spec: Mapping[str, Field], must_be: str = "an object",
+                  context: dict | None = None) -> dict[str, Any]:
+    """Check object ``d`` against ``spec``: no unknown fields, the required ones given, every value allowed."""
+    check_known(check_object(d, path, must_be), path, tuple(spec))
+    return check_fields(d, path, spec, context)
 
 
-def non_negative(x: float) -> bool:
-    return x >= 0
+# --- the sections of a simulation description -----------------------------------------------------------------
 
+SIMULATION: dict[str, Field] = {
+    "domain": Field("any", doc="the simulation box: min, max, cell_size, gravity, walls"),
+    "materials": Field("list", default=[], one_message=True, allowed="a list of preset labels or material objects",
+                       doc="optional: preset labels or inline materials; labels a mixture names are looked up "
+                           "among the presets"),
+    "blending": Field("string", default="nonlinear",
+                      doc='"nonlinear", "linear", "labels", or any model of saucepan.blending (e.g. "bingham", '
+                          '"general:q=0.6,p=0,f=0.116-3.2h+2.7h^2")'),
+    "calibration": Field("string", default="measured", choices=("measured", "paper"),
+                         doc="measured: rheometer values converted to the 3D model (docs/physics.md, 'Calibration: "
+                             "rheometer to model'); paper: used as they are"),
+    "solver": Field("any", default={}, doc="the solver's settings"),
+    "fills": Field("list", default=[], doc="volumes filled at the start"),
+    "emitters": Field("list", default=[], doc="nozzles"),
+    "colliders": Field("list", default=[], doc="rigid solids, posed by keyframes"),
+}
+
+DOMAIN: dict[str, Field] = {
+    "min": Field("vec3", unit="m", doc="lower corner"),
+    "max": Field("vec3", unit="m", doc="upper corner"),
+    "cell_size": Field("number", lo=0, lo_open=True, unit="m", doc="grid cell width dx; the extent must be whole "
+                                                                     "cells"),
+    "walls": Field("any", default={}, doc="default, x-, x+, y-, y+, z-, z+: a boundary name or a WALL object"),
+    "gravity": Field("vec3", default=(0.0, 0.0, -9.81), unit="m/s^2", doc="gravity"),
+}
+
+WALL: dict[str, Field] = {
+    "boundary": Field("string", default="separate", choices=BOUNDARIES, doc="what the wall does to the sauce"),
+    "friction": Field("number", default=0.0, lo=0, doc="Coulomb friction coefficient [-]"),
+    "velocity": Field("vec3", default=(0.0, 0.0, 0.0), unit="m/s", doc="wall velocity"),
+}
+
+MATERIAL: dict[str, Field] = {  # an inline material of a scene (a preset file is PRESET_SCHEMA)
+    "label": Field("string", check=bool, allowed="a non-empty string", one_message=True,
+                   doc="the label mixtures name"),
+    "name": Field("any", default=lambda got: got["label"], doc="display name (default the label)"),
+    "h": Field("number", lo=0, lo_open=True, unit="-", doc="flow index h"),
+    "eta": Field("number", lo=0, lo_open=True, unit="Pa s^h", doc="consistency eta"),
+    "sigma_y": Field("number", lo=0, unit="Pa", doc="yield stress"),
+    "density": Field("number", lo=0, lo_open=True, unit="kg/m^3", doc="density"),
+    "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, lo_open=True, unit="Pa", doc="bulk modulus"),
+    "mu": Field("number", default=DEFAULT_MU, lo=0, lo_open=True, unit="Pa", doc="shear modulus"),
+    "color": Field("any", default="#c8c8c8", doc="display colour #RRGGBB"),
+}
+
+SOLVER: dict[str, Field] = {
+    "cfl": Field("number", default=0.5, lo=0, hi=1, lo_open=True, doc="CFL safety factor [-]"),
+    "dt_max": Field("number", default=1e-3, lo=0, lo_open=True, unit="s", doc="largest substep"),
+    "particle_half_width": Field("number", default=0.25, lo=0, hi=0.5, lo_open=True, unit="cells",
+                                 doc="uGIMP half width"),
+    "moduli_scale": Field("number", default=1.0, lo=0, lo_open=True, doc="factor on every bulk and shear modulus [-]"),
+    "max_speed": Field("number", default=100.0, lo=0, lo_open=True, unit="m/s",
+                       doc="speeds above this count as an instability"),
+    "seed": Field("int", default=1, lo=0, one_message=True, doc="seed of the particles' jitter"),
+    "threads": Field("int", default=None, lo=1, one_message=True, doc="OpenMP threads (default: all cores)"),
+}
+
+#: The fields of each shape, in the order the core's SDF constructors take them.
+SHAPES: dict[str, dict[str, Field]] = {
+    "plane": {"point": Field("vec3", unit="m", doc="a point of the plane"),
+              "normal": Field("vec3", doc="the plane's normal, pointing out of the solid [-]")},
+    "box": {"min": Field("vec3", unit="m", doc="lower corner"), "max": Field("vec3", unit="m", doc="upper corner")},
+    "sphere": {"center": Field("vec3", unit="m", doc="centre"),
+               "radius": Field("number", lo=0, lo_open=True, unit="m", doc="radius")},
+    "cylinder": {"a": Field("vec3", unit="m", doc="axis start"), "b": Field("vec3", unit="m", doc="axis end"),
+                 "radius": Field("number", lo=0, lo_open=True, unit="m", doc="radius")},
+    "mesh": {"vertices": Field("any", doc="vertices, n by 3 [m]"),
+             "triangles": Field("any", doc="triangles, m by 3 (0-based vertex indices)"),
+             "voxel_size": Field("number", default=lambda got: got["cell_size"] / 2, lo=0, lo_open=True, unit="m",
+                                 doc="voxel size of the mesh's signed distance field (default cell_size / 2)")},
+}
+FILL_SHAPES = ("box", "sphere", "cylinder", "mesh")
+COLLIDER_SHAPES = ("plane",) + FILL_SHAPES
+
+FILL: dict[str, Field] = {  # besides the shape's fields
+    "mixture": Field("any", doc="mass weights per constituent label (normalised), e.g. {\"Ho\": 50, \"My\": 50}"),
+    "velocity": Field("vec3", default=(0.0, 0.0, 0.0), unit="m/s", doc="initial velocity"),
+    "jitter": Field("number", default=0.5, lo=0, hi=1,
+                    doc="random offset of the seeded particles, fraction of their spacing [-]"),
+}
+
+EMITTER: dict[str, Field] = {
+    "center": Field("vec3", unit="m", doc="nozzle centre"),
+    "direction": Field("vec3", default=(0.0, 0.0, -1.0), doc="flow direction [-]"),
+    "radius": Field("number", lo=0, lo_open=True, unit="m", doc="nozzle radius"),
+    "speed": Field("number", lo=0, lo_open=True, unit="m/s", doc="outflow speed (give speed or flow_rate)"),
+    "flow_rate": Field("number", lo=0, lo_open=True, unit="m^3/s", doc="instead of speed: volume flow"),
+    "start": Field("number", default=0.0, lo=0, unit="s", doc="start time"),
+    "stop": Field("number", default=1e30, lo="start", unit="s", doc="stop time (default never)"),
+    "mixture": FILL["mixture"],
+}
+
+COLLIDER: dict[str, Field] = {  # besides the shape's fields
+    "boundary": Field("string", default="slip", choices=COLLIDER_BOUNDARIES,
+                      doc="sticky: no slip; slip: normal velocity removed; separate: slip that lets go"),
+    "friction": Field("number", default=0.0, lo=0, doc="Coulomb friction coefficient [-]"),
+    "motion": Field("any", default={"times": [0.0], "positions": [[0, 0, 0]], "rotations": [[1, 0, 0, 0]]},
+                    doc="rigid keyframes, linear in position and slerped in rotation (default: at rest)"),
+}
+
+MOTION: dict[str, Field] = {
+    "times": Field("any", doc="keyframe times [s], increasing"),
+    "positions": Field("any", default=lambda got: [[0, 0, 0]] * len(got["times"]),
+                       doc="translation per keyframe [m] (default none)"),
+    "rotations": Field("any", default=lambda got: [[1, 0, 0, 0]] * len(got["times"]),
+                       doc="rotation per keyframe, quaternion [w, x, y, z] (default none)"),
+}
+
+
+# --- checking a simulation description ------------------------------------------------------------------------
+
+@dataclass
+class Item:
+    """A checked fill, emitter or collider: its shape (the SDF's kind and constructor arguments; None for an
+    emitter) and the keyword arguments of the core's add_fill, add_emitter or add_collider."""
+
+    shape: tuple[str, tuple] | None
+    args: dict[str, Any]
+
+
+@dataclass
+class CheckedSimulation:
+    """A checked simulation description, in SI units, ready for :func:`saucepan.sim.build` to construct."""
+
+    domain: dict[str, Any]       # min, max [m], cell_size [m], gravity [m/s^2]
+    walls: list[tuple]           # per wall of WALLS: (boundary, friction [-], velocity [m/s])
+    materials: list[Material]    # the constituents, in the order of the mixtures' weights
+    mixing: str                  # "blend" or "labels"
+    model: Any                   # the blending model (None with "labels")
+    calibration: str
+    solver: dict[str, Any]       # the keyword arguments of the core's Simulation: cfl, dt_max, ..., seed
+    threads: int | None
+    fills: list[Item] = field(default_factory=list)
+    emitters: list[Item] = field(default_factory=list)
+    colliders: list[Item] = field(default_factory=list)
+
+
+def check_domain(dom: Any) -> tuple[dict[str, Any], list[tuple]]:
+    """The domain's box, cell size and gravity, and its six walls."""
+    v = check_section(dom, "domain", DOMAIN)
+    lo, hi, dx = v["min"], v["max"], v["cell_size"]
+    for a in range(3):
+        if hi[a] <= lo[a]:
+            raise InputError(f"domain.max[{a}]: must exceed domain.min[{a}] = {lo[a]:g} [m], got {hi[a]:g}")
+        cells = (hi[a] - lo[a]) / dx
+        if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
+            raise InputError(f"domain.cell_size: the domain's extent along {'xyz'[a]} ({hi[a] - lo[a]:g} m) must be "
+                             f"a whole number of cells of {dx:g} m")
+    wd = check_object(v.pop("walls"), "domain.walls", "an object of wall: boundary")
+    check_known(wd, "domain.walls", ("default",) + WALLS)
+    walls = []
+    for w in WALLS:
+        spec = wd.get(w, wd.get("default", WALL["boundary"].default))
+        spec = {"boundary": spec} if isinstance(spec, str) else spec
+        s = check_section(spec, f"domain.walls.{w}", WALL, "a boundary name or an object with boundary, friction, "
+                                                            "velocity")
+        walls.append((s["boundary"], s["friction"], s["velocity"]))
+    return v, walls
+
+
+def check_material(d: Any, path: str) -> Material:
+    """An inline material of a scene (rheometer values: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3])."""
+    v = check_section(d, path, MATERIAL, "a preset label or an object with label, h, eta, sigma_y, density")
+    return Material(label=v["label"], name=str(v["name"]), h=v["h"], eta=v["eta"], sigma_y=v["sigma_y"],
+                    density=v["density"], kappa=v["kappa"], mu=v["mu"], color=str(v["color"]))
+
+
+class Constituents:
+    """The scene's materials: those it lists, then each preset a mixture names, at most MAX_CONSTITUENTS."""
+
+    def __init__(self, listed: list, library: Library):
+        self.library = library
+        self.materials: list[Material] = []
+        for i, m in enumerate(listed):
+            mp = f"materials[{i}]"
+            if isinstance(m, str):
+                try:
+                    self.materials.append(library.resolve(m))
+                except InputError as e:
+                    raise InputError(f"{mp}: {e}") from None
+            else:
+                self.materials.append(check_material(m, mp))
+
+    def index(self, label: str, path: str) -> int:
+        """The index of constituent ``label`` (a scene material or a preset, added on first use)."""
+        for i, m in enumerate(self.materials):
+            if m.label == label:
+                return i
+        try:
+            m = self.library.resolve(label)
+        except InputError:
+            raise InputError(f"{path}: '{label}' is neither a scene material nor a preset; see 'saucepan presets "
+                             "list'") from None
+        for i, known in enumerate(self.materials):
+            if known.label == m.label:
+                return i
+        if len(self.materials) >= MAX_CONSTITUENTS:
+            raise InputError(f"{path}: at most {MAX_CONSTITUENTS} constituents per scene")
+        self.materials.append(m)
+        return len(self.materials) - 1
+
+    def mixture(self, d: Any, path: str) -> list[float]:
+        """A mixture {label: weight} as a weight per constituent."""
+        if not isinstance(d, dict) or not d:
+            raise InputError(f"{path}: must be an object of label: weight, e.g. {{\"Ho_b\": 0.5, \"My_b\": 0.5}}")
+        w = [0.0] * len(self.materials)
+        for label, weight in d.items():
+            wp = field_path(path, label)
+            if not _is_number(weight):
+                raise InputError(f"{wp}: weight must be a finite number >= 0, got {weight!r}")
+            if weight < 0:
+                raise InputError(f"{wp}: weight must be >= 0, got {weight!r}")
+            w[self.index(label, wp)] += float(weight)
+        if sum(w) <= 0:
+            raise InputError(f"{path}: the weights must not all be zero")
+        return w
+
+
+def check_blending(blending: str) -> tuple[str, Any]:
+    """The core's mixing mode and blending model of a scene's ``blending``."""
+    if blending == "labels":
+        return "labels", None
+    try:
+        return "blend", get_model(blending)
+    except InputError as e:
+        raise InputError(f"blending: {str(e).split(': ', 1)[-1]}; or 'labels'") from None
+
+
+def check_shape(d: dict, path: str, shapes: Sequence[str], item: Mapping[str, Field], cell_size: float
+                ) -> tuple[str, tuple]:
+    """The shape of a fill or collider as (kind, the SDF constructor's arguments); ``item``: its other fields."""
+    kind = check_field(d, path, "shape", Field("string", choices=tuple(shapes)))
+    check_known(d, path, ("shape",) + tuple(SHAPES[kind]) + tuple(item))
+    v = check_fields(d, path, SHAPES[kind], {"cell_size": cell_size})
+    if kind == "plane":
+        check_nonzero(v["normal"], field_path(path, "normal"))
+    elif kind == "box":
+        for a in range(3):
+            if v["max"][a] <= v["min"][a]:
+                raise InputError(f"{field_path(path, 'max')}[{a}]: must exceed min[{a}] = {v['min'][a]:g} [m], "
+                                 f"got {v['max'][a]:g}")
+    elif kind == "cylinder":
+        if v["a"] == v["b"]:
+            raise InputError(f"{field_path(path, 'b')}: must differ from a")
+    elif kind == "mesh":
+        v["vertices"], v["triangles"] = check_mesh(v["vertices"], v["triangles"], path)
+    return kind, tuple(v.values())
+
+
+def check_mesh(vertices: Any, triangles: Any, path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n by 3, float) [m] and triangles (m by 3, int32 indices into them)."""
+    try:
+        verts = np.asarray(vertices, dtype=float)
+    except (TypeError, ValueError):
+        verts = np.zeros(0)
+    if verts.ndim != 2 or verts.shape[1] != 3 or not np.all(np.isfinite(verts)):
+        raise InputError(f"{field_path(path, 'vertices')}: must be a list of [x, y, z] [m]")
+    try:
+        tris = np.asarray(triangles)
+    except (TypeError, ValueError):
+        tris = np.zeros(0)
+    if tris.ndim != 2 or tris.shape[1] != 3 or tris.dtype.kind not in "iu":
+        raise InputError(f"{field_path(path, 'triangles')}: must be a list of [i, j, k] vertex indices")
+    if tris.size and (tris.min() < 0 or tris.max() >= len(verts)):
+        raise InputError(f"{field_path(path, 'triangles')}: index {int(tris.max())} out of range for {len(verts)} "
+                         "vertices")
+    return verts, tris.astype(np.int32)
+
+
+def check_emitter(e: dict, path: str, constituents: Constituents) -> Item:
+    check_known(e, path, tuple(EMITTER))
+    if "speed" in e and "flow_rate" in e:
+        raise InputError(f"{path}: give speed [m/s] or flow_rate [m^3/s], not both")
+    unused = "speed" if "flow_rate" in e else "flow_rate"
+    v = check_fields(e, path, {k: f for k, f in EMITTER.items() if k != unused})
+    check_nonzero(v["direction"], field_path(path, "direction"))
+    if unused == "speed":
+        v["speed"] = v.pop("flow_rate") / (math.pi * v["radius"] ** 2)
+    v["mixture"] = constituents.mixture(v["mixture"], field_path(path, "mixture"))
+    return Item(None, v)
+
+
+def check_motion(mo: Any, path: str) -> dict[str, list]:
+    """A collider's keyframes: increasing times [s], positions [m], rotations (quaternions [w, x, y, z])."""
+    check_known(check_object(mo, path, "an object with times, positions, rotations"), path, tuple(MOTION))
+    times = check_field(mo, path, "times", MOTION["times"])
+    if not isinstance(times, list) or not times:
+        raise InputError(f"{path}.times: must be a non-empty list of times [s]")
+    times = [check_number(t, f"{path}.times[{j}]", unit="s") for j, t in enumerate(times)]
+    for j in range(1, len(times)):
+        if times[j] <= times[j - 1]:
+            raise InputError(f"{path}.times[{j}]: must exceed the previous time {times[j - 1]:g} s, got {times[j]:g}")
+    got = {"times": times}
+    positions = check_field(mo, path, "positions", MOTION["positions"], got)
+    rotations = check_field(mo, path, "rotations", MOTION["rotations"], got)
+    if not isinstance(positions, list) or len(positions) != len(times):
+        raise InputError(f"{path}.positions: must hold one [x, y, z] [m] per time ({len(times)})")
+    if not isinstance(rotations, list) or len(rotations) != len(times):
+        raise InputError(f"{path}.rotations: must hold one quaternion [w, x, y, z] per time ({len(times)})")
+    pos = [check_vec3(p, f"{path}.positions[{j}]", "m") for j, p in enumerate(positions)]
+    rots = []
+    for j, q in enumerate(rotations):
+        if not isinstance(q, (list, tuple)) or len(q) != 4:
+            raise InputError(f"{path}.rotations[{j}]: must be a quaternion [w, x, y, z], got {q!r}")
+        q = [check_number(x, f"{path}.rotations[{j}][{a}]") for a, x in enumerate(q)]
+        rots.append(check_nonzero(q, f"{path}.rotations[{j}]"))
+    return {"times": times, "positions": pos, "rotations": rots}
+
+
+def check_simulation(d: Any, library: Library) -> CheckedSimulation:
+    """Check a whole simulation description (dicts and lists, as parsed from JSON); ``library`` resolves presets."""
+    top = check_fields(check_object(d, ""), "", SIMULATION)
+    domain, walls = check_domain(top["domain"])
+    constituents = Constituents(top["materials"], library)
+    # Mixtures name their materials; resolve them all first so that the number of constituents is known.
+    for name in ("fills", "emitters"):
+        for i, item in enumerate(top[name]):
+            mix = check_field(check_object(item, f"{name}[{i}]"), f"{name}[{i}]", "mixture", FILL["mixture"])
+            if isinstance(mix, dict):
+                for label in mix:
+                    constituents.index(label, f"{name}[{i}].mixture.{label}")
+    if not constituents.materials:
+        raise InputError("materials: the scene names no material (give fills or emitters a mixture)")
+    mixing, model = check_blending(top["blending"])
+    solver = check_section(top["solver"], "solver", SOLVER)
+    threads = solver.pop("threads")
+    out = CheckedSimulation(domain, walls, constituents.materials, mixing, model, top["calibration"], solver, threads)
+    dx = domain["cell_size"]
+    for i, f in enumerate(top["fills"]):
+        fp = f"fills[{i}]"
+        shape = check_shape(f, fp, FILL_SHAPES, FILL, dx)
+        v = check_fields(f, fp, FILL)
+        v["mixture"] = constituents.mixture(v["mixture"], f"{fp}.mixture")
+        out.fills.append(Item(shape, v))
+    for i, e in enumerate(top["emitters"]):
+        out.emitters.append(check_emitter(e, f"emitters[{i}]", constituents))
+    for i, c in enumerate(top["colliders"]):
+        cp = f"colliders[{i}]"
+        shape = check_shape(check_object(c, cp), cp, COLLIDER_SHAPES, COLLIDER, dx)
+        v = check_fields(c, cp, COLLIDER)
+        v.update(check_motion(v.pop("motion"), f"{cp}.motion"))
+        out.colliders.append(Item(shape, v))
+    return out
+
+
+# --- the sections a scene file adds (saucepan.scene) ----------------------------------------------------------
+
+SCENE_FORMAT = "saucepan.scene/1"
+
+SCENE: dict[str, Field] = {  # every top-level field of a scene file, in the documented order
+    "format": Field("string", choices=(SCENE_FORMAT,), doc="the format and its version"),
+    "name": Field("string", default=lambda got: got["file_stem"], doc="display name (default the file's name)"),
+    "description": Field("any", default="", doc="free text"),
+    "units": Field("string", default="SI", choices=("SI",), doc="metres, seconds, kilograms, pascals"),
+    "time": Field("any", default={}, doc="the frames"),
+    **SIMULATION,
+    "surfacing": Field("any", default={}, doc="how the surface files are made from the particles"),
+    "output": Field("any", default={}, doc="which files a bake writes"),
+}
+
+TIME: dict[str, Field] = {
+    "fps": Field("number", default=50.0, lo=0, lo_open=True, unit="1/s", doc="frames per second"),
+    "frame_start": Field("int", default=1, doc="first frame: the state at t = 0"),
+    "frame_end": Field("int", default=lambda got: got["frame_start"] + 49, lo="frame_start",
+                       doc="last frame, inclusive (default frame_start + 49)"),
+}
+
+SURFACING: dict[str, Field] = {  # the context's "spacing" is the particle spacing [m], cell_size / 2
+    "voxel_size": Field("number", default=lambda got: got["spacing"] / 2, lo=0, lo_open=True, unit="m",
+                        doc="surface voxel size (default cell_size / 4)"),
+    "particle_radius": Field("number", default=lambda got: got["spacing"], lo=0, lo_open=True, unit="m",
+                             doc="sphere radius per particle (default cell_size / 2, the particle spacing)"),
+    "erode": Field("number", default=lambda got: got["spacing"] / 2, lo=0, unit="m",
+                   doc="inward offset after rasterizing (default cell_size / 4)"),
+    "half_width": Field("number", default=3.0, lo=1, unit="voxels", doc="narrow band half width"),
+    "smoothing": Field("int", default=1, lo=0, doc="mean-curvature smoothing iterations"),
+}
+
+OUTPUT: dict[str, Field] = {
+    "surface": Field("bool", default=True, doc="write surface_####.vdb"),
+    "points": Field("bool", default=True, doc="write particles_####.vdb"),
+    "checkpoint_every": Field("int", default=10, lo=1, doc="solver checkpoint interval [frames]"),
+}
+
+
+# --- preset files (saucepan.preset) ---------------------------------------------------------------------------
+
+PRESET_FORMAT = "saucepan.preset/1"
 
 _LABEL = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _ALIAS = re.compile(r"^[a-z][a-z0-9-]*$")
@@ -115,3 +672,55 @@ def is_alias_list(v: list[str]) -> bool:
 
 def is_color(s: str) -> bool:
     return bool(_COLOR.match(s))
+
+
+#: The one schema every preset file is validated against.
+PRESET_SCHEMA: dict[str, Field] = {
+    "schema": Field("string", choices=(PRESET_FORMAT,), doc="format version"),
+    "label": Field("string", check=is_label, allowed="a label of letters, digits and _ starting with a letter",
+                   doc="the paper's label, superscripts written with an underscore (Ho_b)"),
+    "name": Field("string", check=lambda s: bool(s.strip()), allowed="a non-empty string", doc="display name"),
+    "aliases": Field("list[string]", default=[], check=is_alias_list,
+                     allowed="a list of lower-case names (letters, digits, -)", doc="artist names that resolve here"),
+    "h": Field("number", lo=0, lo_open=True, unit="-", doc="Herschel-Bulkley power"),
+    "eta": Field("number", lo=0, lo_open=True, unit="Pa s^h", doc="consistency"),
+    "sigma_y": Field("number", lo=0, unit="Pa", doc="yield stress"),
+    "density": Field("number", lo=100, hi=5000, unit="kg/m^3", doc="mass density"),
+    "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, lo_open=True, unit="Pa", doc="bulk modulus (section 4.6)"),
+    "mu": Field("number", default=DEFAULT_MU, lo=0, lo_open=True, unit="Pa", doc="shear modulus (section 4.6)"),
+    "color": Field("string", check=is_color, allowed='an sRGB colour "#RRGGBB"', doc="display colour"),
+    "specimen": Field("string", default="", doc="what was measured"),
+    "brand": Field("string", default="", doc="brand of the specimen"),
+    "temperature_c": Field("number", default=None, lo=-50, hi=150, unit="degC", doc="temperature of the measurement"),
+    "geometry": Field("string", default="", choices=("", "cone", "parallel"), doc="rheometer geometry"),
+    "source": Field("string", doc="where h, eta and sigma_y come from"),
+    "density_source": Field("string", doc="where the density comes from"),
+    "density_from_paper": Field("bool", doc="false: the paper gives no densities"),
+    "notes": Field("string", default="", doc="anything else"),
+}
+
+
+def validate(data: Any, schema: Mapping[str, Field], where: str, path: str = "") -> dict[str, Any]:
+    """Validate a preset file's ``data`` against ``schema``; return it with defaults filled in.
+
+    ``where`` names the file (or other source) for messages; ``path`` is the prefix of the field path. Every
+    failure says "must be <describe()>"; unknown fields are errors.
+    """
+    prefix = f"{where}: " if where else ""
+    if not isinstance(data, dict):
+        raise InputError(f"{prefix}{path or 'top level'}: must be a JSON object, got {type(data).__name__}")
+    out: dict[str, Any] = {}
+    for key in data:
+        if key not in schema:
+            raise InputError(f"{prefix}{path}{key}: unknown field; allowed fields: {', '.join(sorted(schema))}")
+    for name, f in schema.items():
+        full = f"{path}{name}"
+        if name not in data:
+            if f.required:
+                raise InputError(f"{prefix}{full}: missing; must be {describe(f)}")
+            out[name] = f.default
+            continue
+        if not _accepts(f, data[name], f.lo):
+            raise InputError(f"{prefix}{full}: must be {describe(f)}, got {data[name]!r}")
+        out[name] = data[name]
+    return out
