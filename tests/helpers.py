@@ -1,6 +1,7 @@
 """Helpers shared by the tests (one copy, imported as ``tests.helpers``): paths, the installed command line, and
 small builders for solver tests."""
 
+import json
 import os
 import subprocess
 import sys
@@ -22,6 +23,13 @@ def run_cli(*args, env=None, cwd=None):
         e.update(env)
     return subprocess.run([str(SAUCEPAN), *map(str, args)], capture_output=True, text=True, env=e, cwd=cwd,
                           timeout=120)
+
+
+def write_scene(tmp_path, d, name="scene.json"):
+    """Write scene @a d as JSON to @a tmp_path / @a name; returns the path."""
+    p = tmp_path / name
+    p.write_text(json.dumps(d))
+    return p
 
 
 def material(label="M", h=1.0, eta=1.0, sigma_y=0.0, density=1000.0, kappa=1e6, mu=1e5):

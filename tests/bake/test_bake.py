@@ -16,7 +16,7 @@ from saucepan import _core
 from saucepan.bake import Baker, BakeError, read_manifest
 from saucepan.scene import SCENE_FORMAT, parse_scene
 
-from tests.helpers import ROOT, SAUCEPAN, run_cli
+from tests.helpers import ROOT, SAUCEPAN, run_cli, write_scene
 
 R = 0.005      # sphere radius [m]
 DX = 0.002     # cell size [m]
@@ -35,12 +35,6 @@ def scene(frames=12, checkpoint_every=3, **extra):
     }
     d.update(extra)
     return d
-
-
-def write_scene(tmp_path, d, name="scene.json"):
-    p = tmp_path / name
-    p.write_text(json.dumps(d))
-    return p
 
 
 def pyopenvdb(script):

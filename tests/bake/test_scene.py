@@ -13,7 +13,7 @@ from saucepan import schema
 from saucepan.meshio import read_obj, read_ply
 from saucepan.scene import SCENE_FORMAT, load_scene, parse_scene
 
-from tests.helpers import ROOT, run_cli
+from tests.helpers import ROOT, run_cli, write_scene
 
 SCENES = ROOT / "presets" / "scenes"
 
@@ -29,15 +29,9 @@ def base(**extra):
     return d
 
 
-def write(tmp_path, d, name="scene.json"):
-    p = tmp_path / name
-    p.write_text(json.dumps(d))
-    return p
-
-
 def check_error(tmp_path, d, message):
     """The message reaches a command-line user as one line, exit 2, for both 'scene check' and 'bake'."""
-    p = write(tmp_path, d)
+    p = write_scene(tmp_path, d)
     for args in (("scene", "check", p), ("bake", p, "--out", tmp_path / "out")):
         r = run_cli(*args)
         assert r.returncode == 2, r.stdout + r.stderr
@@ -120,15 +114,15 @@ def test_mesh_files_fill_like_the_same_box(tmp_path):
     counts = {}
     for name in ("c.obj", "c.ply", "ca.ply"):
         d = base(fills=[{"shape": "mesh", "file": f"meshes/{name}", "mixture": {"Ho": 1}}])
-        counts[name] = load_scene(write(tmp_path, d)).simulation().num_particles
+        counts[name] = load_scene(write_scene(tmp_path, d)).simulation().num_particles
     box = base(fills=[{"shape": "box", "min": list(lo), "max": list(lo + size), "mixture": {"Ho": 1}}])
-    counts["box"] = load_scene(write(tmp_path, box)).simulation().num_particles
+    counts["box"] = load_scene(write_scene(tmp_path, box)).simulation().num_particles
     assert counts["box"] == 12 ** 3  # 2 particles per cell and axis: 6 cells of 2 mm per side
     assert set(counts.values()) == {counts["box"]}, counts
     # scale converts units: the same cube in millimetres
     cube_obj(tmp_path / "meshes" / "mm.obj", lo * 1000, size * 1000)
     d = base(fills=[{"shape": "mesh", "file": "meshes/mm.obj", "scale": 0.001, "mixture": {"Ho": 1}}])
-    assert load_scene(write(tmp_path, d)).simulation().num_particles == counts["box"]
+    assert load_scene(write_scene(tmp_path, d)).simulation().num_particles == counts["box"]
 
 
 def test_per_frame_motion_is_frames_over_fps(tmp_path):
@@ -143,15 +137,15 @@ def test_per_frame_motion_is_frames_over_fps(tmp_path):
 def test_scene_hash_ignores_frame_end_but_not_meshes_or_physics(tmp_path):
     cube_obj(tmp_path / "c.obj", np.array([0.004, 0.004, 0.0]), 0.012)
     d = base(fills=[{"shape": "mesh", "file": "c.obj", "mixture": {"Ho": 1}}])
-    h = load_scene(write(tmp_path, d)).digest()
+    h = load_scene(write_scene(tmp_path, d)).digest()
     d["time"]["frame_end"] = 50
     d["output"] = {"checkpoint_every": 3}
-    assert load_scene(write(tmp_path, d)).digest() == h  # extending a bake keeps it resumable
+    assert load_scene(write_scene(tmp_path, d)).digest() == h  # extending a bake keeps it resumable
     cube_obj(tmp_path / "c.obj", np.array([0.004, 0.004, 0.0]), 0.011)
-    h2 = load_scene(write(tmp_path, d)).digest()
+    h2 = load_scene(write_scene(tmp_path, d)).digest()
     assert h2 != h
     d["solver"] = {"moduli_scale": 0.5}
-    assert load_scene(write(tmp_path, d)).digest() != h2
+    assert load_scene(write_scene(tmp_path, d)).digest() != h2
 
 
 def _schema_props(node):
