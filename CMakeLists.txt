@@ -21,7 +21,12 @@ add_library(saucepan_core STATIC
   cpp/saucepan/fit.cpp
   cpp/saucepan/mpm/ehb.cpp
   cpp/saucepan/mpm/sdf.cpp
-  cpp/saucepan/mpm/solver.cpp)
+  cpp/saucepan/mpm/solver.cpp
+  cpp/saucepan/mpm/particles.cpp
+  cpp/saucepan/mpm/transfer.cpp
+  cpp/saucepan/mpm/grid.cpp
+  cpp/saucepan/mpm/update.cpp
+  cpp/saucepan/mpm/state.cpp)
 target_include_directories(saucepan_core PUBLIC cpp)
 target_link_libraries(saucepan_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 target_compile_options(saucepan_core PRIVATE -Wall -Wextra -O3 -march=x86-64-v2)

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
+#include <utility>
 
 namespace saucepan {
 namespace mpm {
@@ -70,6 +72,64 @@ inline AxisWeights axisWeights(double xr, double l, double dx)
     a.d = (s0 * e0 * e0 + s1 * e1 * e1 + s2 * e2 * e2) * dx * dx;
     return a;
 }
+
+/// @brief One node of a particle's 3x3x3 stencil, as Stencil::forEachNode hands it over.
+struct StencilNode {
+    std::size_t index; ///< storage index of node i
+    double w;          ///< w_ip = S(xi_x) S(xi_y) S(xi_z) [-]
+    double grad[3];    ///< grad w_ip [1/m]
+    double d[3];       ///< x_i - x_p [m]
+};
+
+/// @brief The 3x3x3 uGIMP stencil of one particle, per axis: weights, gradients, node offsets and storage indices
+///        (filled by Simulation::stencilOf, which knows the grid's storage).
+struct Stencil {
+    double w[3][3];        ///< S per axis and node [-]
+    double dw[3][3];       ///< dS/dx per axis and node [1/m]
+    double d[3][3];        ///< x_i - x_p per axis and node [m]
+    std::size_t idx[3][3]; ///< storage index contribution per axis and node (a node's index is their sum)
+    double D[3];           ///< the diagonal of the APIC D_p [m^2]
+
+    /// @brief Calls @a node (const StencilNode&) for every node of nonzero weight: z outermost, x innermost. P2G and
+    ///        G2P both visit the stencil through here, so their sums run in one fixed order.
+    /// @param row called (const StencilNode&, with d[1] and d[2] set) before each row of nodes along x, for the
+    ///        terms of a transfer that do not depend on the x node (P2G hoists its affine terms there)
+    template <typename Row, typename Node> void forEachNode(Row&& row, Node&& node) const
+    {
+        StencilNode n;
+        for (int k = 0; k < 3; ++k) {
+            const double wz = w[2][k];
+            if (wz == 0.0) continue;
+            const double dwz = dw[2][k];
+            n.d[2] = d[2][k];
+            for (int j = 0; j < 3; ++j) {
+                const double wy = w[1][j];
+                if (wy == 0.0) continue;
+                const double dwy = dw[1][j];
+                const double wyz = wy * wz;
+                const std::size_t rowIndex = idx[1][j] + idx[2][k];
+                n.d[1] = d[1][j];
+                row(static_cast<const StencilNode&>(n));
+                for (int i = 0; i < 3; ++i) {
+                    const double wx = w[0][i];
+                    if (wx == 0.0) continue;
+                    n.w = wx * wyz;
+                    n.grad[0] = dw[0][i] * wyz; // grad w_ip: one factor differentiated per axis
+                    n.grad[1] = wx * dwy * wz;
+                    n.grad[2] = wx * wy * dwz;
+                    n.d[0] = d[0][i];
+                    n.index = rowIndex + idx[0][i];
+                    node(static_cast<const StencilNode&>(n));
+                }
+            }
+        }
+    }
+    /// @brief forEachNode without a row hook.
+    template <typename Node> void forEachNode(Node&& node) const
+    {
+        forEachNode([](const StencilNode&) {}, std::forward<Node>(node));
+    }
+};
 
 } // namespace mpm
 } // namespace saucepan

@@ -1,21 +1,29 @@
 /// @file solver.h
-/// @brief The MPM solver: uGIMP shape functions, APIC transfers (Jiang et al. 2015), the elastic Herschel-Bulkley
-///        model (ehb.h), per-particle mixing ratios with dynamic mixing (eqs. 43-44) and blended parameters
-///        (blend.h), box walls, SDF colliders (static or moving), fill volumes and nozzle emitters.
+/// @brief The MPM solver: uGIMP shape functions (kernel.h, Bardenhagen & Kober 2004), APIC transfers (Jiang et al.
+///        2015), the elastic Herschel-Bulkley model (ehb.h, Yue et al. 2015), per-particle mixing ratios with dynamic
+///        mixing (eqs. 43-44 of Nagasawa et al. 2019) and blended parameters (blend.h), box walls, SDF colliders
+///        (static or moving), fill volumes and nozzle emitters.
 ///
-/// One substep reads top to bottom (Simulation::substep): emit, sort into blocks, P2G (mass, APIC momentum, stress
-/// force, mixing-ratio volume), grid update and boundary conditions, G2P (velocity, B_p, grad v, dynamic mixing
-/// ratio), advection, blended parameters, return mapping, stress. P2G runs in 8 colours of 4-cell blocks, so no two
-/// threads write the same node and no atomics are needed; the sums' order is fixed, so results are identical run to
-/// run (and for any thread count).
+/// One substep reads top to bottom in Simulation::substep (solver.cpp): emit, sort into blocks, P2G, grid update,
+/// G2P, particle update. The definitions are split by phase, one file each:
+///   solver.cpp     construction and its checks, substep (the order of the phases), advance, the stable dt
+///   particles.cpp  adding particles: addParticles, addFill, addEmitter and the nozzles' emission
+///   transfer.cpp   stencils, the sort into 4-cell blocks and the reorder, P2G, and G2P (which only gathers)
+///   grid.cpp       the grid update: gravity, colliders, nozzle bore, walls, eq. (43) normalisation
+///   update.cpp     the particle update: advection, blended parameters, return mapping, stress, instability check
+///   state.cpp      checkpoints, totals (mass, momentum, angular momentum), memory figures, the transfer round trip
+/// P2G runs in 8 colours of 4-cell blocks, so no two threads write the same node and no atomics are needed; every
+/// sum runs in a fixed order, so results are identical run to run and for any thread count.
 #pragma once
 
 #include "../blend.h"
 #include "../errors.h"
 #include "../limits.h"
 #include "ehb.h"
+#include "kernel.h"
 #include "sdf.h"
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -189,27 +197,41 @@ public:
     void gridTotals(double& mass, Vec3& momentum, Vec3& angular) const;
 
 private:
-    /// The 3x3x3 uGIMP stencil of one particle, per axis: weights, gradients, node offsets and storage indices.
-    struct ParticleWeights {
-        double w[3][3];         // S per axis and node [-]
-        double dw[3][3];        // dS/dx per axis and node [1/m]
-        double d[3][3];         // x_i - x_p per axis and node [m]
-        std::size_t idx[3][3];  // storage index contribution per axis and node
-        double D[3];            // APIC D_p diagonal [m^2]
+    /// What the update of one particle reports to the substep's checks.
+    struct ParticleCheck {
+        double speed; ///< |v_p| [m/s]
+        double J;     ///< det F after the step [-]
+        bool stable;  ///< not inverted, finite, and no faster than Settings::maxSpeed
     };
+
+    // solver.cpp
     void resizeGrid();
-    void sortIntoBlocks();
+    void g2pAndUpdate(double dt); // G2P and the particle update, one parallel loop
+    // particles.cpp
+    void appendParticle(const Vec3& x, const Vec3& v, const double* weights);
+    void emit(double t);
+    // transfer.cpp
+    void stencilOf(std::size_t p, Stencil& s) const;
+    void sortIntoBlocks(bool reorder);
+    void findActiveBlocks(); // mTouched: the blocks whose nodes particles reach
     void reorderParticles(); // apply mOrder to every particle array (memory locality); mOrder becomes identity
     void p2g(double dt, bool withForces);
+    Mat3 g2p(std::size_t p);
+    // grid.cpp
     void gridUpdate(double dt);
-    void g2p(double dt, bool advect);
-    void emit(double t);
     void applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Boundary type, double friction) const;
+    // update.cpp
+    ParticleCheck updateParticle(std::size_t p, const Mat3& gradV, double dt);
+    void checkStability(double dt, double maxSpeed, double maxJ, long long unstable);
     void updateParameters(std::size_t p);
-    void appendParticle(const Vec3& x, const Vec3& v, const double* weights);
-    std::size_t nodeIndex(int i, int j, int k) const;
+
+    static constexpr const char* kAxisNames[3] = {"x", "y", "z"}; // for messages
+
+    std::size_t nodeIndex(int i, int j, int k) const
+    {
+        return (static_cast<std::size_t>(k) * mNodes[1] + j) * mNodes[0] + i;
+    }
     template <typename Fn> void forBlockNodes(int block, Fn&& fn) const; // fn(i, j, k, index) over a block's nodes
-    void weightsOf(std::size_t p, ParticleWeights& w) const;
 
     Domain mDomain;
     std::vector<MaterialSpec> mMaterials;
@@ -250,6 +272,16 @@ private:
     std::vector<std::uint32_t> mOrder, mBlockStart;
     std::vector<int> mTouched; // blocks whose nodes particles reach this substep
 };
+
+template <typename Fn> void Simulation::forBlockNodes(int b, Fn&& fn) const
+{
+    const int bx = b % mBlocks[0], by = (b / mBlocks[0]) % mBlocks[1], bz = b / (mBlocks[0] * mBlocks[1]);
+    const int i1 = std::min(4 * bx + 4, mNodes[0]), j1 = std::min(4 * by + 4, mNodes[1]),
+              k1 = std::min(4 * bz + 4, mNodes[2]);
+    for (int k = 4 * bz; k < k1; ++k)
+        for (int j = 4 * by; j < j1; ++j)
+            for (int i = 4 * bx; i < i1; ++i) fn(i, j, k, nodeIndex(i, j, k));
+}
 
 } // namespace mpm
 } // namespace saucepan

@@ -1,0 +1,185 @@
+/// @file particles.cpp
+/// @brief Adding particles: given positions (addParticles), fill volumes (addFill) and nozzle emitters (addEmitter,
+///        emit). Every particle starts at rest in the elastic sense (J = 1, b̄^e = I, zero stress) with the mass of
+///        its volume V0 = (dx/2)^3 (8 particles per cell) at its mixture's density.
+#include "solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace saucepan {
+namespace mpm {
+
+using internal::fmt;
+
+namespace {
+
+/// splitmix64: a small, fast, seedable generator for jitter and labels (deterministic across platforms).
+inline std::uint64_t nextRandom(std::uint64_t& s)
+{
+    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+inline double uniform(std::uint64_t& s) { return (nextRandom(s) >> 11) * (1.0 / 9007199254740992.0); }
+
+} // namespace
+
+void Simulation::appendParticle(const Vec3& x, const Vec3& v, const double* weights)
+{
+    double sum = 0;
+    for (std::size_t i = 0; i < mK; ++i) sum += weights[i];
+    std::vector<float> alpha(mK, 0.0f);
+    if (mSettings.mixing == Mixing::Labels) { // draw one pure constituent with the mixture's probabilities
+        double r = uniform(mRng) * sum, acc = 0;
+        std::size_t pick = mK - 1;
+        for (std::size_t i = 0; i < mK; ++i) {
+            acc += weights[i];
+            if (r < acc && weights[i] > 0) {
+                pick = i;
+                break;
+            }
+        }
+        while (weights[pick] <= 0 && pick > 0) --pick;
+        alpha[pick] = 1.0f;
+    } else {
+        for (std::size_t i = 0; i < mK; ++i) alpha[i] = static_cast<float>(weights[i] / sum);
+    }
+    double invRho = 0; // volume-additive mixture density (section 4): 1/rho = sum alpha_i / rho_i
+    for (std::size_t i = 0; i < mK; ++i) invRho += alpha[i] / mMaterials[i].density;
+    const double V0 = std::pow(0.5 * mDomain.dx, 3); // 8 particles per cell [m^3]
+
+    mId.push_back(mNextId++);
+    mX.push_back(x);
+    mV.push_back(v);
+    mB.push_back(Mat3::Zero());
+    mTau.push_back(Mat3::Zero());
+    mBbar.push_back(Mat3::Identity());
+    mJ.push_back(1.0);
+    mExcess.push_back(0.0);
+    mV0.push_back(V0);
+    mM.push_back(V0 / invRho);
+    mAlpha.insert(mAlpha.end(), alpha.begin(), alpha.end());
+    mAlphaHat.insert(mAlphaHat.end(), alpha.begin(), alpha.end());
+    mAlphaCached.insert(mAlphaCached.end(), mK, -1.0f);
+    mParams.push_back({0, 0, 0, 0, 0});
+    updateParameters(mX.size() - 1);
+}
+
+void Simulation::addParticles(const double* x, const double* v, const double* alpha, std::size_t n)
+{
+    for (std::size_t p = 0; p < n; ++p) {
+        const Vec3 xp(x[3 * p], x[3 * p + 1], x[3 * p + 2]);
+        for (int a = 0; a < 3; ++a)
+            if (!(xp[a] >= mDomain.lo[a] && xp[a] <= mDomain.hi[a]))
+                throw DomainError("particles: particle " + std::to_string(p) + " lies outside the domain along " +
+                                  kAxisNames[a] + " (" + fmt(xp[a]) + " m)");
+        double sum = 0;
+        for (std::size_t i = 0; i < mK; ++i) {
+            if (!(alpha[p * mK + i] >= 0))
+                throw DomainError("particles: mixture of particle " + std::to_string(p) + " has a negative weight");
+            sum += alpha[p * mK + i];
+        }
+        if (!(sum > 0)) throw DomainError("particles: mixture of particle " + std::to_string(p) + " is all zero");
+        appendParticle(xp, Vec3(v[3 * p], v[3 * p + 1], v[3 * p + 2]), alpha + p * mK);
+    }
+}
+
+std::size_t Simulation::addFill(const Sdf& sdf, const Quat& R, const Vec3& T, const std::vector<double>& mixture,
+                                const Vec3& velocity, double jitter)
+{
+    if (mixture.size() != mK)
+        throw DomainError("fill: mixture has " + std::to_string(mixture.size()) + " weights for " +
+                          std::to_string(mK) + " materials");
+    double sum = 0;
+    for (double w : mixture) {
+        if (!(w >= 0)) throw DomainError("fill: mixture weights must be >= 0");
+        sum += w;
+    }
+    if (!(sum > 0)) throw DomainError("fill: mixture weights must not all be zero");
+    // World bounds of the posed local bounds, clipped to the domain.
+    Vec3 llo, lhi;
+    sdf.bounds(llo, lhi);
+    llo = llo.cwiseMax(Vec3::Constant(-1e6));
+    lhi = lhi.cwiseMin(Vec3::Constant(1e6));
+    Vec3 wlo = Vec3::Constant(std::numeric_limits<double>::infinity()), whi = -wlo;
+    for (int c = 0; c < 8; ++c) {
+        const Vec3 corner((c & 1) ? lhi[0] : llo[0], (c & 2) ? lhi[1] : llo[1], (c & 4) ? lhi[2] : llo[2]);
+        const Vec3 w = R * corner + T;
+        wlo = wlo.cwiseMin(w);
+        whi = whi.cwiseMax(w);
+    }
+    wlo = wlo.cwiseMax(mDomain.lo);
+    whi = whi.cwiseMin(mDomain.hi);
+    const double h = 0.5 * mDomain.dx; // particle spacing: 2 per axis per cell
+    const Quat Rinv = R.conjugate();
+    std::size_t added = 0;
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = static_cast<int>(std::floor((wlo[a] - mDomain.lo[a]) / h));
+        hi[a] = static_cast<int>(std::ceil((whi[a] - mDomain.lo[a]) / h));
+        lo[a] = std::max(lo[a], 0);
+        hi[a] = std::min(hi[a], 2 * mCells[a]);
+    }
+    for (int k = lo[2]; k < hi[2]; ++k)
+        for (int j = lo[1]; j < hi[1]; ++j)
+            for (int i = lo[0]; i < hi[0]; ++i) {
+                Vec3 x = mDomain.lo + h * Vec3(i + 0.5, j + 0.5, k + 0.5);
+                for (int a = 0; a < 3; ++a) x[a] += jitter * h * (uniform(mRng) - 0.5);
+                if (sdf.phi(Rinv * (x - T)) < 0) {
+                    appendParticle(x, velocity, mixture.data());
+                    ++added;
+                }
+            }
+    return added;
+}
+
+void Simulation::addEmitter(Emitter e)
+{
+    if (e.mixture.size() != mK)
+        throw DomainError("emitter: mixture has " + std::to_string(e.mixture.size()) + " weights for " +
+                          std::to_string(mK) + " materials");
+    if (!(e.radius > 0)) throw DomainError("emitter: radius must be > 0 [m], got " + fmt(e.radius));
+    if (!(e.speed > 0)) throw DomainError("emitter: speed must be > 0 [m/s], got " + fmt(e.speed));
+    if (!(e.direction.norm() > 0)) throw DomainError("emitter: direction must not be zero");
+    e.direction.normalize();
+    e.layersEmitted = 0;
+    mEmitters.push_back(std::move(e));
+}
+
+void Simulation::emit(double t)
+{
+    const double h = 0.5 * mDomain.dx; // layer and lattice spacing [m]
+    for (Emitter& e : mEmitters) {
+        if (t < e.start || t >= e.stop) continue; // emits during [start, stop)
+        const double tEnd = t;
+        const double travelled = e.speed * (tEnd - e.start); // how far the sauce has been pushed out [m]
+        // Layer k holds the slab [k h, (k + 1) h] of extruded length: it is placed once the slab has left the
+        // nozzle, at its centre, travelled - (k + 1/2) h ahead of the disk. So the mass emitted by time t is
+        // rho A u t to within one layer, and layers sit h apart: no gaps, no overlaps.
+        const std::int64_t due = static_cast<std::int64_t>(std::floor(travelled / h - 0.5 + 1e-9)) + 1;
+        if (due <= e.layersEmitted) continue;
+        Vec3 u = e.direction.unitOrthogonal();
+        Vec3 w = e.direction.cross(u);
+        const int r = static_cast<int>(std::ceil(e.radius / h));
+        for (std::int64_t k = e.layersEmitted; k < due; ++k) {
+            const double along = travelled - (k + 0.5) * h;
+            for (int a = -r; a <= r; ++a)
+                for (int b = -r; b <= r; ++b) {
+                    const double pa = (a + 0.5 * ((k & 1) ? 1 : 0)) * h, pb = b * h;
+                    if (pa * pa + pb * pb > e.radius * e.radius) continue;
+                    const Vec3 x = e.center + pa * u + pb * w + along * e.direction;
+                    bool inside = true;
+                    for (int ax = 0; ax < 3; ++ax) inside = inside && x[ax] > mDomain.lo[ax] && x[ax] < mDomain.hi[ax];
+                    if (inside) appendParticle(x, e.speed * e.direction, e.mixture.data());
+                }
+        }
+        e.layersEmitted = due;
+    }
+}
+
+} // namespace mpm
+} // namespace saucepan
