@@ -218,20 +218,21 @@ def check_object(d: Any, path: str, must_be: str = "an object") -> dict:
 def check_value(f: Field, v: Any, path: str, lo: float | None = None) -> Any:
     """Check value ``v`` of field ``f`` (``lo`` replaces a bound that names another field)."""
     lo = f.lo if lo is None else lo
-    if f.one_message:
-        if not _accepts(f, v, lo):
-            raise InputError(f"{path}: must be {describe(f, lo)}, got {v!r}")
-        return v
+    if f.one_message and not _accepts(f, v, lo):
+        raise InputError(f"{path}: must be {describe(f, lo)}, got {v!r}")
+    given = v
     if f.kind == "number":
-        return check_number(v, path, lo, f.hi, f.lo_open, f.unit)
-    if f.kind == "int":
-        return check_int(v, path, lo)
-    if f.kind == "vec3":
-        return check_vec3(v, path, f.unit)
-    if f.choices:
-        return check_choice(v, path, f.choices)
-    if not _type_ok(f.kind, v):
+        v = check_number(v, path, lo, f.hi, f.lo_open, f.unit)
+    elif f.kind == "int":
+        v = check_int(v, path, lo)
+    elif f.kind == "vec3":
+        v = check_vec3(v, path, f.unit)
+    elif f.choices:
+        v = check_choice(v, path, f.choices)
+    elif not _type_ok(f.kind, v):
         raise InputError(f"{path}: must be {_KIND_TEXT[f.kind]}, got {v!r}")
+    if f.check and not f.check(v):
+        raise InputError(f"{path}: must be {describe(f, lo)}, got {given!r}")
     return v
 
 
