@@ -13,7 +13,7 @@ from tests.helpers import ROOT
 _MD = "." + "md"
 OUTSIDE = [
     ".." + "/shared",                      # the notes folder beside the checkout
-    "/" + "work/",                         # this machine's work tree (/work/main, /work/shared, ...)
+    "/" + "work/",                         # this machine's work tree: the checkout and the notes beside it
     "REFERENCE" + _MD, "TOOLCHAIN" + _MD, "STYLE" + _MD,  # notes that are not part of the repository
     "/" + "tmp/",                          # a scratch path: gone on the next machine
     "/" + "root/", "/" + "home/",          # someone's home folder
