@@ -30,6 +30,35 @@ Boundary boundaryByName(const std::string& s, const std::string& field)
     throw DomainError(field + ": unknown boundary '" + s + "'; allowed: sticky, slip, separate, periodic");
 }
 
+/// One constituent from a Python object with the attributes of saucepan.materials.Material (duck-typed): label, h,
+/// eta, sigma_y, density, kappa, mu. Errors name the entry and the attribute.
+MaterialSpec materialSpec(const py::handle& m, std::size_t i)
+{
+    const std::string who = "materials[" + std::to_string(i) + "]";
+    auto attr = [&](const char* name) {
+        if (!py::hasattr(m, name))
+            throw DomainError(who + ": has no attribute '" + name +
+                              "' (give saucepan.materials.Material objects: label, h, eta, sigma_y, density, kappa, "
+                              "mu)");
+        return m.attr(name);
+    };
+    auto number = [&](const char* name) {
+        const py::object v = attr(name);
+        try {
+            return v.cast<double>();
+        } catch (const py::cast_error&) {
+            throw DomainError(who + "." + name + ": must be a number, got " + py::repr(v).cast<std::string>());
+        }
+    };
+    MaterialSpec spec;
+    spec.name = py::str(attr("label")).cast<std::string>();
+    spec.measured = {number("h"), number("eta"), number("sigma_y")};
+    spec.density = number("density");
+    spec.kappa = number("kappa");
+    spec.mu = number("mu");
+    return spec;
+}
+
 /// The simulation and its cancel flag (set from any thread, polled between substeps).
 struct PySimulation {
     std::unique_ptr<Simulation> sim;
@@ -88,9 +117,7 @@ void bindMpm(py::module_& m)
     py::class_<PySimulation>(m, "Simulation", "The MPM solver. Build it with saucepan.sim, not directly.")
         .def(py::init([](std::array<double, 3> lo, std::array<double, 3> hi, double dx,
                          const std::vector<std::tuple<std::string, double, std::array<double, 3>>>& walls,
-                         std::array<double, 3> gravity,
-                         const std::vector<std::tuple<std::string, double, double, double, double, double, double>>&
-                             materials,
+                         std::array<double, 3> gravity, const py::sequence& materials,
                          const std::string& mixing, py::object model, const std::string& calibration, double cfl,
                          double dtMax, double halfWidth, double moduliScale, double maxSpeed, std::uint64_t seed) {
                  Domain d;
@@ -105,8 +132,7 @@ void bindMpm(py::module_& m)
                      d.walls[i] = {boundaryByName(type, std::string("domain.walls.") + names[i]), friction, vec3(vel)};
                  }
                  std::vector<MaterialSpec> ms;
-                 for (const auto& [name, h, eta, sy, rho, kappa, mu] : materials)
-                     ms.push_back({name, {h, eta, sy}, rho, kappa, mu});
+                 for (std::size_t i = 0; i < materials.size(); ++i) ms.push_back(materialSpec(materials[i], i));
                  Settings s;
                  if (mixing == "labels") s.mixing = Mixing::Labels;
                  else if (mixing == "blend") s.mixing = Mixing::Blend;
@@ -128,7 +154,14 @@ void bindMpm(py::module_& m)
              py::arg("lo"), py::arg("hi"), py::arg("dx"), py::arg("walls"), py::arg("gravity"), py::arg("materials"),
              py::arg("mixing") = "blend", py::arg("model") = py::none(), py::arg("calibration") = "measured",
              py::arg("cfl") = 0.5, py::arg("dt_max") = 1e-3, py::arg("particle_half_width") = 0.25,
-             py::arg("moduli_scale") = 1.0, py::arg("max_speed") = 100.0, py::arg("seed") = 1)
+             py::arg("moduli_scale") = 1.0, py::arg("max_speed") = 100.0, py::arg("seed") = 1,
+             "lo, hi: the domain's corners [m]; dx: cell width [m]; walls: 6 (type, friction [-], velocity [m/s]) for "
+             "-x, +x, -y, +y, -z, +z, type sticky, slip, separate or periodic; gravity [m/s^2]; materials: "
+             "saucepan.materials.Material objects (or any with the attributes label, h [-], eta [Pa s^h], sigma_y "
+             "[Pa], density [kg/m^3], kappa [Pa], mu [Pa]), at most MAX_CONSTITUENTS; mixing: 'blend' or 'labels'; "
+             "model: a Model (None: nonlinear); calibration: 'measured' (h, eta, sigma_y are rheometer values, "
+             "converted to the model's) or 'paper' (the model's values); cfl [-]; dt_max [s]; particle_half_width "
+             "[cells]; moduli_scale [-] (factor on kappa and mu); max_speed [m/s] (faster counts as unstable); seed.")
         .def("add_fill", [](PySimulation& s, const Sdf& sdf, std::array<double, 4> rotation,
                             std::array<double, 3> translation, const std::vector<double>& mixture,
                             std::array<double, 3> velocity, double jitter) {
@@ -274,8 +307,10 @@ void bindMpm(py::module_& m)
         }, "(n, K) dynamic mixing ratios of eq. (44) [-]")
         .def_property_readonly("parameters", [](py::object self) {
             auto& s = self.cast<PySimulation&>();
-            auto& p = const_cast<std::vector<std::array<double, 5>>&>(s.sim->parameters());
-            return view(self, p.empty() ? nullptr : p[0].data(), {py::ssize_t(p.size()), 5}, {40, 8});
+            auto& p = const_cast<std::vector<EhbParams>&>(s.sim->parameters());
+            // EhbParams is 5 doubles (static_assert in ehb.h): kappa, mu, sigmaY, eta, h
+            return view(self, p.empty() ? nullptr : &p[0].kappa, {py::ssize_t(p.size()), 5},
+                        {sizeof(EhbParams), sizeof(double)});
         }, "(n, 5) model-space kappa [Pa], mu [Pa], sigma_Y [Pa], eta [Pa s^h], h [-] per particle")
         .def_property_readonly("affine", [](py::object self) {
             auto& s = self.cast<PySimulation&>();

@@ -89,7 +89,7 @@ def build(description: dict, library: Library | None = None) -> Built:
     c = check_simulation(description, library or load_library())
     d = c.domain
     sim = _core.Simulation(d["min"], d["max"], d["cell_size"], c.walls, d["gravity"],
-                           [(m.label, m.h, m.eta, m.sigma_y, m.density, m.kappa, m.mu) for m in c.materials],
+                           c.materials,
                            mixing=c.mixing, model=c.model, calibration=c.calibration, **c.solver)
     for i, f in enumerate(c.fills):
         if sim.add_fill(_sdf(f.shape), **f.args) == 0:

@@ -3,7 +3,12 @@
 ///        Kirchhoff stress (40), von Mises yield (41), Herschel-Bulkley flow rule (42), and its return mapping.
 #pragma once
 
+#include "../material.h"
+
 #include <Eigen/Core>
+
+#include <cmath>
+#include <type_traits>
 
 namespace saucepan {
 namespace mpm {
@@ -11,7 +16,9 @@ namespace mpm {
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
 
-/// @brief Model-space parameters of the 3D model (not rheometer values; see toModelSpace).
+/// @brief The parameters of the 3D model, in model space (not rheometer values: toModel converts those). The one
+///        form parameters take in the solver: per constituent, per particle (Simulation::parameters, viewed from
+///        Python as an N by 5 array in this order) and in the return mapping.
 struct EhbParams {
     double kappa;   ///< bulk modulus [Pa]
     double mu;      ///< shear modulus [Pa]
@@ -19,6 +26,14 @@ struct EhbParams {
     double eta;     ///< consistency of eq. (42) [Pa s^h]
     double h;       ///< Herschel-Bulkley power [-]
 };
+// Five doubles and nothing else: the bindings view a std::vector<EhbParams> as an (n, 5) array of doubles, and
+// checkpoints store it as raw bytes.
+static_assert(std::is_standard_layout_v<EhbParams> && std::is_trivially_copyable_v<EhbParams>);
+static_assert(sizeof(EhbParams) == 5 * sizeof(double));
+
+/// @brief What the Herschel-Bulkley values given to the solver are: rheometer (simple-shear) measurements, converted
+///        by toModel, or the 3D model's values already, as the paper's simulations may have used them.
+enum class Calibration { Measured, Paper };
 
 /// @brief The particle's elastic state.
 struct EhbState {
@@ -54,18 +69,21 @@ double relaxExcessStress(double x0, double a, double eta, double h, double guess
 /// @return false if det(f) <= 0 (the step inverted the particle: the caller reports an instability)
 bool returnMap(EhbState& s, const Mat3& gradV, double dt, const EhbParams& p);
 
-/// @brief Converts rheometer (simple-shear) yield stress and consistency to the 3D model's, so that steady simple
-///        shear of the model reproduces the measured flow curve (REFERENCE.md 4.1): sigma_Y,model = sqrt(3) tau_0,
-///        eta_model = 2^((h+1)/2) K.
-inline void measuredToModel(double& sigmaY, double& eta, double h);
+/// @brief The one conversion of measured values to model values: steady simple shear of the 3D model then
+///        reproduces the measured flow curve (docs/physics.md, "Calibration: rheometer to model"):
+///        sigma_Y,model = sqrt(3) tau_0 and eta_model = 2^((h+1)/2) K, h unchanged.
+/// @param measured h [-], eta = K [Pa s^h] and sigmaY = tau_0 [Pa] as a rheometer measures them (Calibration::Paper:
+///        the model's own values, passed through)
+/// @param kappa bulk modulus [Pa] and @param mu shear modulus [Pa], model values either way
+inline EhbParams toModel(const HerschelBulkley& measured, double kappa, double mu, Calibration calibration)
+{
+    EhbParams p{kappa, mu, measured.sigmaY, measured.eta, measured.h};
+    if (calibration == Calibration::Measured) {
+        p.sigmaY *= std::sqrt(3.0);                  // [Pa]
+        p.eta *= std::pow(2.0, 0.5 * (p.h + 1.0));   // [Pa s^h]
+    }
+    return p;
+}
 
 } // namespace mpm
 } // namespace saucepan
-
-#include <cmath>
-
-inline void saucepan::mpm::measuredToModel(double& sigmaY, double& eta, double h)
-{
-    sigmaY *= std::sqrt(3.0);                 // [Pa]
-    eta *= std::pow(2.0, 0.5 * (h + 1.0));    // [Pa s^h]
-}

@@ -65,7 +65,7 @@ void Simulation::appendParticle(const Vec3& x, const Vec3& v, const double* weig
     mAlpha.insert(mAlpha.end(), alpha.begin(), alpha.end());
     mAlphaHat.insert(mAlphaHat.end(), alpha.begin(), alpha.end());
     mAlphaCached.insert(mAlphaCached.end(), mK, -1.0f);
-    mParams.push_back({0, 0, 0, 0, 0});
+    mParams.push_back(EhbParams{}); // set by updateParameters below
     updateParameters(mX.size() - 1);
 }
 

@@ -56,11 +56,10 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
         if (!(m.density > 0)) throw DomainError(who + ": density must be > 0 [kg/m^3], got " + fmt(m.density));
         if (!(m.kappa > 0)) throw DomainError(who + ": kappa must be > 0 [Pa], got " + fmt(m.kappa));
         if (!(m.mu > 0)) throw DomainError(who + ": mu must be > 0 [Pa], got " + fmt(m.mu));
-        EhbParams p{m.kappa * mSettings.moduliScale, m.mu * mSettings.moduliScale, m.measured.sigmaY, m.measured.eta,
-                    m.measured.h};
-        if (!(p.h > 0 && p.eta >= 0 && p.sigmaY >= 0))
+        if (!(m.measured.h > 0 && m.measured.eta >= 0 && m.measured.sigmaY >= 0))
             throw DomainError(who + ": needs h > 0, eta >= 0, sigma_y >= 0");
-        if (mSettings.calibration == Calibration::Measured) measuredToModel(p.sigmaY, p.eta, p.h);
+        const EhbParams p = toModel(m.measured, m.kappa * mSettings.moduliScale, m.mu * mSettings.moduliScale,
+                                    mSettings.calibration);
         mPure.push_back(p);
     }
     if (mSettings.mixing == Mixing::Blend && mK > 1) {

@@ -76,9 +76,6 @@ enum class Mixing {
     Labels, ///< standard MPM: each particle is one pure constituent, no dynamic mixing (Fig. 1c)
 };
 
-/// @brief Rheometer values to model values (REFERENCE.md 4.1), or the raw values as the paper's simulations may have.
-enum class Calibration { Measured, Paper };
-
 /// @brief One constituent: rheometer-space parameters plus density and moduli.
 struct MaterialSpec {
     std::string name;
@@ -168,7 +165,7 @@ public:
     std::vector<Mat3>& affine() { return mB; }                     ///< APIC B_p [m^2/s]
     std::vector<Mat3>& stress() { return mTau; }                   ///< Kirchhoff stress [Pa]
     std::vector<double>& mass() { return mM; }                     ///< [kg]
-    const std::vector<std::array<double, 5>>& parameters() const { return mParams; } ///< model-space kappa, mu, sigma_Y, eta, h
+    const std::vector<EhbParams>& parameters() const { return mParams; } ///< model-space parameters per particle
 
     /// @brief Cauchy stress sigma = tau / J of particle @a p [Pa].
     Mat3 cauchy(std::size_t p) const { return mTau[p] / mJ[p]; }
@@ -256,7 +253,7 @@ private:
     std::vector<double> mM, mV0, mJ, mExcess;
     std::vector<Mat3> mBbar;
     std::vector<float> mAlpha, mAlphaHat, mAlphaCached;
-    std::vector<std::array<double, 5>> mParams; // kappa, mu, sigmaY, eta, h (model space)
+    std::vector<EhbParams> mParams; // model-space parameters per particle
 
     // grid
     int mCells[3];   // cells per axis

@@ -104,7 +104,7 @@ void Simulation::loadState(const std::string& bytes)
     std::vector<Vec3> x, v;
     std::vector<Mat3> B, tau, bbar;
     std::vector<double> m, v0, J, excess;
-    std::vector<std::array<double, 5>> params;
+    std::vector<EhbParams> params;
     std::vector<float> alpha, alphaHat, alphaCached;
     r.pod(time);
     r.pod(maxJ);
@@ -208,7 +208,7 @@ Vec3 Simulation::totalAngularMomentum() const
 std::size_t Simulation::bytesPerParticle() const
 {
     return sizeof(std::uint64_t) + 2 * sizeof(Vec3) + 3 * sizeof(Mat3) + 4 * sizeof(double) +
-           3 * mK * sizeof(float) + sizeof(std::array<double, 5>) + 2 * sizeof(std::uint32_t);
+           3 * mK * sizeof(float) + sizeof(EhbParams) + 2 * sizeof(std::uint32_t);
 }
 
 std::size_t Simulation::gridBytes() const

@@ -15,14 +15,13 @@ using internal::fmt;
 
 void Simulation::updateParameters(std::size_t p)
 {
-    std::array<double, 5>& out = mParams[p];
+    EhbParams& out = mParams[p];
     const float* ah = &mAlphaHat[p * mK];
     if (mK == 1 || mSettings.mixing == Mixing::Labels) {
         std::size_t i = 0;
         for (std::size_t c = 1; c < mK; ++c)
             if (mAlpha[p * mK + c] > mAlpha[p * mK + i]) i = c;
-        const EhbParams& e = mPure[i];
-        out = {e.kappa, e.mu, e.sigmaY, e.eta, e.h};
+        out = mPure[i];
         return;
     }
     float* cached = &mAlphaCached[p * mK];
@@ -38,9 +37,7 @@ void Simulation::updateParameters(std::size_t p)
         mu += a[i] * mPure[i].mu;
         cached[i] = ah[i];
     }
-    HerschelBulkley m = mBlender->blendNormalized(a);
-    if (mSettings.calibration == Calibration::Measured) measuredToModel(m.sigmaY, m.eta, m.h);
-    out = {kappa, mu, m.sigmaY, m.eta, m.h};
+    out = toModel(mBlender->blendNormalized(a), kappa, mu, mSettings.calibration);
 }
 
 Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& gradV, double dt)
@@ -57,9 +54,8 @@ Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& 
     }
     mX[p] = x;
     updateParameters(p);
-    const std::array<double, 5>& q = mParams[p];
+    const EhbParams& ep = mParams[p];
     EhbState s{mJ[p], mBbar[p], mExcess[p]};
-    const EhbParams ep{q[0], q[1], q[2], q[3], q[4]};
     const bool ok = returnMap(s, gradV, dt, ep);
     mJ[p] = s.J;
     mExcess[p] = s.excess;
