@@ -151,6 +151,9 @@ PYBIND11_MODULE(_core, m)
            const blend::Model& model) { return blend::blendOnce(toConstituents(rows), w, model); },
         py::arg("constituents"), py::arg("weights"), py::arg("model"),
         "Blend constituents (name, h, eta, sigma_y) with mass weights; zero-weight constituents are dropped (eq. 5).");
+    m.def("blend_density", &blend::density, py::arg("fractions"), py::arg("densities"),
+          "Density [kg/m^3] of a volume-additive mixture: 1/rho = sum_i fractions[i] / densities[i] (section 4), "
+          "fractions: mass fractions [-] (>= 0, not all zero), densities [kg/m^3] (> 0), one each per constituent.");
     m.def("nonlinear_h_domain", &blend::nonlinearHDomain,
           "The open interval of h where the paper's f(h) of eq. (31) is negative.");
     m.attr("SIGMA_Y_FLOOR") = blend::kSigmaYFloor;

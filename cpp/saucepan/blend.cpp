@@ -263,6 +263,32 @@ void Blender::blendMany(const double* alpha, std::size_t n, HerschelBulkley* out
     }
 }
 
+double specificVolume(const double* fractions, const double* densities, std::size_t n)
+{
+    double v = 0; // [m^3/kg]
+    for (std::size_t i = 0; i < n; ++i) v += fractions[i] / densities[i];
+    return v;
+}
+
+double density(const std::vector<double>& fractions, const std::vector<double>& densities)
+{
+    if (fractions.size() != densities.size() || fractions.empty())
+        throw DomainError("density: got " + std::to_string(fractions.size()) + " fractions for " +
+                          std::to_string(densities.size()) + " densities; give one per constituent (at least one)");
+    double sum = 0;
+    for (std::size_t i = 0; i < fractions.size(); ++i) {
+        if (!(std::isfinite(fractions[i]) && fractions[i] >= 0))
+            throw DomainError("density: fractions[" + std::to_string(i) + "] must be a finite number >= 0, got " +
+                              fmt(fractions[i]));
+        if (!(std::isfinite(densities[i]) && densities[i] > 0))
+            throw DomainError("density: densities[" + std::to_string(i) + "] must be a finite number > 0 [kg/m^3], "
+                              "got " + fmt(densities[i]));
+        sum += fractions[i];
+    }
+    if (!(sum > 0)) throw DomainError("density: the fractions must not all be zero");
+    return 1.0 / specificVolume(fractions.data(), densities.data(), fractions.size()); // [kg/m^3]
+}
+
 HerschelBulkley blendOnce(const std::vector<Constituent>& constituents, const std::vector<double>& weights,
                           const Model& model)
 {

@@ -111,6 +111,19 @@ private:
     std::vector<Warped> mWarped;
 };
 
+/// @brief The specific volume of a volume-additive mixture, 1/rho = sum_i alpha_i / rho_i [m^3/kg] (section 4:
+///        the mixture's volume is the sum of its constituents' volumes), summed in index order. Unchecked: the
+///        solver's per-particle path.
+/// @param fractions @a n mass fractions alpha_i [-]
+/// @param densities @a n constituent densities rho_i [kg/m^3]
+double specificVolume(const double* fractions, const double* densities, std::size_t n);
+
+/// @brief The density of a volume-additive mixture, rho = 1 / specificVolume [kg/m^3]: the one implementation,
+///        which the solver (through specificVolume) and Python (saucepan._core.blend_density) share.
+/// @throws DomainError unless both lists have the same size >= 1, the fractions are finite and >= 0 with a
+///         positive sum, and the densities are finite and > 0
+double density(const std::vector<double>& fractions, const std::vector<double>& densities);
+
 /// @brief Convenience: blend @a constituents with mass @a weights under @a model. Constituents of zero weight are
 ///        dropped first (zero law, eq. 5), so they need not lie in the model's domain.
 HerschelBulkley blendOnce(const std::vector<Constituent>& constituents, const std::vector<double>& weights,

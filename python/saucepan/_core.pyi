@@ -108,6 +108,10 @@ def blend(constituents: Sequence[tuple[str, float, float, float]], weights: Sequ
     """Blend (name, h [-], eta [Pa s^h], sigma_y [Pa]) rows with mass weights; zero-weight constituents are dropped
     first (eq. 5)."""
 
+def blend_density(fractions: Sequence[float], densities: Sequence[float]) -> float:
+    """Density [kg/m^3] of a volume-additive mixture: 1/rho = sum_i fractions[i] / densities[i] (section 4); mass
+    fractions [-] >= 0 (not all zero), densities [kg/m^3] > 0, one each per constituent."""
+
 def nonlinear_h_domain() -> tuple[float, float]:
     """The open interval of h [-] where f(h) of eq. (31) is negative: about (0.0374, 1.1478)."""
 

@@ -134,7 +134,7 @@ def blend(materials: Sequence[Material], weights: Sequence[float], model: str | 
     p = _core.blend([(m.label, m.h, m.eta, m.sigma_y) for m in materials], [float(w) for w in weights], mo)
     total = float(sum(weights))
     fractions = [float(w) / total for w in weights]
-    density = 1.0 / sum(a / m.density for m, a in zip(materials, fractions))
+    density = _core.blend_density(fractions, [m.density for m in materials])  # 1/rho = sum alpha_i / rho_i
     name = mo.name if mo.name != "general" else f"general ({mo.describe()})"
     return Blend(p.h, p.eta, p.sigma_y, density, name, tuple(zip(materials, fractions)))
 

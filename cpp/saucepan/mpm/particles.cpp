@@ -48,9 +48,13 @@ void Simulation::appendParticle(const Vec3& x, const Vec3& v, const double* weig
     } else {
         for (std::size_t i = 0; i < mK; ++i) alpha[i] = static_cast<float>(weights[i] / sum);
     }
-    double invRho = 0; // volume-additive mixture density (section 4): 1/rho = sum alpha_i / rho_i
-    for (std::size_t i = 0; i < mK; ++i) invRho += alpha[i] / mMaterials[i].density;
+    double fractions[kMaxConstituents], densities[kMaxConstituents];
+    for (std::size_t i = 0; i < mK; ++i) {
+        fractions[i] = alpha[i];
+        densities[i] = mMaterials[i].density;
+    }
     const double V0 = std::pow(0.5 * mDomain.dx, 3); // 8 particles per cell [m^3]
+    const double mass = V0 / blend::specificVolume(fractions, densities, mK); // volume-additive mixing [kg]
 
     mId.push_back(mNextId++);
     mX.push_back(x);
@@ -61,7 +65,7 @@ void Simulation::appendParticle(const Vec3& x, const Vec3& v, const double* weig
     mJ.push_back(1.0);
     mExcess.push_back(0.0);
     mV0.push_back(V0);
-    mM.push_back(V0 / invRho);
+    mM.push_back(mass);
     mAlpha.insert(mAlpha.end(), alpha.begin(), alpha.end());
     mAlphaHat.insert(mAlphaHat.end(), alpha.begin(), alpha.end());
     mAlphaCached.insert(mAlphaCached.end(), mK, -1.0f);
