@@ -111,13 +111,14 @@ def stub_members(cls_node):
 
 
 def stub_top_level():
+    """The stub's public names (a private one, such as a typing Protocol, exists only for the type checker)."""
     out = {}
     for node in stub_tree().body:
         if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
             out[node.name] = node
         elif isinstance(node, ast.AnnAssign):
             out[node.target.id] = node
-    return out
+    return {k: v for k, v in out.items() if not k.startswith("_")}
 
 
 def public_names():

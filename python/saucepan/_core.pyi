@@ -6,7 +6,7 @@ here and the other way round, and that the parameter names match the bindings.
 """
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -163,20 +163,39 @@ def mesh_sdf(vertices: ArrayLike, triangles: ArrayLike, voxel: float) -> GridSdf
     """A closed triangle mesh (vertices (n, 3) [m], triangles (m, 3) indices) as an SDF of voxel size ``voxel``
     [m], through OpenVDB."""
 
+class _MaterialLike(Protocol):
+    """What ``Simulation`` reads of a material (``saucepan.materials.Material`` has it): rheometer-space parameters."""
+
+    @property
+    def label(self) -> str: ...
+    @property
+    def h(self) -> float: ...        # [-]
+    @property
+    def eta(self) -> float: ...      # [Pa s^h]
+    @property
+    def sigma_y(self) -> float: ...  # [Pa]
+    @property
+    def density(self) -> float: ...  # [kg/m^3]
+    @property
+    def kappa(self) -> float: ...    # [Pa]
+    @property
+    def mu(self) -> float: ...       # [Pa]
+
 class Simulation:
     """The MPM solver. Build it with ``saucepan.sim.Simulation``, not directly. The particle arrays are zero-copy
     views; they stay valid until the particle count changes, so fetch them again after ``advance()``."""
 
     def __init__(self, lo: Sequence[float], hi: Sequence[float], dx: float,
                  walls: Sequence[tuple[str, float, Sequence[float]]], gravity: Sequence[float],
-                 materials: Sequence[tuple[str, float, float, float, float, float, float]], mixing: str = "blend",
-                 model: Model | None = None, calibration: str = "measured", cfl: float = 0.5, dt_max: float = 0.001,
+                 materials: Sequence[_MaterialLike], mixing: str = "blend", model: Model | None = None,
+                 calibration: str = "measured", cfl: float = 0.5, dt_max: float = 0.001,
                  particle_half_width: float = 0.25, moduli_scale: float = 1.0, max_speed: float = 100.0,
                  seed: int = 1) -> None:
         """Domain lo, hi [m], cell dx [m]; 6 walls (-x, +x, -y, +y, -z, +z) as (boundary, friction [-],
-        velocity [m/s]); gravity [m/s^2]; materials as (name, h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3],
-        kappa [Pa], mu [Pa]) in rheometer space; mixing "blend" or "labels"; calibration "measured" or "paper";
-        cfl [-], dt_max [s], particle_half_width [cells], moduli_scale [-], max_speed [m/s]."""
+        velocity [m/s]); gravity [m/s^2]; materials: ``saucepan.materials.Material`` objects (or any with their
+        attributes), at most MAX_CONSTITUENTS; mixing "blend" or "labels"; model None for the nonlinear one;
+        calibration "measured" (rheometer values, converted) or "paper" (the model's own); cfl [-], dt_max [s],
+        particle_half_width [cells], moduli_scale [-], max_speed [m/s]."""
     def add_fill(self, sdf: Sdf, rotation: Sequence[float] = [1.0, 0.0, 0.0, 0.0],
                  translation: Sequence[float] = [0.0, 0.0, 0.0], mixture: Sequence[float] = ...,
                  velocity: Sequence[float] = [0.0, 0.0, 0.0], jitter: float = 0.5) -> int:
