@@ -1,6 +1,6 @@
 /// @file kernel.h
 /// @brief The uGIMP shape functions (Bardenhagen & Kober 2004, "unchanged" GIMP): the hat function N_i integrated
-///        over an axis-aligned particle box of fixed half-width l_p (REFERENCE.md 1.1; paper section 5).
+///        over an axis-aligned particle box of fixed half-width l_p (docs/physics.md, "Kernel (uGIMP)"; Bardenhagen & Kober 2004; paper section 5).
 #pragma once
 
 #include <cmath>
@@ -12,7 +12,7 @@ namespace mpm {
 
 /// @brief One axis of the uGIMP weights for a particle: 3 nodes starting at @a base.
 ///
-/// With xi = (x_p - x_i)/dx and l = l_p/dx (0 < l <= 1/2), eq. of REFERENCE.md 1.1:
+/// With xi = (x_p - x_i)/dx and l = l_p/dx (0 < l <= 1/2), as in docs/physics.md, "Kernel (uGIMP)":
 ///   |xi| < l          : S = 1 - (xi^2 + l^2)/(2l),      S' = -xi/l
 ///   l <= |xi| < 1 - l : S = 1 - |xi|,                   S' = -sgn xi
 ///   1-l <= |xi| < 1+l : S = (1 + l - |xi|)^2/(4l),     S' = -sgn xi (1 + l - |xi|)/(2l)
