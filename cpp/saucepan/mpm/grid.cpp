@@ -27,89 +27,106 @@ void Simulation::applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Bounda
     v = rel + vWall;
 }
 
+namespace {
+
+/// A collider posed where the material will be after this step, with its world bounds and rigid velocity.
+struct PosedCollider {
+    const Collider* collider;
+    Quat R, Rinv;        // rotation local -> world and back
+    Vec3 T;              // translation [m]
+    Vec3 v, omega;       // linear [m/s] and angular [rad/s] velocity
+    Vec3 lo, hi;         // world bounds of the inside [m] (infinite for unbounded SDFs, e.g. planes)
+};
+
+PosedCollider poseCollider(const Collider& c, double tPose, double tVelocity)
+{
+    PosedCollider pc{&c, {}, {}, {}, {}, {}, {}, {}};
+    c.motion.pose(tPose, pc.R, pc.T);
+    pc.Rinv = pc.R.conjugate();
+    c.motion.velocity(tVelocity, pc.v, pc.omega);
+    Vec3 llo, lhi;
+    c.sdf->bounds(llo, lhi);
+    pc.lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+    pc.hi = -pc.lo;
+    const bool unbounded = !llo.allFinite() || !lhi.allFinite();
+    if (unbounded) {
+        pc.lo = Vec3::Constant(-std::numeric_limits<double>::infinity());
+        pc.hi = -pc.lo;
+    } else {
+        for (int k = 0; k < 8; ++k) {
+            const Vec3 corner((k & 1) ? lhi[0] : llo[0], (k & 2) ? lhi[1] : llo[1], (k & 4) ? lhi[2] : llo[2]);
+            const Vec3 w = pc.R * corner + pc.T;
+            pc.lo = pc.lo.cwiseMin(w);
+            pc.hi = pc.hi.cwiseMax(w);
+        }
+    }
+    return pc;
+}
+
+/// The bore of an emitting nozzle: the nodes within 1.5 cells behind its disk move at its speed.
+struct Bore {
+    Vec3 center;    // [m]
+    Vec3 direction; // unit flow direction
+    Vec3 velocity;  // [m/s]
+    double radius;  // [m]
+};
+
+} // namespace
+
 void Simulation::gridUpdate(double dt)
 {
     const double dx = mDomain.dx;
-    const bool mixing = !mGvol.empty();
-    struct PosedCollider {
-        const Collider* c;
-        Quat R, Rinv;
-        Vec3 T, v, omega, lo, hi;
-    };
+    const std::size_t K = mNumMaterials; // constituents
+    const bool mixing = !mNodeVolume.empty();
     std::vector<PosedCollider> posed;
-    for (const Collider& c : mColliders) {
-        PosedCollider pc{&c, {}, {}, {}, {}, {}, {}, {}};
-        c.motion.pose(mTime + dt, pc.R, pc.T); // the collider where the material will be after this step
-        pc.Rinv = pc.R.conjugate();
-        c.motion.velocity(mTime, pc.v, pc.omega);
-        Vec3 llo, lhi;
-        c.sdf->bounds(llo, lhi);
-        pc.lo = Vec3::Constant(std::numeric_limits<double>::infinity());
-        pc.hi = -pc.lo;
-        const bool unbounded = !llo.allFinite() || !lhi.allFinite();
-        if (unbounded) {
-            pc.lo = Vec3::Constant(-std::numeric_limits<double>::infinity());
-            pc.hi = -pc.lo;
-        } else {
-            for (int k = 0; k < 8; ++k) {
-                const Vec3 corner((k & 1) ? lhi[0] : llo[0], (k & 2) ? lhi[1] : llo[1], (k & 4) ? lhi[2] : llo[2]);
-                const Vec3 w = pc.R * corner + pc.T;
-                pc.lo = pc.lo.cwiseMin(w);
-                pc.hi = pc.hi.cwiseMax(w);
-            }
-        }
-        posed.push_back(pc);
-    }
-    struct ActiveEmitter {
-        Vec3 c, n, v;
-        double r;
-    };
-    std::vector<ActiveEmitter> nozzles;
+    for (const Collider& c : mColliders) posed.push_back(poseCollider(c, mTime + dt, mTime));
+    std::vector<Bore> bores;
     for (const Emitter& e : mEmitters)
-        if (mTime >= e.start && mTime < e.stop) nozzles.push_back({e.center, e.direction, e.speed * e.direction, e.radius});
+        if (mTime >= e.start && mTime < e.stop) bores.push_back({e.center, e.direction, e.speed * e.direction, e.radius});
 
 #pragma omp parallel for schedule(dynamic, 4)
-    for (long long t = 0; t < static_cast<long long>(mTouched.size()); ++t)
-        forBlockNodes(mTouched[t], [&](int gi, int gj, int gk, std::size_t n) {
-                const double m = mGm[n];
-                if (m <= 0) return;
-                Vec3 v = mGv[n] / m + dt * mDomain.gravity;
-                const int idx[3] = {gi - mOffset[0], gj - mOffset[1], gk - mOffset[2]}; // logical node index
-                const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]);
-                for (const PosedCollider& pc : posed) {
-                    if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
-                    const Vec3 local = pc.Rinv * (xi - pc.T);
-                    if (pc.c->sdf->phi(local) >= 0) continue;
-                    const Vec3 normal = pc.R * pc.c->sdf->gradient(local);
-                    const Vec3 vc = pc.v + pc.omega.cross(xi - pc.T); // the collider's velocity at the node
-                    applyBoundary(v, normal, vc, pc.c->type, pc.c->friction);
+    for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
+        forBlockNodes(mActiveBlocks[t], [&](int gi, int gj, int gk, std::size_t n) {
+            const double m = mNodeMass[n];
+            if (m <= 0) return;
+            Vec3 v = mNodeVelocity[n] / m + dt * mDomain.gravity; // momentum to velocity, plus gravity [m/s]
+            const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]}; // logical index
+            const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]); // node position [m]
+            for (const PosedCollider& pc : posed) {
+                if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
+                const Vec3 local = pc.Rinv * (xi - pc.T);
+                const Sdf& sdf = *pc.collider->sdf;
+                if (sdf.phi(local) >= 0) continue;
+                const Vec3 normal = pc.R * sdf.gradient(local);
+                const Vec3 vc = pc.v + pc.omega.cross(xi - pc.T); // the collider's velocity at the node
+                applyBoundary(v, normal, vc, pc.collider->type, pc.collider->friction);
+            }
+            for (const Bore& b : bores) { // the nozzle drives the material in its bore
+                const Vec3 d = xi - b.center;
+                const double along = d.dot(b.direction);
+                if (along > 0 || along < -1.5 * dx) continue;
+                if ((d - along * b.direction).norm() <= b.radius) v = b.velocity;
+            }
+            for (int a = 0; a < 3; ++a) { // the domain's walls: nodes on or beyond them
+                if (mPeriodic[a]) continue;
+                Vec3 normal = Vec3::Zero();
+                if (idx[a] <= 0) {
+                    normal[a] = 1;
+                    const Wall& w = mDomain.walls[2 * a];
+                    applyBoundary(v, normal, w.velocity, w.type, w.friction);
+                } else if (idx[a] >= mNumCells[a]) {
+                    normal[a] = -1;
+                    const Wall& w = mDomain.walls[2 * a + 1];
+                    applyBoundary(v, normal, w.velocity, w.type, w.friction);
                 }
-                for (const ActiveEmitter& e : nozzles) { // the nozzle drives the material in its bore
-                    const Vec3 d = xi - e.c;
-                    const double along = d.dot(e.n);
-                    if (along > 0 || along < -1.5 * dx) continue;
-                    if ((d - along * e.n).norm() <= e.r) v = e.v;
-                }
-                for (int a = 0; a < 3; ++a) {
-                    if (mPeriodic[a]) continue;
-                    Vec3 normal = Vec3::Zero();
-                    if (idx[a] <= 0) {
-                        normal[a] = 1;
-                        const Wall& w = mDomain.walls[2 * a];
-                        applyBoundary(v, normal, w.velocity, w.type, w.friction);
-                    } else if (idx[a] >= mCells[a]) {
-                        normal[a] = -1;
-                        const Wall& w = mDomain.walls[2 * a + 1];
-                        applyBoundary(v, normal, w.velocity, w.type, w.friction);
-                    }
-                }
-                mGv[n] = v;
-                if (mixing) { // eq. (43): nodal dynamic mixing ratios
-                    const double inv = mGvol[n] > 0 ? 1.0 / mGvol[n] : 0.0;
-                    float* ga = &mGa[n * mK];
-                    for (std::size_t c = 0; c < mK; ++c) ga[c] = static_cast<float>(ga[c] * inv);
-                }
-            });
+            }
+            mNodeVelocity[n] = v;
+            if (mixing) { // eq. (43), Nagasawa 2019: the nodal dynamic mixing ratios
+                const double inv = mNodeVolume[n] > 0 ? 1.0 / mNodeVolume[n] : 0.0;
+                float* nodeAlpha = &mNodeMixture[n * K];
+                for (std::size_t c = 0; c < K; ++c) nodeAlpha[c] = static_cast<float>(nodeAlpha[c] * inv);
+            }
+        });
 }
 
 } // namespace mpm

@@ -30,13 +30,14 @@ inline double uniform(std::uint64_t& s) { return (nextRandom(s) >> 11) * (1.0 / 
 
 void Simulation::appendParticle(const Vec3& x, const Vec3& v, const double* weights)
 {
+    const std::size_t K = mNumMaterials; // constituents
     double sum = 0;
-    for (std::size_t i = 0; i < mK; ++i) sum += weights[i];
-    std::vector<float> alpha(mK, 0.0f);
+    for (std::size_t i = 0; i < K; ++i) sum += weights[i];
+    std::vector<float> alpha(K, 0.0f);
     if (mSettings.mixing == Mixing::Labels) { // draw one pure constituent with the mixture's probabilities
-        double r = uniform(mRng) * sum, acc = 0;
-        std::size_t pick = mK - 1;
-        for (std::size_t i = 0; i < mK; ++i) {
+        double r = uniform(mRandomState) * sum, acc = 0;
+        std::size_t pick = K - 1;
+        for (std::size_t i = 0; i < K; ++i) {
             acc += weights[i];
             if (r < acc && weights[i] > 0) {
                 pick = i;
@@ -46,35 +47,36 @@ void Simulation::appendParticle(const Vec3& x, const Vec3& v, const double* weig
         while (weights[pick] <= 0 && pick > 0) --pick;
         alpha[pick] = 1.0f;
     } else {
-        for (std::size_t i = 0; i < mK; ++i) alpha[i] = static_cast<float>(weights[i] / sum);
+        for (std::size_t i = 0; i < K; ++i) alpha[i] = static_cast<float>(weights[i] / sum);
     }
     double fractions[kMaxConstituents], densities[kMaxConstituents];
-    for (std::size_t i = 0; i < mK; ++i) {
+    for (std::size_t i = 0; i < K; ++i) {
         fractions[i] = alpha[i];
         densities[i] = mMaterials[i].density;
     }
     const double V0 = std::pow(0.5 * mDomain.dx, 3); // 8 particles per cell [m^3]
-    const double mass = V0 / blend::specificVolume(fractions, densities, mK); // volume-additive mixing [kg]
+    const double mass = V0 / blend::specificVolume(fractions, densities, K); // [kg], volume-additive mixing
 
-    mId.push_back(mNextId++);
-    mX.push_back(x);
-    mV.push_back(v);
-    mB.push_back(Mat3::Zero());
-    mTau.push_back(Mat3::Zero());
-    mBbar.push_back(Mat3::Identity());
+    mIds.push_back(mNextId++);
+    mPositions.push_back(x);
+    mVelocities.push_back(v);
+    mAffine.push_back(Mat3::Zero());
+    mStress.push_back(Mat3::Zero());
+    mElasticB.push_back(Mat3::Identity());
     mJ.push_back(1.0);
-    mExcess.push_back(0.0);
-    mV0.push_back(V0);
-    mM.push_back(mass);
-    mAlpha.insert(mAlpha.end(), alpha.begin(), alpha.end());
-    mAlphaHat.insert(mAlphaHat.end(), alpha.begin(), alpha.end());
-    mAlphaCached.insert(mAlphaCached.end(), mK, -1.0f);
-    mParams.push_back(EhbParams{}); // set by updateParameters below
-    updateParameters(mX.size() - 1);
+    mExcessStress.push_back(0.0);
+    mVolume.push_back(V0);
+    mMass.push_back(mass);
+    mMixture.insert(mMixture.end(), alpha.begin(), alpha.end());
+    mDynamicMixture.insert(mDynamicMixture.end(), alpha.begin(), alpha.end());
+    mBlendedMixture.insert(mBlendedMixture.end(), K, -1.0f);
+    mParameters.push_back(EhbParams{}); // set by updateParameters below
+    updateParameters(mPositions.size() - 1);
 }
 
 void Simulation::addParticles(const double* x, const double* v, const double* alpha, std::size_t n)
 {
+    const std::size_t K = mNumMaterials; // constituents
     for (std::size_t p = 0; p < n; ++p) {
         const Vec3 xp(x[3 * p], x[3 * p + 1], x[3 * p + 2]);
         for (int a = 0; a < 3; ++a)
@@ -82,22 +84,22 @@ void Simulation::addParticles(const double* x, const double* v, const double* al
                 throw DomainError("particles: particle " + std::to_string(p) + " lies outside the domain along " +
                                   kAxisNames[a] + " (" + fmt(xp[a]) + " m)");
         double sum = 0;
-        for (std::size_t i = 0; i < mK; ++i) {
-            if (!(alpha[p * mK + i] >= 0))
+        for (std::size_t i = 0; i < K; ++i) {
+            if (!(alpha[p * K + i] >= 0))
                 throw DomainError("particles: mixture of particle " + std::to_string(p) + " has a negative weight");
-            sum += alpha[p * mK + i];
+            sum += alpha[p * K + i];
         }
         if (!(sum > 0)) throw DomainError("particles: mixture of particle " + std::to_string(p) + " is all zero");
-        appendParticle(xp, Vec3(v[3 * p], v[3 * p + 1], v[3 * p + 2]), alpha + p * mK);
+        appendParticle(xp, Vec3(v[3 * p], v[3 * p + 1], v[3 * p + 2]), alpha + p * K);
     }
 }
 
 std::size_t Simulation::addFill(const Sdf& sdf, const Quat& R, const Vec3& T, const std::vector<double>& mixture,
                                 const Vec3& velocity, double jitter)
 {
-    if (mixture.size() != mK)
+    if (mixture.size() != mNumMaterials)
         throw DomainError("fill: mixture has " + std::to_string(mixture.size()) + " weights for " +
-                          std::to_string(mK) + " materials");
+                          std::to_string(mNumMaterials) + " materials");
     double sum = 0;
     for (double w : mixture) {
         if (!(w >= 0)) throw DomainError("fill: mixture weights must be >= 0");
@@ -126,13 +128,13 @@ std::size_t Simulation::addFill(const Sdf& sdf, const Quat& R, const Vec3& T, co
         lo[a] = static_cast<int>(std::floor((wlo[a] - mDomain.lo[a]) / h));
         hi[a] = static_cast<int>(std::ceil((whi[a] - mDomain.lo[a]) / h));
         lo[a] = std::max(lo[a], 0);
-        hi[a] = std::min(hi[a], 2 * mCells[a]);
+        hi[a] = std::min(hi[a], 2 * mNumCells[a]);
     }
     for (int k = lo[2]; k < hi[2]; ++k)
         for (int j = lo[1]; j < hi[1]; ++j)
             for (int i = lo[0]; i < hi[0]; ++i) {
                 Vec3 x = mDomain.lo + h * Vec3(i + 0.5, j + 0.5, k + 0.5);
-                for (int a = 0; a < 3; ++a) x[a] += jitter * h * (uniform(mRng) - 0.5);
+                for (int a = 0; a < 3; ++a) x[a] += jitter * h * (uniform(mRandomState) - 0.5);
                 if (sdf.phi(Rinv * (x - T)) < 0) {
                     appendParticle(x, velocity, mixture.data());
                     ++added;
@@ -143,9 +145,9 @@ std::size_t Simulation::addFill(const Sdf& sdf, const Quat& R, const Vec3& T, co
 
 void Simulation::addEmitter(Emitter e)
 {
-    if (e.mixture.size() != mK)
+    if (e.mixture.size() != mNumMaterials)
         throw DomainError("emitter: mixture has " + std::to_string(e.mixture.size()) + " weights for " +
-                          std::to_string(mK) + " materials");
+                          std::to_string(mNumMaterials) + " materials");
     if (!(e.radius > 0)) throw DomainError("emitter: radius must be > 0 [m], got " + fmt(e.radius));
     if (!(e.speed > 0)) throw DomainError("emitter: speed must be > 0 [m/s], got " + fmt(e.speed));
     if (!(e.direction.norm() > 0)) throw DomainError("emitter: direction must not be zero");
@@ -159,8 +161,7 @@ void Simulation::emit(double t)
     const double h = 0.5 * mDomain.dx; // layer and lattice spacing [m]
     for (Emitter& e : mEmitters) {
         if (t < e.start || t >= e.stop) continue; // emits during [start, stop)
-        const double tEnd = t;
-        const double travelled = e.speed * (tEnd - e.start); // how far the sauce has been pushed out [m]
+        const double travelled = e.speed * (t - e.start); // how far the sauce has been pushed out [m]
         // Layer k holds the slab [k h, (k + 1) h] of extruded length: it is placed once the slab has left the
         // nozzle, at its centre, travelled - (k + 1/2) h ahead of the disk. So the mass emitted by time t is
         // rho A u t to within one layer, and layers sit h apart: no gaps, no overlaps.
@@ -177,7 +178,8 @@ void Simulation::emit(double t)
                     if (pa * pa + pb * pb > e.radius * e.radius) continue;
                     const Vec3 x = e.center + pa * u + pb * w + along * e.direction;
                     bool inside = true;
-                    for (int ax = 0; ax < 3; ++ax) inside = inside && x[ax] > mDomain.lo[ax] && x[ax] < mDomain.hi[ax];
+                    for (int ax = 0; ax < 3; ++ax)
+                        inside = inside && x[ax] > mDomain.lo[ax] && x[ax] < mDomain.hi[ax];
                     if (inside) appendParticle(x, e.speed * e.direction, e.mixture.data());
                 }
         }

@@ -67,7 +67,7 @@ void SphereSdf::bounds(Vec3& lo, Vec3& hi) const
     hi = mCenter + Vec3::Constant(mRadius);
 }
 
-CylinderSdf::CylinderSdf(const Vec3& a, const Vec3& b, double radius) : mA(a), mRadius(radius)
+CylinderSdf::CylinderSdf(const Vec3& a, const Vec3& b, double radius) : mBase(a), mRadius(radius)
 {
     mLength = (b - a).norm();
     if (!(mLength > 0)) throw DomainError("cylinder: the two end points must differ");
@@ -76,7 +76,7 @@ CylinderSdf::CylinderSdf(const Vec3& a, const Vec3& b, double radius) : mA(a), m
 }
 double CylinderSdf::phi(const Vec3& x) const
 {
-    const Vec3 d = x - mA;
+    const Vec3 d = x - mBase;
     const double t = d.dot(mAxis);
     const double r = (d - t * mAxis).norm();
     const double dr = r - mRadius;
@@ -86,14 +86,14 @@ double CylinderSdf::phi(const Vec3& x) const
 }
 void CylinderSdf::bounds(Vec3& lo, Vec3& hi) const
 {
-    const Vec3 b = mA + mLength * mAxis;
-    lo = mA.cwiseMin(b) - Vec3::Constant(mRadius);
-    hi = mA.cwiseMax(b) + Vec3::Constant(mRadius);
+    const Vec3 b = mBase + mLength * mAxis;
+    lo = mBase.cwiseMin(b) - Vec3::Constant(mRadius);
+    hi = mBase.cwiseMax(b) + Vec3::Constant(mRadius);
 }
 
 GridSdf::GridSdf(const Vec3& origin, double voxel, int nx, int ny, int nz, std::vector<float> values,
                  double background)
-    : mOrigin(origin), mVoxel(voxel), mBackground(background), mN{nx, ny, nz}, mValues(std::move(values))
+    : mOrigin(origin), mVoxel(voxel), mBackground(background), mNumVoxels{nx, ny, nz}, mValues(std::move(values))
 {
     if (static_cast<long long>(nx) * ny * nz != static_cast<long long>(mValues.size()) || nx < 2 || ny < 2 || nz < 2)
         throw DomainError("grid sdf: values do not match the grid size");
@@ -114,12 +114,12 @@ double GridSdf::phi(const Vec3& x) const
     int i0[3];
     double f[3];
     for (int a = 0; a < 3; ++a) {
-        if (!(g[a] >= 0 && g[a] <= mN[a] - 1)) return mBackground;
-        i0[a] = std::min(static_cast<int>(g[a]), mN[a] - 2);
+        if (!(g[a] >= 0 && g[a] <= mNumVoxels[a] - 1)) return mBackground;
+        i0[a] = std::min(static_cast<int>(g[a]), mNumVoxels[a] - 2);
         f[a] = g[a] - i0[a];
     }
     auto at = [&](int i, int j, int k) {
-        return static_cast<double>(mValues[(static_cast<std::size_t>(k) * mN[1] + j) * mN[0] + i]);
+        return static_cast<double>(mValues[(static_cast<std::size_t>(k) * mNumVoxels[1] + j) * mNumVoxels[0] + i]);
     };
     double v = 0;
     for (int c = 0; c < 8; ++c) {

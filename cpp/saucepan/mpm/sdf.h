@@ -66,8 +66,8 @@ public:
     double phi(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
 private:
-    Vec3 mA, mAxis;
-    double mLength, mRadius;
+    Vec3 mBase, mAxis;       // end point a [m], unit axis from a to b
+    double mLength, mRadius; // [m]
 };
 
 /// @brief A sampled SDF on a regular grid (trilinear), e.g. a triangle mesh turned into a level set by OpenVDB
@@ -80,7 +80,7 @@ public:
 private:
     Vec3 mOrigin;
     double mVoxel, mBackground;
-    int mN[3];
+    int mNumVoxels[3];
     std::vector<float> mValues;
     Vec3 mInsideLo, mInsideHi;
 };

@@ -13,7 +13,7 @@ namespace mpm {
 using internal::fmt;
 
 Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials, const Settings& settings)
-    : mDomain(domain), mMaterials(std::move(materials)), mSettings(settings), mRng(settings.seed)
+    : mDomain(domain), mMaterials(std::move(materials)), mSettings(settings), mRandomState(settings.seed)
 {
     if (mMaterials.empty()) throw DomainError("materials: need at least one material");
     if (mMaterials.size() > kMaxConstituents)
@@ -27,7 +27,7 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
                                                                       fmt(mSettings.cfl));
     if (!(mSettings.moduliScale > 0))
         throw DomainError("solver.moduli_scale: must be > 0, got " + fmt(mSettings.moduliScale));
-    mK = mMaterials.size();
+    mNumMaterials = mMaterials.size();
 
     for (int a = 0; a < 3; ++a) {
         const double len = mDomain.hi[a] - mDomain.lo[a];
@@ -35,19 +35,20 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
         const Wall& lo = mDomain.walls[2 * a];
         const Wall& hi = mDomain.walls[2 * a + 1];
         if ((lo.type == Boundary::Periodic) != (hi.type == Boundary::Periodic))
-            throw DomainError(std::string("domain.walls: both ") + kAxisNames[a] + " walls must be periodic, or neither");
+            throw DomainError(std::string("domain.walls: both ") + kAxisNames[a] +
+                              " walls must be periodic, or neither");
         mPeriodic[a] = lo.type == Boundary::Periodic;
-        mCells[a] = static_cast<int>(std::llround(len / mDomain.dx));
-        if (std::abs(mCells[a] * mDomain.dx - len) > 1e-9 * len)
+        mNumCells[a] = static_cast<int>(std::llround(len / mDomain.dx));
+        if (std::abs(mNumCells[a] * mDomain.dx - len) > 1e-9 * len)
             throw DomainError(std::string("domain: the extent along ") + kAxisNames[a] + " (" + fmt(len) +
                               " m) must be a whole number of cells of " + fmt(mDomain.dx) + " m");
-        if (mCells[a] < 2) throw DomainError(std::string("domain: at least 2 cells along ") + kAxisNames[a]);
-        if (mPeriodic[a] && mCells[a] % 8 != 0)
+        if (mNumCells[a] < 2) throw DomainError(std::string("domain: at least 2 cells along ") + kAxisNames[a]);
+        if (mPeriodic[a] && mNumCells[a] % 8 != 0)
             throw DomainError(std::string("domain: a periodic axis needs a multiple of 8 cells, got ") +
-                              std::to_string(mCells[a]) + " along " + kAxisNames[a]);
-        mNodes[a] = mPeriodic[a] ? mCells[a] : mCells[a] + 3;
-        mOffset[a] = mPeriodic[a] ? 0 : 1;
-        mBlocks[a] = (mNodes[a] + 3) / 4;
+                              std::to_string(mNumCells[a]) + " along " + kAxisNames[a]);
+        mNumNodes[a] = mPeriodic[a] ? mNumCells[a] : mNumCells[a] + 3;
+        mNodeOffset[a] = mPeriodic[a] ? 0 : 1;
+        mNumBlocks[a] = (mNumNodes[a] + 3) / 4;
     }
 
     for (std::size_t i = 0; i < mMaterials.size(); ++i) {
@@ -60,9 +61,9 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
             throw DomainError(who + ": needs h > 0, eta >= 0, sigma_y >= 0");
         const EhbParams p = toModel(m.measured, m.kappa * mSettings.moduliScale, m.mu * mSettings.moduliScale,
                                     mSettings.calibration);
-        mPure.push_back(p);
+        mPureParameters.push_back(p);
     }
-    if (mSettings.mixing == Mixing::Blend && mK > 1) {
+    if (mSettings.mixing == Mixing::Blend && mNumMaterials > 1) {
         std::vector<Constituent> cs;
         for (const auto& m : mMaterials) cs.push_back({m.name, m.measured});
         mBlender = std::make_unique<blend::Blender>(std::move(cs), mSettings.model);
@@ -72,12 +73,12 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
 
 void Simulation::resizeGrid()
 {
-    const std::size_t n = static_cast<std::size_t>(mNodes[0]) * mNodes[1] * mNodes[2];
-    mGm.assign(n, 0.0);
-    mGv.assign(n, Vec3::Zero());
-    if (mK > 1 && mSettings.mixing == Mixing::Blend) {
-        mGvol.assign(n, 0.0);
-        mGa.assign(n * mK, 0.0f);
+    const std::size_t n = static_cast<std::size_t>(mNumNodes[0]) * mNumNodes[1] * mNumNodes[2];
+    mNodeMass.assign(n, 0.0);
+    mNodeVelocity.assign(n, Vec3::Zero());
+    if (mNumMaterials > 1 && mSettings.mixing == Mixing::Blend) {
+        mNodeVolume.assign(n, 0.0);
+        mNodeMixture.assign(n * mNumMaterials, 0.0f);
     }
 }
 
@@ -85,8 +86,8 @@ double Simulation::substep(double dtLimit)
 {
     const double dt = std::min(stableDt(), dtLimit);
     emit(mTime);               // particles.cpp: the nozzles add the layers that are due
-    if (!mX.empty()) {
-        sortIntoBlocks(true);  // transfer.cpp: block order for P2G's colours, the active blocks, now and then a reorder
+    if (!mPositions.empty()) {
+        sortIntoBlocks(true);  // transfer.cpp: block order for P2G's colours, active blocks, now and then a reorder
         p2g(dt, true);         // transfer.cpp: mass, APIC momentum, stress force, eq. (43) sums
         gridUpdate(dt);        // grid.cpp: velocity, gravity, boundaries, eq. (43) normalisation
         g2pAndUpdate(dt);      // below: G2P (transfer.cpp), then the particle update (update.cpp)
@@ -101,18 +102,18 @@ void Simulation::g2pAndUpdate(double dt)
 {
     // One parallel loop for both phases: each particle is updated right after its gather, while its data are in
     // cache. A separate pass over a stored grad v_p measured about 4% slower.
-    const long long n = static_cast<long long>(mX.size());
+    const long long n = static_cast<long long>(mPositions.size());
     double maxSpeed = 0, maxJ = 0;
     long long unstable = 0;
 #pragma omp parallel for schedule(static) reduction(max : maxSpeed, maxJ) reduction(+ : unstable)
     for (long long p = 0; p < n; ++p) {
-        const Mat3 gradV = g2p(p);                                // v_p, B_p, eq. (44); returns grad v_p
-        const ParticleCheck c = updateParticle(p, gradV, dt);     // advect, blend, return map, stress
+        const Mat3 gradV = g2p(p);                            // G2P: v_p, B_p, eq. (44); returns grad v_p
+        const ParticleCheck c = updateParticle(p, gradV, dt); // advect, blend, return map, stress
         maxJ = std::max(maxJ, c.J);
         if (c.stable) maxSpeed = std::max(maxSpeed, c.speed);
         else ++unstable;
     }
-    checkStability(dt, maxSpeed, maxJ, unstable);                 // statistics for stableDt(), or InstabilityError
+    checkStability(dt, maxSpeed, maxJ, unstable); // the statistics stableDt() reads, or InstabilityError
 }
 
 void Simulation::advance(double seconds, const std::atomic<bool>* cancel)
@@ -134,10 +135,13 @@ void Simulation::advance(double seconds, const std::atomic<bool>* cancel)
 double Simulation::stableDt() const
 {
     double vmax = mStats.maxSpeed, jmax = std::max(1.0, mMaxJ);
-    double c = 0; // elastic wave speed sqrt((kappa (1 + J^2)/2 + 4 mu / 3) / rho) [m/s], REFERENCE.md 1.3
-    for (std::size_t i = 0; i < mPure.size(); ++i)
-        c = std::max(c, std::sqrt((0.5 * mPure[i].kappa * (1 + jmax * jmax) + 4.0 / 3.0 * mPure[i].mu) /
-                                  mMaterials[i].density));
+    // elastic wave speed c = sqrt((kappa (1 + J^2)/2 + 4 mu/3) / rho) at the largest J [m/s], docs/physics.md
+    // "Time step"; dt <= C dx / (c + max |v|)
+    double c = 0;
+    for (std::size_t i = 0; i < mPureParameters.size(); ++i) {
+        const EhbParams& q = mPureParameters[i];
+        c = std::max(c, std::sqrt((0.5 * q.kappa * (1 + jmax * jmax) + 4.0 / 3.0 * q.mu) / mMaterials[i].density));
+    }
     for (const Emitter& e : mEmitters) vmax = std::max(vmax, e.speed);
     return std::min(mSettings.dtMax, mSettings.cfl * mDomain.dx / (c + vmax));
 }

@@ -148,7 +148,7 @@ public:
 
     // --- state ---------------------------------------------------------------------------------------------------
     double time() const { return mTime; }
-    std::size_t numParticles() const { return mX.size(); }
+    std::size_t numParticles() const { return mPositions.size(); }
     std::size_t numMaterials() const { return mMaterials.size(); }
     const StepStats& stats() const { return mStats; }
     const Domain& domain() const { return mDomain; }
@@ -156,19 +156,19 @@ public:
     const std::vector<MaterialSpec>& materials() const { return mMaterials; }
 
     /// @brief Persistent particle ids (the order of the arrays changes: they are sorted by grid block now and then).
-    std::vector<std::uint64_t>& ids() { return mId; }
-    std::vector<Vec3>& positions() { return mX; }                  ///< [m]
-    std::vector<Vec3>& velocities() { return mV; }                 ///< [m/s]
-    std::vector<float>& mixture() { return mAlpha; }               ///< initial mixing ratios, N by K
-    std::vector<float>& dynamicMixture() { return mAlphaHat; }     ///< dynamic mixing ratios (eq. 44), N by K
+    std::vector<std::uint64_t>& ids() { return mIds; }
+    std::vector<Vec3>& positions() { return mPositions; }                  ///< [m]
+    std::vector<Vec3>& velocities() { return mVelocities; }                 ///< [m/s]
+    std::vector<float>& mixture() { return mMixture; }               ///< initial mixing ratios, N by K
+    std::vector<float>& dynamicMixture() { return mDynamicMixture; }     ///< dynamic mixing ratios (eq. 44), N by K
     std::vector<double>& J() { return mJ; }
-    std::vector<Mat3>& affine() { return mB; }                     ///< APIC B_p [m^2/s]
-    std::vector<Mat3>& stress() { return mTau; }                   ///< Kirchhoff stress [Pa]
-    std::vector<double>& mass() { return mM; }                     ///< [kg]
-    const std::vector<EhbParams>& parameters() const { return mParams; } ///< model-space parameters per particle
+    std::vector<Mat3>& affine() { return mAffine; }                     ///< APIC B_p [m^2/s]
+    std::vector<Mat3>& stress() { return mStress; }                   ///< Kirchhoff stress [Pa]
+    std::vector<double>& mass() { return mMass; }                     ///< [kg]
+    const std::vector<EhbParams>& parameters() const { return mParameters; } ///< model-space parameters per particle
 
     /// @brief Cauchy stress sigma = tau / J of particle @a p [Pa].
-    Mat3 cauchy(std::size_t p) const { return mTau[p] / mJ[p]; }
+    Mat3 cauchy(std::size_t p) const { return mStress[p] / mJ[p]; }
     double totalMass() const;
     Vec3 totalMomentum() const;                 ///< [kg m/s]
     Vec3 totalAngularMomentum() const;          ///< about the origin, including the APIC affine part [kg m^2/s]
@@ -210,8 +210,8 @@ private:
     // transfer.cpp
     void stencilOf(std::size_t p, Stencil& s) const;
     void sortIntoBlocks(bool reorder);
-    void findActiveBlocks(); // mTouched: the blocks whose nodes particles reach
-    void reorderParticles(); // apply mOrder to every particle array (memory locality); mOrder becomes identity
+    void findActiveBlocks(); // mActiveBlocks: the blocks whose nodes particles reach
+    void reorderParticles(); // apply mBlockOrder to every particle array (memory locality); mBlockOrder becomes identity
     void p2g(double dt, bool withForces);
     Mat3 g2p(std::size_t p);
     // grid.cpp
@@ -226,58 +226,89 @@ private:
 
     std::size_t nodeIndex(int i, int j, int k) const
     {
-        return (static_cast<std::size_t>(k) * mNodes[1] + j) * mNodes[0] + i;
+        return (static_cast<std::size_t>(k) * mNumNodes[1] + j) * mNumNodes[0] + i;
     }
     template <typename Fn> void forBlockNodes(int block, Fn&& fn) const; // fn(i, j, k, index) over a block's nodes
+    /// Calls fn(array, width) for every per-particle array (std::vector, width values per particle), in checkpoint
+    /// order: the one list that reorderParticles, saveState, loadState and bytesPerParticle share. A new particle
+    /// array goes here and into appendParticle. @a self is *this, const or not.
+    template <typename Self, typename Fn> static void forEachParticleArray(Self& self, Fn&& fn);
 
     Domain mDomain;
     std::vector<MaterialSpec> mMaterials;
     Settings mSettings;
-    std::unique_ptr<blend::Blender> mBlender;
-    std::vector<EhbParams> mPure; // model-space parameters of each pure constituent
+    std::unique_ptr<blend::Blender> mBlender;   // null unless blending (Mixing::Blend and 2 or more constituents)
+    std::vector<EhbParams> mPureParameters;     // model-space parameters of each pure constituent
     std::vector<Collider> mColliders;
     std::vector<Emitter> mEmitters;
 
-    double mTime = 0;
-    double mMaxJ = 1.0; // largest J of the last substep (for the wave speed)
+    double mTime = 0;                           // [s]
+    double mMaxJ = 1.0;                         // largest J of the last substep (for the wave speed) [-]
     StepStats mStats;
-    std::uint64_t mRng;
-    std::size_t mK; // constituents
+    std::uint64_t mRandomState;                 // splitmix64 state: jitter of fills, picks of Mixing::Labels
+    std::size_t mNumMaterials;                  // constituents K
 
-    // particles (SoA)
-    std::vector<std::uint64_t> mId;
+    // particles (structure of arrays; the mixtures are N by K)
+    std::vector<std::uint64_t> mIds;            // persistent ids
     std::uint64_t mNextId = 0;
-    std::size_t mSortedCount = 0; // particle count at the last reorder
-    std::vector<Vec3> mX, mV;
-    std::vector<Mat3> mB, mTau;
-    std::vector<double> mM, mV0, mJ, mExcess;
-    std::vector<Mat3> mBbar;
-    std::vector<float> mAlpha, mAlphaHat, mAlphaCached;
-    std::vector<EhbParams> mParams; // model-space parameters per particle
+    std::size_t mSortedCount = 0;               // particle count at the last reorder
+    std::vector<Vec3> mPositions;               // x_p [m]
+    std::vector<Vec3> mVelocities;              // v_p [m/s]
+    std::vector<Mat3> mAffine;                  // APIC B_p [m^2/s]
+    std::vector<Mat3> mStress;                  // Kirchhoff stress tau_p [Pa]
+    std::vector<Mat3> mElasticB;                // b̄^e, volume-preserving elastic left Cauchy-Green tensor [-]
+    std::vector<double> mMass;                  // m_p [kg]
+    std::vector<double> mVolume;                // initial volume V0_p [m^3]
+    std::vector<double> mJ;                     // det F [-]
+    std::vector<double> mExcessStress;          // ||s|| - sqrt(2/3) sigma_Y after the last plastic step [Pa]
+    std::vector<float> mMixture;                // initial mixing ratios alpha_p [-]
+    std::vector<float> mDynamicMixture;         // dynamic mixing ratios of eq. (44) [-]
+    std::vector<float> mBlendedMixture;         // the dynamic ratios mParameters were last blended at (-1: never)
+    std::vector<EhbParams> mParameters;         // model-space parameters per particle
 
-    // grid
-    int mCells[3];   // cells per axis
-    int mNodes[3];   // nodes per axis in storage
-    int mOffset[3];  // storage index of node 0
+    // grid (storage: non-periodic axes carry ghost nodes, see mNodeOffset)
+    int mNumCells[3];                           // cells per axis
+    int mNumNodes[3];                           // nodes per axis in storage
+    int mNodeOffset[3];                         // storage index of node 0
     bool mPeriodic[3];
-    std::vector<double> mGm;   // node mass [kg]
-    std::vector<Vec3> mGv;     // node momentum, then velocity
-    std::vector<double> mGvol; // sum V_p w (eq. 43 denominator) [m^3]
-    std::vector<float> mGa;    // sum V_p w alpha_p, then nodal dynamic ratios (eq. 43)
-    // blocks
-    int mBlocks[3];
-    std::vector<std::uint32_t> mOrder, mBlockStart;
-    std::vector<int> mTouched; // blocks whose nodes particles reach this substep
+    std::vector<double> mNodeMass;              // m_i [kg]
+    std::vector<Vec3> mNodeVelocity;            // momentum m_i v_i [kg m/s] after P2G, velocity v_i [m/s] after gridUpdate
+    std::vector<double> mNodeVolume;            // sum_p V_p w_ip, eq. (43)'s denominator [m^3] (blending only)
+    std::vector<float> mNodeMixture;            // sum_p V_p w_ip alpha_p, then the nodal ratios of eq. (43) (blending only)
+    // blocks of 4 x 4 x 4 nodes
+    int mNumBlocks[3];
+    std::vector<std::uint32_t> mBlockOrder;     // particle indices in block order
+    std::vector<std::uint32_t> mBlockStart;     // block b holds mBlockOrder[mBlockStart[b] .. mBlockStart[b + 1])
+    std::vector<int> mActiveBlocks;             // blocks whose nodes particles reach this substep
 };
 
 template <typename Fn> void Simulation::forBlockNodes(int b, Fn&& fn) const
 {
-    const int bx = b % mBlocks[0], by = (b / mBlocks[0]) % mBlocks[1], bz = b / (mBlocks[0] * mBlocks[1]);
-    const int i1 = std::min(4 * bx + 4, mNodes[0]), j1 = std::min(4 * by + 4, mNodes[1]),
-              k1 = std::min(4 * bz + 4, mNodes[2]);
+    const int bx = b % mNumBlocks[0], by = (b / mNumBlocks[0]) % mNumBlocks[1], bz = b / (mNumBlocks[0] * mNumBlocks[1]);
+    const int i1 = std::min(4 * bx + 4, mNumNodes[0]), j1 = std::min(4 * by + 4, mNumNodes[1]),
+              k1 = std::min(4 * bz + 4, mNumNodes[2]);
     for (int k = 4 * bz; k < k1; ++k)
         for (int j = 4 * by; j < j1; ++j)
             for (int i = 4 * bx; i < i1; ++i) fn(i, j, k, nodeIndex(i, j, k));
+}
+
+template <typename Self, typename Fn> void Simulation::forEachParticleArray(Self& self, Fn&& fn)
+{
+    const std::size_t K = self.mNumMaterials;
+    fn(self.mIds, 1);
+    fn(self.mPositions, 1);
+    fn(self.mVelocities, 1);
+    fn(self.mAffine, 1);
+    fn(self.mStress, 1);
+    fn(self.mElasticB, 1);
+    fn(self.mMass, 1);
+    fn(self.mVolume, 1);
+    fn(self.mJ, 1);
+    fn(self.mExcessStress, 1);
+    fn(self.mParameters, 1);
+    fn(self.mMixture, K);
+    fn(self.mDynamicMixture, K);
+    fn(self.mBlendedMixture, K);
 }
 
 } // namespace mpm

@@ -5,11 +5,15 @@
 
 #include <cstring>
 #include <string>
+#include <type_traits>
 
 namespace saucepan {
 namespace mpm {
 
 namespace {
+// A checkpoint: this magic, the header (constituents, emitters, particles, time, statistics, generator, ids, emitter
+// progress), then every particle array as (count, raw bytes) in forEachParticleArray's order. Another layout needs
+// another magic.
 constexpr char kStateMagic[8] = {'S', 'P', 'C', 'K', 'P', 'T', '0', '1'};
 
 struct Writer {
@@ -35,15 +39,23 @@ struct Reader {
         std::memcpy(&v, in.data() + at, sizeof(T));
         at += sizeof(T);
     }
-    template <typename T> void vec(std::vector<T>& v, std::uint64_t expect)
+    /// Checks that an array of @a expect values of T follows, and steps over it.
+    template <typename T> void skip(std::uint64_t expect)
     {
         std::uint64_t n = 0;
         pod(n);
         if (n != expect) throw DomainError("checkpoint: an array holds " + std::to_string(n) + " values, expected " +
                                            std::to_string(expect));
         need(n * sizeof(T));
+        at += n * sizeof(T);
+    }
+    /// Reads an array that skip() has checked.
+    template <typename T> void vec(std::vector<T>& v)
+    {
+        std::uint64_t n = 0;
+        pod(n);
         v.resize(n);
-        std::memcpy(v.data(), in.data() + at, n * sizeof(T));
+        std::memcpy(static_cast<void*>(v.data()), in.data() + at, n * sizeof(T)); // T is trivially copyable
         at += n * sizeof(T);
     }
 };
@@ -53,30 +65,17 @@ std::string Simulation::saveState() const
 {
     Writer w;
     w.out.append(kStateMagic, sizeof(kStateMagic));
-    w.pod(static_cast<std::uint64_t>(mK));
+    w.pod(static_cast<std::uint64_t>(mNumMaterials));
     w.pod(static_cast<std::uint64_t>(mEmitters.size()));
-    w.pod(static_cast<std::uint64_t>(mX.size()));
+    w.pod(static_cast<std::uint64_t>(mPositions.size()));
     w.pod(mTime);
     w.pod(mMaxJ);
     w.pod(mStats);
-    w.pod(mRng);
+    w.pod(mRandomState);
     w.pod(mNextId);
     w.pod(static_cast<std::uint64_t>(mSortedCount));
     for (const Emitter& e : mEmitters) w.pod(e.layersEmitted);
-    w.vec(mId);
-    w.vec(mX);
-    w.vec(mV);
-    w.vec(mB);
-    w.vec(mTau);
-    w.vec(mBbar);
-    w.vec(mM);
-    w.vec(mV0);
-    w.vec(mJ);
-    w.vec(mExcess);
-    w.vec(mParams);
-    w.vec(mAlpha);
-    w.vec(mAlphaHat);
-    w.vec(mAlphaCached);
+    forEachParticleArray(*this, [&](const auto& a, std::size_t) { w.vec(a); });
     return std::move(w.out);
 }
 
@@ -91,21 +90,14 @@ void Simulation::loadState(const std::string& bytes)
     r.pod(k);
     r.pod(ne);
     r.pod(n);
-    if (k != mK || ne != mEmitters.size())
+    if (k != mNumMaterials || ne != mEmitters.size())
         throw DomainError("checkpoint: made for " + std::to_string(k) + " constituents and " + std::to_string(ne) +
-                          " emitters, this scene has " + std::to_string(mK) + " and " +
+                          " emitters, this scene has " + std::to_string(mNumMaterials) + " and " +
                           std::to_string(mEmitters.size()));
-    // Read into temporaries first: a bad file must leave this simulation as it was.
     double time = 0, maxJ = 0;
     StepStats stats;
     std::uint64_t rng = 0, nextId = 0;
     std::vector<std::int64_t> layers(ne);
-    std::vector<std::uint64_t> id;
-    std::vector<Vec3> x, v;
-    std::vector<Mat3> B, tau, bbar;
-    std::vector<double> m, v0, J, excess;
-    std::vector<EhbParams> params;
-    std::vector<float> alpha, alphaHat, alphaCached;
     r.pod(time);
     r.pod(maxJ);
     r.pod(stats);
@@ -113,54 +105,32 @@ void Simulation::loadState(const std::string& bytes)
     r.pod(nextId);
     r.pod(sorted);
     for (auto& l : layers) r.pod(l);
-    r.vec(id, n);
-    r.vec(x, n);
-    r.vec(v, n);
-    r.vec(B, n);
-    r.vec(tau, n);
-    r.vec(bbar, n);
-    r.vec(m, n);
-    r.vec(v0, n);
-    r.vec(J, n);
-    r.vec(excess, n);
-    r.vec(params, n);
-    r.vec(alpha, n * mK);
-    r.vec(alphaHat, n * mK);
-    r.vec(alphaCached, n * mK);
-    if (r.at != bytes.size())
-        throw DomainError("checkpoint: " + std::to_string(bytes.size() - r.at) + " trailing bytes");
+    // Check every array before changing anything: a bad file must leave this simulation as it was.
+    Reader check = r;
+    forEachParticleArray(*this, [&](auto& a, std::size_t width) {
+        check.skip<typename std::decay_t<decltype(a)>::value_type>(n * width);
+    });
+    if (check.at != bytes.size())
+        throw DomainError("checkpoint: " + std::to_string(bytes.size() - check.at) + " trailing bytes");
     mTime = time;
     mMaxJ = maxJ;
     mStats = stats;
-    mRng = rng;
+    mRandomState = rng;
     mNextId = nextId;
     mSortedCount = static_cast<std::size_t>(sorted);
     for (std::size_t i = 0; i < ne; ++i) mEmitters[i].layersEmitted = layers[i];
-    mId.swap(id);
-    mX.swap(x);
-    mV.swap(v);
-    mB.swap(B);
-    mTau.swap(tau);
-    mBbar.swap(bbar);
-    mM.swap(m);
-    mV0.swap(v0);
-    mJ.swap(J);
-    mExcess.swap(excess);
-    mParams.swap(params);
-    mAlpha.swap(alpha);
-    mAlphaHat.swap(alphaHat);
-    mAlphaCached.swap(alphaCached);
-    mOrder.resize(mX.size());
-    for (std::size_t q = 0; q < mOrder.size(); ++q) mOrder[q] = static_cast<std::uint32_t>(q);
+    forEachParticleArray(*this, [&](auto& a, std::size_t) { r.vec(a); });
+    mBlockOrder.resize(mPositions.size());
+    for (std::size_t q = 0; q < mBlockOrder.size(); ++q) mBlockOrder[q] = static_cast<std::uint32_t>(q);
 }
 
 void Simulation::transferRoundTrip()
 {
     sortIntoBlocks(false);
     p2g(0.0, false);
-    for (std::size_t n = 0; n < mGm.size(); ++n)
-        if (mGm[n] > 0) mGv[n] /= mGm[n];
-    const long long n = static_cast<long long>(mX.size());
+    for (std::size_t n = 0; n < mNodeMass.size(); ++n)
+        if (mNodeMass[n] > 0) mNodeVelocity[n] /= mNodeMass[n];
+    const long long n = static_cast<long long>(mPositions.size());
 #pragma omp parallel for schedule(static)
     for (long long p = 0; p < n; ++p) g2p(p);
 }
@@ -170,51 +140,56 @@ void Simulation::gridTotals(double& mass, Vec3& momentum, Vec3& angular) const
     mass = 0;
     momentum.setZero();
     angular.setZero();
-    for (int b : mTouched)
+    for (int b : mActiveBlocks)
         forBlockNodes(b, [&](int gi, int gj, int gk, std::size_t n) {
-            if (mGm[n] <= 0) return;
-            const Vec3 xi = mDomain.lo + mDomain.dx * Vec3(gi - mOffset[0], gj - mOffset[1], gk - mOffset[2]);
-            mass += mGm[n];
-            momentum += mGm[n] * mGv[n];
-            angular += xi.cross(mGm[n] * mGv[n]);
+            if (mNodeMass[n] <= 0) return;
+            const Vec3 xi =
+                mDomain.lo + mDomain.dx * Vec3(gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]);
+            mass += mNodeMass[n];
+            momentum += mNodeMass[n] * mNodeVelocity[n];
+            angular += xi.cross(mNodeMass[n] * mNodeVelocity[n]);
         });
 }
 
 double Simulation::totalMass() const
 {
     double m = 0;
-    for (double x : mM) m += x;
+    for (double x : mMass) m += x;
     return m;
 }
 
 Vec3 Simulation::totalMomentum() const
 {
     Vec3 s = Vec3::Zero();
-    for (std::size_t p = 0; p < mX.size(); ++p) s += mM[p] * mV[p];
+    for (std::size_t p = 0; p < mPositions.size(); ++p) s += mMass[p] * mVelocities[p];
     return s;
 }
 
 Vec3 Simulation::totalAngularMomentum() const
 {
     Vec3 L = Vec3::Zero();
-    for (std::size_t p = 0; p < mX.size(); ++p) {
-        const Mat3& B = mB[p];
+    for (std::size_t p = 0; p < mPositions.size(); ++p) {
+        const Mat3& B = mAffine[p];
         // x_p x m_p v_p plus the affine part m_p eps_abc B_cb (Jiang et al. 2015)
-        L += mM[p] * (mX[p].cross(mV[p]) + Vec3(B(2, 1) - B(1, 2), B(0, 2) - B(2, 0), B(1, 0) - B(0, 1)));
+        const Vec3 affine(B(2, 1) - B(1, 2), B(0, 2) - B(2, 0), B(1, 0) - B(0, 1));
+        L += mMass[p] * (mPositions[p].cross(mVelocities[p]) + affine);
     }
     return L;
 }
 
 std::size_t Simulation::bytesPerParticle() const
 {
-    return sizeof(std::uint64_t) + 2 * sizeof(Vec3) + 3 * sizeof(Mat3) + 4 * sizeof(double) +
-           3 * mK * sizeof(float) + sizeof(EhbParams) + 2 * sizeof(std::uint32_t);
+    std::size_t bytes = 2 * sizeof(std::uint32_t); // the block sort's key and order
+    forEachParticleArray(*this, [&](const auto& a, std::size_t width) {
+        bytes += width * sizeof(typename std::decay_t<decltype(a)>::value_type);
+    });
+    return bytes;
 }
 
 std::size_t Simulation::gridBytes() const
 {
-    return mGm.size() * sizeof(double) + mGv.size() * sizeof(Vec3) + mGvol.size() * sizeof(double) +
-           mGa.size() * sizeof(float);
+    return mNodeMass.size() * sizeof(double) + mNodeVelocity.size() * sizeof(Vec3) +
+           mNodeVolume.size() * sizeof(double) + mNodeMixture.size() * sizeof(float);
 }
 
 } // namespace mpm

@@ -15,35 +15,37 @@ using internal::fmt;
 
 void Simulation::updateParameters(std::size_t p)
 {
-    EhbParams& out = mParams[p];
-    const float* ah = &mAlphaHat[p * mK];
-    if (mK == 1 || mSettings.mixing == Mixing::Labels) {
+    const std::size_t K = mNumMaterials;
+    EhbParams& out = mParameters[p];
+    if (K == 1 || mSettings.mixing == Mixing::Labels) { // a pure constituent: the largest initial ratio
+        const float* alpha = &mMixture[p * K];
         std::size_t i = 0;
-        for (std::size_t c = 1; c < mK; ++c)
-            if (mAlpha[p * mK + c] > mAlpha[p * mK + i]) i = c;
-        out = mPure[i];
+        for (std::size_t c = 1; c < K; ++c)
+            if (alpha[c] > alpha[i]) i = c;
+        out = mPureParameters[i];
         return;
     }
-    float* cached = &mAlphaCached[p * mK];
+    const float* ah = &mDynamicMixture[p * K];
+    float* blendedAt = &mBlendedMixture[p * K];
     float change = 0;
-    for (std::size_t i = 0; i < mK; ++i) change = std::max(change, std::abs(ah[i] - cached[i]));
+    for (std::size_t i = 0; i < K; ++i) change = std::max(change, std::abs(ah[i] - blendedAt[i]));
     if (change <= mSettings.mixTolerance) return; // the mixture has not changed: keep the blended parameters
-    double a[kMaxConstituents], sum = 0;
-    for (std::size_t i = 0; i < mK; ++i) sum += (a[i] = std::max(0.0f, ah[i]));
-    double kappa = 0, mu = 0;
-    for (std::size_t i = 0; i < mK; ++i) {
+    double a[kMaxConstituents], sum = 0; // mass fractions [-]
+    for (std::size_t i = 0; i < K; ++i) sum += (a[i] = std::max(0.0f, ah[i]));
+    double kappa = 0, mu = 0; // [Pa]
+    for (std::size_t i = 0; i < K; ++i) {
         a[i] /= sum;
-        kappa += a[i] * mPure[i].kappa; // elasticity is not blended by the paper (section 4.6): linear
-        mu += a[i] * mPure[i].mu;
-        cached[i] = ah[i];
+        kappa += a[i] * mPureParameters[i].kappa; // the paper does not blend elasticity (section 4.6): linear
+        mu += a[i] * mPureParameters[i].mu;
+        blendedAt[i] = ah[i];
     }
-    out = toModel(mBlender->blendNormalized(a), kappa, mu, mSettings.calibration);
+    out = toModel(mBlender->blendNormalized(a), kappa, mu, mSettings.calibration); // eq. (18), then calibration
 }
 
 Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& gradV, double dt)
 {
-    const Vec3& v = mV[p];
-    Vec3 x = mX[p] + dt * v;
+    const Vec3& v = mVelocities[p];
+    Vec3 x = mPositions[p] + dt * v;
     for (int a = 0; a < 3; ++a) {
         if (mPeriodic[a]) {
             const double len = mDomain.hi[a] - mDomain.lo[a];
@@ -52,18 +54,18 @@ Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& 
             x[a] = std::clamp(x[a], mDomain.lo[a], mDomain.hi[a]);
         }
     }
-    mX[p] = x;
+    mPositions[p] = x;
     updateParameters(p);
-    const EhbParams& ep = mParams[p];
-    EhbState s{mJ[p], mBbar[p], mExcess[p]};
-    const bool ok = returnMap(s, gradV, dt, ep);
+    const EhbParams& ep = mParameters[p];
+    EhbState s{mJ[p], mElasticB[p], mExcessStress[p]};
+    const bool ok = returnMap(s, gradV, dt, ep); // eqs. (39)-(42), backward Euler
     mJ[p] = s.J;
-    mExcess[p] = s.excess;
-    mBbar[p] = s.bbar;
-    mTau[p] = kirchhoff(s, ep);
+    mExcessStress[p] = s.excess;
+    mElasticB[p] = s.bbar;
+    mStress[p] = kirchhoff(s, ep);
     const double speed = v.norm();
     const bool stable =
-        ok && std::isfinite(speed) && x.allFinite() && !(speed > mSettings.maxSpeed) && mTau[p].allFinite();
+        ok && std::isfinite(speed) && x.allFinite() && !(speed > mSettings.maxSpeed) && mStress[p].allFinite();
     return {speed, s.J, stable};
 }
 
@@ -73,8 +75,8 @@ void Simulation::checkStability(double dt, double maxSpeed, double maxJ, long lo
     mMaxJ = maxJ;
     if (unstable > 0) {
         std::ostringstream os;
-        os << "simulation became unstable at t = " << fmt(mTime + dt) << " s: " << unstable << " of " << mX.size()
-           << " particles have a non-finite or runaway velocity (> " << fmt(mSettings.maxSpeed)
+        os << "simulation became unstable at t = " << fmt(mTime + dt) << " s: " << unstable << " of "
+           << mPositions.size() << " particles have a non-finite or runaway velocity (> " << fmt(mSettings.maxSpeed)
            << " m/s) or an inverted deformation; try a smaller cell size (domain.cell_size), lower stiffness "
               "(solver.moduli_scale) or a smaller time step (solver.cfl)";
         throw InstabilityError(os.str());

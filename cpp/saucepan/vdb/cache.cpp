@@ -20,10 +20,12 @@
 namespace saucepan {
 namespace vdb {
 
+using saucepan::internal::fmt;
+
 namespace {
 
-using detail::ensureInitialized;
-using detail::writeAtomically;
+using internal::ensureInitialized;
+using internal::writeAtomically;
 
 /// The ParticleList interface of tools::ParticlesToLevelSet over our arrays; the attribute is the particle index.
 struct ParticleList {
@@ -49,12 +51,12 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
     using Clock = std::chrono::steady_clock;
     const auto t0 = Clock::now();
     ensureInitialized();
-    if (!(s.voxelSize > 0)) throw DomainError("surface.voxel_size: must be > 0 [m], got " + internal::fmt(s.voxelSize));
+    if (!(s.voxelSize > 0)) throw DomainError("surface.voxel_size: must be > 0 [m], got " + fmt(s.voxelSize));
     if (!(s.erode >= 0 && s.erode < s.halfWidth * s.voxelSize))
         throw DomainError("surface.erode: must be >= 0 and less than the narrow band (" +
-                          internal::fmt(s.halfWidth * s.voxelSize) + " m), got " + internal::fmt(s.erode));
+                          fmt(s.halfWidth * s.voxelSize) + " m), got " + fmt(s.erode));
     if (!(s.particleRadius > 0))
-        throw DomainError("surface.particle_radius: must be > 0 [m], got " + internal::fmt(s.particleRadius));
+        throw DomainError("surface.particle_radius: must be > 0 [m], got " + fmt(s.particleRadius));
     const std::size_t k = labels.size();
     auto xform = openvdb::math::Transform::createLinearTransform(s.voxelSize);
     const float background = static_cast<float>(s.halfWidth * s.voxelSize);

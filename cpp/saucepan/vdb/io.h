@@ -8,7 +8,7 @@
 
 namespace saucepan {
 namespace vdb {
-namespace detail {
+namespace internal {
 
 /// @brief openvdb::initialize(), once per process.
 void ensureInitialized();
@@ -17,6 +17,6 @@ void ensureInitialized();
 void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids,
                      const openvdb::MetaMap& meta = openvdb::MetaMap());
 
-} // namespace detail
+} // namespace internal
 } // namespace vdb
 } // namespace saucepan

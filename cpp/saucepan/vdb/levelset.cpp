@@ -17,7 +17,9 @@
 namespace saucepan {
 namespace vdb {
 
-namespace detail {
+using saucepan::internal::fmt;
+
+namespace internal {
 
 void ensureInitialized()
 {
@@ -67,21 +69,21 @@ void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids,
     }
 }
 
-} // namespace detail
+} // namespace internal
 
-using detail::ensureInitialized;
+using internal::ensureInitialized;
 
 std::uint64_t writeSphereLevelSet(const std::string& path, const std::string& gridName, const double center[3],
                                   double radius, double voxelSize, double halfWidth)
 {
     ensureInitialized();
-    if (!(radius > 0)) throw DomainError("sphere: radius must be > 0 [m], got " + internal::fmt(radius));
-    if (!(voxelSize > 0)) throw DomainError("sphere: voxel size must be > 0 [m], got " + internal::fmt(voxelSize));
+    if (!(radius > 0)) throw DomainError("sphere: radius must be > 0 [m], got " + fmt(radius));
+    if (!(voxelSize > 0)) throw DomainError("sphere: voxel size must be > 0 [m], got " + fmt(voxelSize));
     auto grid = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
         static_cast<float>(radius), openvdb::Vec3f(center[0], center[1], center[2]), static_cast<float>(voxelSize),
         static_cast<float>(halfWidth));
     grid->setName(gridName);
-    detail::writeAtomically(path, {grid});
+    internal::writeAtomically(path, {grid});
     return grid->activeVoxelCount();
 }
 
@@ -106,7 +108,7 @@ std::shared_ptr<mpm::GridSdf> meshToSdf(const std::vector<double>& vertices, con
                                         double voxel)
 {
     ensureInitialized();
-    if (!(voxel > 0)) throw DomainError("mesh: voxel size must be > 0 [m], got " + internal::fmt(voxel));
+    if (!(voxel > 0)) throw DomainError("mesh: voxel size must be > 0 [m], got " + fmt(voxel));
     if (vertices.size() % 3 != 0 || vertices.empty()) throw DomainError("mesh: vertices must be an (n, 3) array");
     if (triangles.size() % 3 != 0 || triangles.empty()) throw DomainError("mesh: triangles must be an (n, 3) array");
     const int nv = static_cast<int>(vertices.size() / 3);
