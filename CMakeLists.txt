@@ -40,7 +40,8 @@ if(SKBUILD)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/mpm.cpp)
   target_link_libraries(_core PRIVATE saucepan_core saucepan_vdb)
-  # Export only PyInit__core: a pybind11 module linking OpenVDB crashed in openvdb::initialize() when GCC exported a vague-linkage std::call_once helper from its templates; keep every other symbol local.
+  # Export only PyInit__core and keep every other symbol local: a pybind11 module linking OpenVDB crashed in
+  # openvdb::initialize() when GCC exported a vague-linkage std::call_once helper from OpenVDB's templates.
   target_link_options(_core PRIVATE "-Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/exports.map")
   install(TARGETS _core DESTINATION saucepan)
   install(DIRECTORY presets/ DESTINATION saucepan/presets)

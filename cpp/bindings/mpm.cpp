@@ -82,7 +82,9 @@ void bindMpm(py::module_& m)
        "One axis of the uGIMP kernel at xr = (x - x_0)/dx [cells]: (base node, 3 weights, 3 gradients [1/m], D [m^2]).");
     m.def("relax_excess_stress", &relaxExcessStress, py::arg("x0"), py::arg("a"), py::arg("eta"), py::arg("h"),
           py::arg("guess") = -1.0,
-          "Exact integration of dx/dt = -(a/dt)(x/eta)^(1/h) over one step, a = 2 mu_hat dt.");
+          "The excess stress x [Pa] after one step of dx/dt = -(a/dt)(x/eta)^(1/h), by backward Euler: the root "
+          "of x + a (x/eta)^(1/h) = x0, with a = 2 mu_hat dt [Pa s], eta [Pa s^h], h [-]; guess: a previous root "
+          "[Pa] to start from (<= 0: none).");
     py::class_<Sdf, std::shared_ptr<Sdf>>(m, "Sdf", "A signed distance field (negative inside) [m].")
         .def("phi", [](const Sdf& s, std::array<double, 3> x) { return s.phi(vec3(x)); }, py::arg("x"))
         .def("gradient", [](const Sdf& s, std::array<double, 3> x) {
@@ -179,7 +181,8 @@ void bindMpm(py::module_& m)
                 throw DomainError("add_particles: alpha must be an (n, " + std::to_string(s.sim->numMaterials()) +
                                   ") array");
             s.sim->addParticles(x.data(), v.data(), alpha.data(), n);
-        }, py::arg("x"), py::arg("v"), py::arg("alpha"))
+        }, py::arg("x"), py::arg("v"), py::arg("alpha"),
+           "Add particles: positions x [m] (n, 3), velocities v [m/s] (n, 3), mixtures alpha (n, K) mass weights.")
         .def("add_collider", [](PySimulation& s, std::shared_ptr<Sdf> sdf, const std::vector<double>& times,
                                 const std::vector<std::array<double, 3>>& positions,
                                 const std::vector<std::array<double, 4>>& rotations, const std::string& boundary,
@@ -211,18 +214,21 @@ void bindMpm(py::module_& m)
             e.mixture = mixture;
             s.sim->addEmitter(std::move(e));
         }, py::arg("center"), py::arg("direction"), py::arg("radius"), py::arg("speed"), py::arg("start") = 0.0,
-           py::arg("stop") = 1e30, py::arg("mixture"))
+           py::arg("stop") = 1e30, py::arg("mixture"),
+           "A nozzle: a disk of radius [m] at center [m] extruding along direction at speed [m/s] from start to stop "
+           "[s], mixture: K mass weights.")
         .def("advance", [](PySimulation& s, double seconds) {
             py::gil_scoped_release release;
             s.sim->advance(seconds, &s.cancel);
         }, py::arg("seconds"), "Advance by seconds [s]; releases the GIL; raises Cancelled if cancel() was called.")
         .def("cancel", [](PySimulation& s) { s.cancel = true; }, "Ask a running advance() to stop (any thread).")
-        .def("reset_cancel", [](PySimulation& s) { s.cancel = false; })
+        .def("reset_cancel", [](PySimulation& s) { s.cancel = false; }, "Clear a cancel() so advance() runs again.")
         .def("substep", [](PySimulation& s, double dtLimit) {
             py::gil_scoped_release release;
             return s.sim->substep(dtLimit);
-        }, py::arg("dt_limit") = 1e30)
-        .def("stable_dt", [](PySimulation& s) { return s.sim->stableDt(); })
+        }, py::arg("dt_limit") = 1e30, "One substep of at most dt_limit [s]; returns the dt taken [s].")
+        .def("stable_dt", [](PySimulation& s) { return s.sim->stableDt(); },
+             "The substep [s] the CFL and elastic wave-speed bounds allow now.")
         .def("save_state", [](PySimulation& s) {
             std::string bytes;
             {
@@ -236,12 +242,15 @@ void bindMpm(py::module_& m)
             py::gil_scoped_release release;
             s.sim->loadState(bytes);
         }, py::arg("state"), "Restore save_state() of a simulation built from the same scene; fetch views anew.")
-        .def("transfer_round_trip", [](PySimulation& s) { s.sim->transferRoundTrip(); })
+        .def("transfer_round_trip", [](PySimulation& s) { s.sim->transferRoundTrip(); },
+             "For tests: P2G then G2P with dt = 0, no forces and no boundaries (v_p, B_p and the dynamic mixing "
+             "ratios change; nothing moves).")
         .def("grid_totals", [](PySimulation& s) {
             double mass;
             Vec3 p, L;
             s.sim->gridTotals(mass, p, L);
-            return py::make_tuple(mass, std::array<double, 3>{p[0], p[1], p[2]}, std::array<double, 3>{L[0], L[1], L[2]});
+            return py::make_tuple(mass, std::array<double, 3>{p[0], p[1], p[2]},
+                                  std::array<double, 3>{L[0], L[1], L[2]});
         }, "(mass [kg], momentum [kg m/s], angular momentum [kg m^2/s]) on the grid after transfer_round_trip")
         .def_property_readonly("time", [](PySimulation& s) { return s.sim->time(); })
         .def_property_readonly("num_particles", [](PySimulation& s) { return s.sim->numParticles(); })

@@ -20,7 +20,7 @@ double relaxExcessStress(double x0, double a, double eta, double h, double guess
     if (x0 <= 0.0) return 0.0;
     if (eta <= 0.0) return 0.0; // no dashpot: the stress returns to the yield surface at once
     if (a <= 0.0) return x0;
-    // Backward Euler (docs/physics.md, "Return mapping", backward Euler): x + a (x/eta)^(1/h) = x0.
+    // Backward Euler (docs/physics.md, "Return mapping"): x + a (x/eta)^(1/h) = x0.
     if (h == 1.0) return x0 / (1.0 + a / eta);
     if (h < 1.0) {
         // g(x) = x + a (x/eta)^(1/h) - x0 is convex and increasing; both start values bound the root from above,

@@ -45,27 +45,30 @@ struct EhbState {
 /// @brief Kirchhoff stress of eq. (40): tau = kappa/2 (J^2 - 1) I + mu dev(b̄^e) [Pa].
 Mat3 kirchhoff(const EhbState& s, const EhbParams& p);
 
-/// @brief The plastic relaxation of x = ||s|| - sqrt(2/3) sigma_Y over a step, dx/dt = -2 mû (x/eta)^(1/h) (eq. 42
-///        with the flow rule L_v b^e = -2/3 tr(b^e) gammȧ ŝ), by backward Euler: x + a (x/eta)^(1/h) = x0, with
-///        a = 2 mû dt [Pa s] (the backward-Euler scheme of docs/physics.md, "Return mapping"), solved by a monotone Newton iteration
-///        (in x for h < 1, in the flow rate for h > 1). Returns x >= 0 [Pa].
+/// @brief The plastic relaxation of x = ||s|| - sqrt(2/3) sigma_Y over one step: dx/dt = -2 mû (x/eta)^(1/h)
+///        (eq. 42 with the flow rule L_v b^e = -2/3 tr(b^e) gammȧ ŝ, Nagasawa 2019), integrated by backward Euler:
+///        x + a (x/eta)^(1/h) = x0 (docs/physics.md, "Return mapping"), solved by a monotone Newton iteration (in x
+///        for h < 1, in the flow rate for h > 1).
+/// @param x0 the trial excess [Pa]; @param a = 2 mû dt [Pa s]; @param eta consistency [Pa s^h]; @param h power [-]
 /// @param guess a previous solution [Pa] (<= 0: none). Newton starts there when it lies above the root (the
 ///        residual is >= 0), so the iteration stays monotone; in steady flow that saves several iterations.
+/// @return x >= 0 [Pa]
 double relaxExcessStress(double x0, double a, double eta, double h, double guess = -1.0);
 
-/// @brief One step of the return mapping (docs/physics.md, "Return mapping"; Yue et al. 2015) for velocity gradient @a gradV [1/s] over @a dt [s].
+/// @brief One step of the return mapping (Yue et al. 2015; docs/physics.md, "Return mapping") for the velocity
+///        gradient @a gradV [1/s] over @a dt [s], with the model-space parameters @a p.
 ///
 /// Choices, and why:
 /// - f = I + dt grad v, J <- det(f) J, f̄ = det(f)^(-1/3) f: consistent with the force (which uses grad w).
-/// - Backward Euler (scheme B) for the flow rule: unconditionally stable, and exact in steady flow for any dt: in
-///   steady shear the elastic load added per step, L, is removed when a (x/eta)^(1/h) = L, which is the flow rule
-///   itself, so the simulated flow curve does not depend on the time step. The exact integration of the relaxation
-///   alone (scheme A) under-relaxes by O(dt / relaxation time): it measured 4-5% low stresses at 100 /s here.
-///   Newton is started above the root of a convex increasing function (docs/physics.md, "Return mapping"), so it is monotone for every
-///   h > 0, across the blending model's domain (h from 0.037 to 1.148) and beyond.
-/// - Determinant fix "shift" (Simo-Hughes): b̄ = s/mu + t I with det b̄ = 1. It keeps the deviatoric stress exactly
-///   equal to the returned s, so the steady-shear flow curve deviates less from the small-strain law than "scale"
-///   (p = 1 against p = 2 in docs/physics.md, "Analytic flows"); "none" drifts without bound.
+/// - Backward Euler for the flow rule: unconditionally stable, and exact in steady flow for any dt: in steady shear
+///   the elastic load added per step, L, is removed when a (x/eta)^(1/h) = L, which is the flow rule itself, so the
+///   simulated flow curve does not depend on the time step. The exact integration of the relaxation alone
+///   under-relaxes by O(dt / relaxation time): it measured 4-5% low stresses at 100 /s here. Newton is started above
+///   the root of a convex increasing function, so it is monotone for every h > 0, across the blending model's domain
+///   (h from 0.037 to 1.148) and beyond.
+/// - Determinant fix "shift" (Simo & Hughes 1998): b̄ = s/mu + t I with det b̄ = 1. It keeps the deviatoric stress
+///   exactly equal to the returned s, so the steady-shear flow curve deviates less from the small-strain law than
+///   "scale" (docs/physics.md, "Analytic flows"); "none" drifts without bound.
 /// @return false if det(f) <= 0 (the step inverted the particle: the caller reports an instability)
 bool returnMap(EhbState& s, const Mat3& gradV, double dt, const EhbParams& p);
 

@@ -82,7 +82,8 @@ void Simulation::gridUpdate(double dt)
     for (const Collider& c : mColliders) posed.push_back(poseCollider(c, mTime + dt, mTime));
     std::vector<Bore> bores;
     for (const Emitter& e : mEmitters)
-        if (mTime >= e.start && mTime < e.stop) bores.push_back({e.center, e.direction, e.speed * e.direction, e.radius});
+        if (mTime >= e.start && mTime < e.stop)
+            bores.push_back({e.center, e.direction, e.speed * e.direction, e.radius});
 
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)

@@ -1,6 +1,7 @@
 /// @file kernel.h
 /// @brief The uGIMP shape functions (Bardenhagen & Kober 2004, "unchanged" GIMP): the hat function N_i integrated
-///        over an axis-aligned particle box of fixed half-width l_p (docs/physics.md, "Kernel (uGIMP)"; Bardenhagen & Kober 2004; paper section 5).
+///        over an axis-aligned particle box of fixed half-width l_p (docs/physics.md, "Kernel (uGIMP)"; Nagasawa
+///        2019, section 5), and the 3x3x3 stencil both transfers visit.
 #pragma once
 
 #include <cmath>

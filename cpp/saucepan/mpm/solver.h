@@ -56,7 +56,7 @@ enum class Boundary {
 
 /// @brief One wall of the domain box.
 struct Wall {
-    Boundary type = Boundary::Separate;
+    Boundary type = Boundary::Separate;  ///< how the wall treats the nodes on or beyond it
     double friction = 0.0;        ///< Coulomb friction coefficient [-]
     Vec3 velocity = Vec3::Zero(); ///< wall velocity [m/s] (moving plates, e.g. the rheometer)
 };
@@ -67,42 +67,44 @@ struct Domain {
     Vec3 hi = Vec3::Ones();                 ///< upper corner [m]
     double dx = 0.05;                       ///< cell width [m]
     std::array<Wall, 6> walls{};            ///< -x, +x, -y, +y, -z, +z
-    Vec3 gravity = Vec3(0, 0, -9.81);       ///< [m/s^2]
+    Vec3 gravity = Vec3(0, 0, -9.81);       ///< gravitational acceleration [m/s^2]
 };
 
 /// @brief How mixing ratios set each particle's parameters.
 enum class Mixing {
-    Blend,  ///< dynamic mixing ratios (eqs. 43-44) blended with the chosen model every substep
+    Blend,  ///< dynamic mixing ratios (eqs. 43-44, Nagasawa 2019) blended with the chosen model every substep
     Labels, ///< standard MPM: each particle is one pure constituent, no dynamic mixing (Fig. 1c)
 };
 
-/// @brief One constituent: rheometer-space parameters plus density and moduli.
+/// @brief One constituent as the solver receives it, the C++ side of saucepan.materials.Material: Herschel-Bulkley
+///        values as given (rheometer values unless Calibration::Paper; toModel converts them), density and moduli.
 struct MaterialSpec {
-    std::string name;
+    std::string name;         ///< the material's label, for messages
     HerschelBulkley measured; ///< simple-shear h [-], eta [Pa s^h], sigma_Y [Pa]
     double density = 1000;    ///< [kg/m^3]
     double kappa = 1e6;       ///< bulk modulus [Pa]
     double mu = 1e5;          ///< shear modulus [Pa]
 };
 
+/// @brief The solver's choices and numerical settings.
 struct Settings {
-    Mixing mixing = Mixing::Blend;
-    blend::Model model = blend::Model::nonlinear();
-    Calibration calibration = Calibration::Measured;
+    Mixing mixing = Mixing::Blend;                   ///< blended dynamic mixing ratios, or pure labels
+    blend::Model model = blend::Model::nonlinear();  ///< the blending model (Mixing::Blend)
+    Calibration calibration = Calibration::Measured; ///< what the materials' Herschel-Bulkley values are
     double cfl = 0.5;              ///< safety factor C of dt <= C dx / (c + max|v|) [-]
     double dtMax = 1e-3;           ///< largest substep [s]
     double particleHalfWidth = 0.25; ///< uGIMP box half-width l_p / dx [-] (Table 2: box width dx/2)
     double moduliScale = 1.0;      ///< factor on every kappa and mu [-]
     double maxSpeed = 100.0;       ///< speeds above this [m/s] count as an instability
-    double mixTolerance = 1e-5;    ///< reuse a particle's blended parameters while its ratios move less than this
+    double mixTolerance = 1e-5;    ///< reuse a particle's blended parameters while its ratios move less than this [-]
     std::uint64_t seed = 1;        ///< seed of jitter and labels
 };
 
 /// @brief A collider: an SDF in its local frame, moved by a rigid motion; the boundary uses its velocity.
 struct Collider {
-    std::shared_ptr<const Sdf> sdf;
-    RigidMotion motion;
-    Boundary type = Boundary::Slip;
+    std::shared_ptr<const Sdf> sdf; ///< the solid, negative inside, in its local frame [m]
+    RigidMotion motion;             ///< local frame to world over time
+    Boundary type = Boundary::Slip; ///< not Boundary::Periodic
     double friction = 0.0; ///< Coulomb friction coefficient [-]
 };
 
@@ -114,29 +116,35 @@ struct Emitter {
     double speed = 0.1;                  ///< [m/s]
     double start = 0.0, stop = 1e30;     ///< [s]
     std::vector<double> mixture;         ///< mass weights per constituent
-    // emission state
-    std::int64_t layersEmitted = 0;
+    std::int64_t layersEmitted = 0;      ///< emission state: layers placed so far
 };
 
 /// @brief Per-substep statistics.
 struct StepStats {
-    std::int64_t substeps = 0;
+    std::int64_t substeps = 0; ///< substeps taken since the start
     double lastDt = 0;    ///< [s]
     double maxSpeed = 0;  ///< [m/s]
 };
 
+/// @brief The MPM simulation of one scene: particles, grid, colliders and nozzles (the file comment has the phases).
 class Simulation {
 public:
+    /// @brief Checks @a domain, @a materials (1 to kMaxConstituents) and @a settings (DomainError naming the field),
+    ///        converts the materials to model space (toModel) and sizes the grid.
     Simulation(const Domain& domain, std::vector<MaterialSpec> materials, const Settings& settings);
 
     /// @brief Fill the inside of @a sdf (local frame posed by @a R, @a T) with 8 jittered particles per cell.
     /// @param mixture mass weights per constituent; @param velocity initial velocity [m/s]
+    /// @param jitter random offset per axis, in particle spacings (dx/2) [-]
     /// @return the number of particles added
     std::size_t addFill(const Sdf& sdf, const Quat& R, const Vec3& T, const std::vector<double>& mixture,
                         const Vec3& velocity, double jitter = 0.5);
-    /// @brief Add particles at given positions [m] (n by 3), velocities [m/s] (n by 3) and mixtures (n by K weights).
+    /// @brief Add @a n particles at positions @a x [m] (n by 3), velocities @a v [m/s] (n by 3) and mixtures
+    ///        @a alpha (n by K mass weights, normalised per particle), all row major.
     void addParticles(const double* x, const double* v, const double* alpha, std::size_t n);
+    /// @brief Add a collider; the grid update applies it from the next substep on.
     void addCollider(Collider c) { mColliders.push_back(std::move(c)); }
+    /// @brief Add a nozzle (checked: K weights, radius and speed > 0, a direction); it emits from the next substep.
     void addEmitter(Emitter e);
 
     /// @brief Advance by @a seconds [s] in adaptive substeps; polls @a cancel between substeps (throws Cancelled).
@@ -147,7 +155,7 @@ public:
     double stableDt() const;
 
     // --- state ---------------------------------------------------------------------------------------------------
-    double time() const { return mTime; }
+    double time() const { return mTime; } ///< [s]
     std::size_t numParticles() const { return mPositions.size(); }
     std::size_t numMaterials() const { return mMaterials.size(); }
     const StepStats& stats() const { return mStats; }
@@ -157,19 +165,19 @@ public:
 
     /// @brief Persistent particle ids (the order of the arrays changes: they are sorted by grid block now and then).
     std::vector<std::uint64_t>& ids() { return mIds; }
-    std::vector<Vec3>& positions() { return mPositions; }                  ///< [m]
-    std::vector<Vec3>& velocities() { return mVelocities; }                 ///< [m/s]
-    std::vector<float>& mixture() { return mMixture; }               ///< initial mixing ratios, N by K
-    std::vector<float>& dynamicMixture() { return mDynamicMixture; }     ///< dynamic mixing ratios (eq. 44), N by K
-    std::vector<double>& J() { return mJ; }
-    std::vector<Mat3>& affine() { return mAffine; }                     ///< APIC B_p [m^2/s]
-    std::vector<Mat3>& stress() { return mStress; }                   ///< Kirchhoff stress [Pa]
-    std::vector<double>& mass() { return mMass; }                     ///< [kg]
-    const std::vector<EhbParams>& parameters() const { return mParameters; } ///< model-space parameters per particle
+    std::vector<Vec3>& positions() { return mPositions; }            ///< [m]
+    std::vector<Vec3>& velocities() { return mVelocities; }          ///< [m/s]
+    std::vector<float>& mixture() { return mMixture; }               ///< initial mixing ratios, N by K [-]
+    std::vector<float>& dynamicMixture() { return mDynamicMixture; } ///< dynamic mixing ratios (eq. 44), N by K [-]
+    std::vector<double>& J() { return mJ; }                          ///< det F [-]
+    std::vector<Mat3>& affine() { return mAffine; }                  ///< APIC B_p [m^2/s]
+    std::vector<Mat3>& stress() { return mStress; }                  ///< Kirchhoff stress [Pa]
+    std::vector<double>& mass() { return mMass; }                    ///< [kg]
+    const std::vector<EhbParams>& parameters() const { return mParameters; } ///< model space, per particle
 
     /// @brief Cauchy stress sigma = tau / J of particle @a p [Pa].
     Mat3 cauchy(std::size_t p) const { return mStress[p] / mJ[p]; }
-    double totalMass() const;
+    double totalMass() const;                   ///< [kg]
     Vec3 totalMomentum() const;                 ///< [kg m/s]
     Vec3 totalAngularMomentum() const;          ///< about the origin, including the APIC affine part [kg m^2/s]
 
@@ -203,23 +211,43 @@ private:
 
     // solver.cpp
     void resizeGrid();
-    void g2pAndUpdate(double dt); // G2P and the particle update, one parallel loop
+    /// G2P and the particle update in one parallel loop (each particle right after its gather), then checkStability.
+    void g2pAndUpdate(double dt);
+
     // particles.cpp
+    /// One particle from mass @a weights (K values, sum > 0); sets its mass from the mixture's density.
     void appendParticle(const Vec3& x, const Vec3& v, const double* weights);
+    /// The nozzles' layers that are due at time @a t [s].
     void emit(double t);
+
     // transfer.cpp
+    /// The uGIMP stencil of particle @a p at its current position, with the grid's storage indices.
     void stencilOf(std::size_t p, Stencil& s) const;
+    /// Counting sort into blocks (mBlockOrder, mBlockStart), then findActiveBlocks; with @a reorder, every 8th
+    /// substep or after emission, reorderParticles.
     void sortIntoBlocks(bool reorder);
-    void findActiveBlocks(); // mActiveBlocks: the blocks whose nodes particles reach
-    void reorderParticles(); // apply mBlockOrder to every particle array (memory locality); mBlockOrder becomes identity
+    void findActiveBlocks(); ///< mActiveBlocks: the blocks whose nodes particles reach
+    void reorderParticles(); ///< apply mBlockOrder to every particle array (locality); mBlockOrder becomes identity
+    /// Clears the active nodes, then scatters mass, APIC momentum, with @a withForces the stress impulse over @a dt
+    /// [s], and the sums of eq. (43).
     void p2g(double dt, bool withForces);
+    /// Gathers v_p, B_p and the dynamic mixing ratios of eq. (44) for particle @a p; returns grad v_p [1/s].
     Mat3 g2p(std::size_t p);
+
     // grid.cpp
+    /// Momentum to velocity, gravity over @a dt [s], colliders, nozzle bores, walls, eq. (43) normalisation.
     void gridUpdate(double dt);
+    /// One boundary condition on node velocity @a v [m/s]: wall normal @a n, wall velocity @a vWall [m/s].
     void applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Boundary type, double friction) const;
+
     // update.cpp
+    /// Advects particle @a p, blends its parameters, runs the return mapping with @a gradV [1/s] over @a dt [s] and
+    /// sets its stress.
     ParticleCheck updateParticle(std::size_t p, const Mat3& gradV, double dt);
+    /// Keeps the statistics stableDt() reads; throws InstabilityError if any particle was unstable.
     void checkStability(double dt, double maxSpeed, double maxJ, long long unstable);
+    /// Parameters of particle @a p: its pure constituent, or the blend of its dynamic ratios (reused while they
+    /// move less than Settings::mixTolerance).
     void updateParameters(std::size_t p);
 
     static constexpr const char* kAxisNames[3] = {"x", "y", "z"}; // for messages
@@ -272,9 +300,10 @@ private:
     int mNodeOffset[3];                         // storage index of node 0
     bool mPeriodic[3];
     std::vector<double> mNodeMass;              // m_i [kg]
-    std::vector<Vec3> mNodeVelocity;            // momentum m_i v_i [kg m/s] after P2G, velocity v_i [m/s] after gridUpdate
-    std::vector<double> mNodeVolume;            // sum_p V_p w_ip, eq. (43)'s denominator [m^3] (blending only)
-    std::vector<float> mNodeMixture;            // sum_p V_p w_ip alpha_p, then the nodal ratios of eq. (43) (blending only)
+    std::vector<Vec3> mNodeVelocity;            // m_i v_i [kg m/s] after P2G, v_i [m/s] after gridUpdate
+    // blending only (Mixing::Blend, K > 1):
+    std::vector<double> mNodeVolume;            // sum_p V_p w_ip, eq. (43)'s denominator [m^3]
+    std::vector<float> mNodeMixture;            // sum_p V_p w_ip alpha_p, then the nodal ratios of eq. (43) [-]
     // blocks of 4 x 4 x 4 nodes
     int mNumBlocks[3];
     std::vector<std::uint32_t> mBlockOrder;     // particle indices in block order
@@ -284,7 +313,8 @@ private:
 
 template <typename Fn> void Simulation::forBlockNodes(int b, Fn&& fn) const
 {
-    const int bx = b % mNumBlocks[0], by = (b / mNumBlocks[0]) % mNumBlocks[1], bz = b / (mNumBlocks[0] * mNumBlocks[1]);
+    const int bx = b % mNumBlocks[0], by = (b / mNumBlocks[0]) % mNumBlocks[1];
+    const int bz = b / (mNumBlocks[0] * mNumBlocks[1]);
     const int i1 = std::min(4 * bx + 4, mNumNodes[0]), j1 = std::min(4 * by + 4, mNumNodes[1]),
               k1 = std::min(4 * bz + 4, mNumNodes[2]);
     for (int k = 4 * bz; k < k1; ++k)
