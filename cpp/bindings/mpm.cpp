@@ -70,6 +70,14 @@ py::array view(py::object owner, double* data, std::vector<py::ssize_t> shape, s
     return py::array_t<double>(shape, strides, data, owner);
 }
 
+/// An (n, K) float view of a particle mixture array (N by K, row major) that keeps @a owner alive.
+py::array mixtureView(py::object owner, std::vector<float>& a)
+{
+    const py::ssize_t k = owner.cast<PySimulation&>().sim->numMaterials();
+    return py::array_t<float>({py::ssize_t(a.size()) / k, k}, {py::ssize_t(sizeof(float)) * k,
+                              py::ssize_t(sizeof(float))}, a.data(), owner);
+}
+
 } // namespace
 
 void bindMpm(py::module_& m)
@@ -256,6 +264,12 @@ void bindMpm(py::module_& m)
         .def_property_readonly("num_particles", [](PySimulation& s) { return s.sim->numParticles(); })
         .def_property_readonly("num_materials", [](PySimulation& s) { return s.sim->numMaterials(); })
         .def_property_readonly("substeps", [](PySimulation& s) { return s.sim->stats().substeps; })
+        .def_property("threads", [](PySimulation& s) { return s.sim->threads(); },
+                      [](PySimulation& s, int n) { s.sim->setThreads(n); },
+                      "threads for this simulation's parallel loops, 0 for OpenMP's default; applied on whichever "
+                      "thread advances it")
+        .def_property_readonly("team_size", [](PySimulation& s) { return s.sim->stats().team; },
+                               "threads that ran the last substep's particle update (0 before the first)")
         .def_property_readonly("last_dt", [](PySimulation& s) { return s.sim->stats().lastDt; })
         .def_property_readonly("max_speed", [](PySimulation& s) { return s.sim->stats().maxSpeed; })
         .def_property_readonly("bytes_per_particle", [](PySimulation& s) { return s.sim->bytesPerParticle(); })
@@ -303,16 +317,10 @@ void bindMpm(py::module_& m)
                         {sizeof(Mat3), 8, 24});
         }, "(n, 3, 3) Kirchhoff stress tau [Pa]")
         .def_property_readonly("mixture", [](py::object self) {
-            auto& s = self.cast<PySimulation&>();
-            auto& a = s.sim->mixture();
-            const py::ssize_t k = s.sim->numMaterials();
-            return py::array_t<float>({py::ssize_t(a.size()) / k, k}, {4 * k, py::ssize_t(4)}, a.data(), self);
+            return mixtureView(self, self.cast<PySimulation&>().sim->mixture());
         }, "(n, K) initial mixing ratios alpha_p [-]")
         .def_property_readonly("dynamic_mixture", [](py::object self) {
-            auto& s = self.cast<PySimulation&>();
-            auto& a = s.sim->dynamicMixture();
-            const py::ssize_t k = s.sim->numMaterials();
-            return py::array_t<float>({py::ssize_t(a.size()) / k, k}, {4 * k, py::ssize_t(4)}, a.data(), self);
+            return mixtureView(self, self.cast<PySimulation&>().sim->dynamicMixture());
         }, "(n, K) dynamic mixing ratios of eq. (44) [-]")
         .def_property_readonly("parameters", [](py::object self) {
             auto& s = self.cast<PySimulation&>();

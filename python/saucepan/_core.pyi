@@ -242,6 +242,15 @@ class Simulation:
     def substeps(self) -> int:
         """Substeps taken so far."""
     @property
+    def threads(self) -> int:
+        """Threads for this simulation's parallel loops, 0 for OpenMP's default; applied on whichever thread
+        advances it (OpenMP's setting is per thread)."""
+    @threads.setter
+    def threads(self, n: int) -> None: ...
+    @property
+    def team_size(self) -> int:
+        """Threads that ran the last substep's particle update (0 before the first)."""
+    @property
     def last_dt(self) -> float:
         """The last substep [s]."""
     @property

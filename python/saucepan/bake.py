@@ -64,6 +64,7 @@ class FrameRecord:
     frame: int
     time: float          # simulation time the frame shows [s]
     substeps: int        # solver substeps taken to reach it from the previous frame
+    threads: int         # threads that ran the solver's last substep (0 if none was taken)
     particles: int
     sim_s: float         # wall time of the simulation [s]
     surfacing_s: float   # wall time of building the surface [s]
@@ -392,7 +393,8 @@ class Baker:
         sim = sc.simulation(self.library)
         threads = self.threads or sim.threads
         if threads:
-            _core.set_num_threads(threads)
+            sim.core.threads = threads  # the core applies it on the worker thread that advances (see _advance)
+            _core.set_num_threads(threads)  # and this thread's, for anything else parallel on it
         labels = [m.label for m in sim.materials]
 
         completed: dict[int, dict] = {}
@@ -556,8 +558,9 @@ class Baker:
             _core.write_points(str(frame_path(out, "particles", f)), x, v, mix, sim.ids, labels,
                                float(self.scene.data["domain"]["cell_size"]))
             write_s += time.perf_counter() - tw
-        return FrameRecord(frame=f, time=sim.time, substeps=substeps, particles=int(sim.num_particles), sim_s=sim_s,
-                           surfacing_s=surf_s, write_s=write_s, wall_s=time.perf_counter() - t0,
+        return FrameRecord(frame=f, time=sim.time, substeps=substeps, threads=sim.core.team_size if substeps else 0,
+                           particles=int(sim.num_particles), sim_s=sim_s, surfacing_s=surf_s, write_s=write_s,
+                           wall_s=time.perf_counter() - t0,
                            state_sha256=state_digest(sim))
 
     def _manifest(self, digest: str, threads, sim, completed: dict) -> dict:

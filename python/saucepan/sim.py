@@ -56,11 +56,11 @@ class Simulation:
         self.materials = b.materials
         self.description = b.description
         self.threads = b.threads
+        if b.threads:
+            self._sim.threads = b.threads  # applied by the core on whichever thread advances it
 
     def advance(self, seconds: float) -> None:
         check_number(seconds, "seconds", 0.0, unit="s")
-        if self.threads:
-            _core.set_num_threads(self.threads)
         self._sim.advance(seconds)
 
     def cancel(self) -> None:

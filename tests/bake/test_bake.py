@@ -485,3 +485,25 @@ def test_progress_json_reports_errors_and_cancels(tmp_path):
     events = read_events(log.read_text())
     assert proc.returncode == 130 and events[0]["event"] == "start" and events[-1]["event"] == "error"
     assert events[-1]["cancelled"] and "--resume continues" in events[-1]["message"]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_threads_reach_the_solver(tmp_path, threads):
+    """--threads sets the team that runs the solver, although the bake advances it in a worker thread (OpenMP's
+    thread count is a per-thread setting, so setting it on the main thread alone did nothing). Each frame's record
+    says how many threads ran its last substep."""
+    path = write_scene(tmp_path, scene(frames=3))
+    r = run_cli("bake", str(path), "--out", str(tmp_path / "out"), "--threads", str(threads),
+                env={"OMP_NUM_THREADS": "3"})
+    assert r.returncode == 0, r.stderr
+    m = read_manifest(tmp_path / "out")
+    assert [m["frames"][k]["threads"] for k in ("2", "3")] == [threads, threads], m["frames"]
+    assert m["frames"]["1"]["threads"] == 0  # frame 1 is the initial state: no substep
+
+
+def test_threads_default_is_openmp_s(tmp_path):
+    """Without --threads the solver runs OpenMP's default team (OMP_NUM_THREADS here)."""
+    path = write_scene(tmp_path, scene(frames=2))
+    r = run_cli("bake", str(path), "--out", str(tmp_path / "out"), env={"OMP_NUM_THREADS": "3"})
+    assert r.returncode == 0, r.stderr
+    assert read_manifest(tmp_path / "out")["frames"]["2"]["threads"] == 3

@@ -4,17 +4,13 @@
 #pragma once
 
 #include "../material.h"
-
-#include <Eigen/Core>
+#include "types.h"
 
 #include <cmath>
 #include <type_traits>
 
 namespace saucepan {
 namespace mpm {
-
-using Mat3 = Eigen::Matrix3d;
-using Vec3 = Eigen::Vector3d;
 
 /// @brief The parameters of the 3D model, in model space (not rheometer values: toModel converts those). The one
 ///        form parameters take in the solver: per constituent, per particle (Simulation::parameters, viewed from

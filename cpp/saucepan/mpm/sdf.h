@@ -2,17 +2,13 @@
 /// @brief Signed distance fields for colliders and fill volumes (negative inside, metres), and rigid motions.
 #pragma once
 
-#include <Eigen/Core>
-#include <Eigen/Geometry>
+#include "types.h"
 
 #include <memory>
 #include <vector>
 
 namespace saucepan {
 namespace mpm {
-
-using Vec3 = Eigen::Vector3d;
-using Quat = Eigen::Quaterniond;
 
 /// @brief A signed distance field in its local frame: phi < 0 inside [m].
 class Sdf {

@@ -7,6 +7,10 @@
 #include <cmath>
 #include <string>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace saucepan {
 namespace mpm {
 
@@ -82,8 +86,27 @@ void Simulation::resizeGrid()
     }
 }
 
+void Simulation::setThreads(int n)
+{
+    if (n < 0) throw DomainError("threads: must be >= 1, or 0 for OpenMP's default, got " + std::to_string(n));
+    mThreads = n;
+}
+
+namespace {
+/// OpenMP's thread count is a setting of the calling thread: apply the simulation's on the thread that steps it.
+void applyThreads(int n)
+{
+#ifdef _OPENMP
+    if (n > 0 && omp_get_max_threads() != n) omp_set_num_threads(n);
+#else
+    (void)n;
+#endif
+}
+} // namespace
+
 double Simulation::substep(double dtLimit)
 {
+    applyThreads(mThreads);
     const double dt = std::min(stableDt(), dtLimit);
     emit(mTime);               // particles.cpp: the nozzles add the layers that are due
     if (!mPositions.empty()) {
@@ -105,20 +128,26 @@ void Simulation::g2pAndUpdate(double dt)
     const long long n = static_cast<long long>(mPositions.size());
     double maxSpeed = 0, maxJ = 0;
     long long unstable = 0;
-#pragma omp parallel for schedule(static) reduction(max : maxSpeed, maxJ) reduction(+ : unstable)
+    int team = 1;
+#pragma omp parallel for schedule(static) reduction(max : maxSpeed, maxJ, team) reduction(+ : unstable)
     for (long long p = 0; p < n; ++p) {
+#ifdef _OPENMP
+        team = omp_get_num_threads();
+#endif
         const Mat3 gradV = g2p(p);                            // G2P: v_p, B_p, eq. (44); returns grad v_p
         const ParticleCheck c = updateParticle(p, gradV, dt); // advect, blend, return map, stress
         maxJ = std::max(maxJ, c.J);
         if (c.stable) maxSpeed = std::max(maxSpeed, c.speed);
         else ++unstable;
     }
+    mStats.team = team;
     checkStability(dt, maxSpeed, maxJ, unstable); // the statistics stableDt() reads, or InstabilityError
 }
 
 void Simulation::advance(double seconds, const std::atomic<bool>* cancel)
 {
     if (!(seconds >= 0)) throw DomainError("advance: seconds must be >= 0, got " + fmt(seconds));
+    applyThreads(mThreads);
     const double target = mTime + seconds;
     while (target - mTime > 1e-12 * std::max(1.0, std::abs(target))) {
         if (cancel && cancel->load(std::memory_order_relaxed))

@@ -124,6 +124,7 @@ struct StepStats {
     std::int64_t substeps = 0; ///< substeps taken since the start
     double lastDt = 0;    ///< [s]
     double maxSpeed = 0;  ///< [m/s]
+    int team = 0;         ///< threads that ran the last particle update (OpenMP team size; 1 without OpenMP)
 };
 
 /// @brief The MPM simulation of one scene: particles, grid, colliders and nozzles (the file comment has the phases).
@@ -159,6 +160,11 @@ public:
     std::size_t numParticles() const { return mPositions.size(); }
     std::size_t numMaterials() const { return mMaterials.size(); }
     const StepStats& stats() const { return mStats; }
+    /// @brief Threads for this simulation's parallel loops, 0 for OpenMP's default. Applied by advance() and
+    ///        substep() on the thread that calls them (OpenMP's setting is per thread), so a bake that advances in a
+    ///        worker thread gets it too.
+    void setThreads(int n);
+    int threads() const { return mThreads; }
     const Domain& domain() const { return mDomain; }
     const Settings& settings() const { return mSettings; }
     const std::vector<MaterialSpec>& materials() const { return mMaterials; }
@@ -273,6 +279,7 @@ private:
     double mTime = 0;                           // [s]
     double mMaxJ = 1.0;                         // largest J of the last substep (for the wave speed) [-]
     StepStats mStats;
+    int mThreads = 0;                           // setThreads(); 0: OpenMP's default
     std::uint64_t mRandomState;                 // splitmix64 state: jitter of fills, picks of Mixing::Labels
     std::size_t mNumMaterials;                  // constituents K
 
