@@ -6,9 +6,10 @@ Every scene comes at two resolutions: ``<name>.preview.json`` (a few seconds of 
 cores) and ``<name>.paper.json`` (the cell size and grid of the paper's Table 2). The paper's grids are y-up; ours
 are z-up, so its (x, y, z) resolution is our (x, z, y). A frame is 1/50 s as in Table 2.
 
-    nozzle_*     section 6.1-6.2 (Figs. 1, 9, 10, 11): a nozzle extrudes a mixture onto a 45 degree plate; the name
-                 gives the mixing percentages (honey-mayo, pork cutlet sauce-mayo, honey-oyster sauce at 0, 25, 50,
-                 75, 100 %, and points of the mustard-mayo-honey triangle)
+    nozzle_*     section 6.1-6.2 (Figs. 1, 9, 10, 11): a nozzle extrudes a mixture slowly onto a 45 degree plate;
+                 the name gives the mixing percentages (honey-mayo, pork cutlet sauce-mayo, honey-oyster sauce at 0,
+                 25, 50, 75, 100 %, 50:50 also with linear blending and random labels, and points of the
+                 mustard-mayo-honey triangle). The nozzle scenes' domain fits the sauce's path, not Table 2's grid.
     celery_*     section 6.3 (Fig. 12): a celery stick dipped into mustard, mayo and a half-and-half mixture
     cup_*        section 6.4 (Fig. 13): mayo and honey halves in a cup, stirred by a spoon (or left alone)
     steak_*      section 6.5 (Fig. 14): pork cutlet sauce, BBQ sauce and a mixture poured onto a steak
@@ -187,26 +188,85 @@ def _pct_name(parts):
     return "_".join(f"{word}{pct}" for word, pct in parts)
 
 
-NOZZLE_GRID = ((110, 60, 76), 0.0005)  # Table 2: 0.05 cm, 110 x 76 x 60 cells (y-up)
+# --- the nozzle experiments (section 6.1-6.2); docs/scenes.md "Nozzle experiments" says why each number ------------
+#
+# The paper's regime (Fig. 8): a syringe pumped slowly by hand, a nozzle just above a slanted plate, 3.4 s of flow
+# (Fig. 7). Slow extrusion from low down keeps inertia out (Re << 1), so gravity against viscosity and yield stress
+# sets the front; the plate is long enough that no front reaches its end (the domain floor) in the scene's time.
+
+NOZZLE_CELL = 0.0005      # [m] paper resolution: Table 2's 0.05 cm cells (preview: twice as wide)
+NOZZLE_SECONDS = 3.4      # [s] Fig. 7 shows the honey-mayo series at 3.4 s
+NOZZLE_SLOPE = 45.0       # [deg] of the plate
+NOZZLE_RADIUS = 0.0025    # [m] a 5 mm nozzle
+NOZZLE_SPEED = 0.02       # [m/s] extrusion speed in the bore: 0.39 ml/s, steady for the whole scene
+NOZZLE_CLEARANCE = 0.0015  # [m] from the nozzle's uphill rim down to the plate (its axis is vertical)
+NOZZLE_UPHILL = 0.012     # [m] of plate uphill of the point under the nozzle (the pile spreads up a few mm)
+NOZZLE_HEADROOM = 0.015   # [m] of domain above the point under the nozzle (the mayo pile stands up to ~9 mm)
+NOZZLE_WIDTH = 0.036      # [m] across the plate: the widest spread at 3.4 s (~27 mm) + 4.5 mm a side
+NOZZLE_DOWNHILL = {       # [m] of plate downhill of the point under the nozzle: the farthest front at 3.4 s + margin
+    "honey-mayo": 0.045, "cutlet-mayo": 0.08, "honey-oyster": 0.08, "mustard-mayo-honey": 0.06,
+}
 
 
-def nozzle(parts, labels, res):
-    """parts: [(word, percent)], labels: the preset label of each word."""
-    slope = math.radians(45)
-    impact = [0.012, 0.015, 0.018]
+def _mm_up(v):
+    """@a v [m] rounded up to a whole millimetre: a whole number of cells at both resolutions (0.5 and 1 mm)."""
+    return round(math.ceil(round(v * 1000, 6)) / 1000, 9)
+
+
+def nozzle_geometry(series):
+    """The plate, the nozzle and the domain of a series: a dict of metres and unit vectors.
+
+    The plate cuts the grid the same way in every series: x + z along it is a whole millimetre plus 0.25 mm, so the
+    grid nodes nearest under it lie 0.18 mm below it at both resolutions (1 mm cells: node lines every 1 mm of
+    x + z; 0.5 mm cells: every 0.5 mm). A film a few cells thick flows measurably faster or slower with where the
+    sticky nodes are, so the series then compare alike."""
+    th = math.radians(NOZZLE_SLOPE)
+    down = NOZZLE_DOWNHILL[series]
+    x = NOZZLE_UPHILL * math.cos(th)
+    z = down * math.sin(th)
+    z += (math.floor((x + z) * 1000) + 0.25) / 1000 - (x + z)  # [m]: moves the plate by under 1 mm
+    below = [round(x, 9), NOZZLE_WIDTH / 2, round(z, 9)]
+    gap = NOZZLE_RADIUS * math.tan(th) + NOZZLE_CLEARANCE  # the rim's height above the plate, uphill side
+    return {
+        "below": below,  # the point on the plate under the nozzle's centre
+        "normal": [round(math.sin(th), 9), 0.0, round(math.cos(th), 9)],
+        "nozzle": [below[0], below[1], round(below[2] + gap, 9)],
+        # the plate leaves the domain through the x- wall uphill and meets the floor (z = 0) downhill at x+
+        "max": [_mm_up(x + z / math.tan(th)), NOZZLE_WIDTH, _mm_up(z + NOZZLE_HEADROOM)],
+    }
+
+
+def nozzle(parts, labels, res, series, blending="nonlinear"):
+    """parts: [(word, percent)], labels: the preset label of each word; series names the plate length."""
+    g = nozzle_geometry(series)
     mixture = {labels[w]: p for w, p in parts}
     what = ", ".join(f"{p}% {w}" for w, p in parts)
-    return _scene(
-        f"nozzle: {what}",
-        f"Section 6.1-6.2 nozzle experiment: {what} (mass) extruded through a 5 mm nozzle at 0.15 m/s for 0.75 s "
-        "onto a sticky 45 degree plate; compare the fronts of the series (Figs. 1, 9-11).",
-        res, NOZZLE_GRID, 101,
-        emitters=[{"center": [0.012, 0.015, 0.034], "direction": [0, 0, -1], "radius": 0.0025, "speed": 0.15,
-                   "start": 0.0, "stop": 0.75, "mixture": mixture}],
-        colliders=[{"shape": "plane", "point": impact, "normal": [round(math.sin(slope), 9), 0.0,
-                                                                   round(math.cos(slope), 9)],
-                    "boundary": "sticky"}],
-    )
+    how = {"nonlinear": "", "linear": ", linear blending (Fig. 1b)",
+           "labels": ", random particle labels (standard MPM, Fig. 1c)"}[blending]
+    q = math.pi * NOZZLE_RADIUS ** 2 * NOZZLE_SPEED
+    cell = NOZZLE_CELL if res == "paper" else 2 * NOZZLE_CELL
+    frames = 1 + round(NOZZLE_SECONDS * FPS)
+    d = {
+        "format": FORMAT,
+        "name": f"nozzle: {what}{how} ({res})",
+        "description": (
+            f"Section 6.1-6.2 nozzle experiment (Figs. 1, 9-11): {what} (mass){how}, extruded at "
+            f"{1e6 * q:.2f} ml/s ({100 * NOZZLE_SPEED:g} cm/s through a {2000 * NOZZLE_RADIUS:g} mm nozzle) from "
+            f"{1000 * (g['nozzle'][2] - g['below'][2]):g} mm above a sticky {NOZZLE_SLOPE:g} degree plate for "
+            f"{NOZZLE_SECONDS:g} s. 'saucepan measure front' gives how far it flows down the plate from under the "
+            "nozzle; compare the series."),
+        "units": "SI",
+        "time": {"fps": FPS, "frame_start": 1, "frame_end": frames},
+        "domain": {"min": [0.0, 0.0, 0.0], "max": g["max"], "cell_size": cell,
+                   "walls": {"default": "separate", "z-": "sticky"}},
+        "blending": blending,
+        "solver": {"moduli_scale": 0.1},  # Fig. 7: moduli x0.1 flow alike and allow 3x longer substeps
+        "emitters": [{"center": g["nozzle"], "direction": [0, 0, -1], "radius": NOZZLE_RADIUS,
+                      "speed": NOZZLE_SPEED, "start": 0.0, "stop": NOZZLE_SECONDS, "mixture": mixture}],
+        "colliders": [{"shape": "plane", "point": g["below"], "normal": g["normal"], "boundary": "sticky"}],
+        "output": {"surface": True, "points": True, "checkpoint_every": 10},
+    }
+    return d
 
 
 CELERY_GRID = ((66, 66, 36), 0.0012)  # Table 2: 0.12 cm, 66 x 36 x 66 cells
@@ -284,13 +344,18 @@ def scenes() -> dict[str, dict]:
     for res in ("preview", "paper"):
         for a, b, la, lb in (("honey", "mayo", "Ho", "My"), ("cutlet", "mayo", "To", "My"),
                              ("honey", "oyster", "Ho", "Oy")):
+            series = f"{a}-{b}"
             for p in (0, 25, 50, 75, 100):
                 parts = [(a, p), (b, 100 - p)]
-                out[f"nozzle_{_pct_name(parts)}.{res}"] = nozzle(parts, {a: la, b: lb}, res)
+                out[f"nozzle_{_pct_name(parts)}.{res}"] = nozzle(parts, {a: la, b: lb}, res, series)
+            for blending in ("linear", "labels"):  # rows (b) and (c) of Figs. 1, 9 and 10, at 50:50
+                parts = [(a, 50), (b, 50)]
+                out[f"nozzle_{_pct_name(parts)}_{blending}.{res}"] = nozzle(parts, {a: la, b: lb}, res, series,
+                                                                            blending)
         tri = {"mustard": "Ms", "mayo": "My", "honey": "Ho"}
         for parts in ([("mustard", 100), ("mayo", 0), ("honey", 0)], [("mustard", 50), ("mayo", 50), ("honey", 0)],
                       [("mustard", 50), ("mayo", 0), ("honey", 50)], [("mustard", 33), ("mayo", 33), ("honey", 33)]):
-            out[f"nozzle_{_pct_name(parts)}.{res}"] = nozzle(parts, tri, res)
+            out[f"nozzle_{_pct_name(parts)}.{res}"] = nozzle(parts, tri, res, "mustard-mayo-honey")
         for key, mix, blending, what in (
                 ("celery_mustard", {"Ms": 1, "My": 0}, "nonlinear", "mustard"),
                 ("celery_mayo", {"Ms": 0, "My": 1}, "nonlinear", "mayo"),
