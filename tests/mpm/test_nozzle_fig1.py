@@ -2,13 +2,19 @@
 mixture, blended with the nonlinear model, flows down the plate farther than pure honey and pure mayo, while the
 50:50 'linear' and 'labels' mixtures stay stagnant.
 
-Bakes the preview scenes of presets/scenes as a user would (``saucepan bake --frames 1:151``, two at a time, one
-thread each) and measures the fronts with ``saucepan.measure.front`` at t = 1, 2 and 3 s. The thresholds and the
-measured table are in docs/scenes.md ("Nozzle experiments")."""
+Bakes the preview scenes of presets/scenes as a user would, two at a time, one thread each, and measures the fronts
+with ``saucepan.measure.front`` at t = 1, 1.2 and 2 s. Each bake writes only the frames measured: ``--frames 51:51``,
+then ``61:61`` and ``101:101`` with ``--resume``, which continues from the previous stage's checkpoint.
+
+The docs' table (docs/scenes.md, "Nozzle experiments") is at 3 s. The test stops at 2 s to fit CI's time budget:
+the particle count grows with time, so a bake's cost grows with its square, and five bakes to 3 s take over twice
+as long as to 2 s. At 2 s the fronts already stand in the 3 s order and ratios (measured: 50:50 1.40 times honey,
+linear and labels 0.83 and 0.87 times; at 3 s 1.36, 0.80 and 0.83)."""
 
 import os
 import subprocess
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -24,28 +30,29 @@ VARIANTS = {  # name: scene file stem
     "linear 50:50": "nozzle_honey50_mayo50_linear",
     "labels 50:50": "nozzle_honey50_mayo50_labels",
 }
-FRAMES = {1.0: 51, 1.2: 61, 2.0: 101, 3.0: 151}  # t [s]: frame (frame 1 is t = 0, 50 frames per second)
+FRAMES = {1.0: 51, 1.2: 61, 2.0: 101}  # t [s]: frame (frame 1 is t = 0, 50 frames per second)
+T = max(FRAMES)  # the time of the ratio checks [s]
+
+
+def bake_stages(out_root, stem):
+    """Bake one preview scene, writing only the measured frames; returns the exit status of the last stage run."""
+    env = dict(os.environ, SAUCEPAN_PROGRESS="lines")
+    scene, out = SCENES / f"{stem}.preview.json", out_root / stem
+    with open(out_root / f"{stem}.log", "w") as log:
+        for i, f in enumerate(sorted(FRAMES.values())):
+            cmd = [str(SAUCEPAN), "bake", str(scene), "--out", str(out), "--frames", f"{f}:{f}", "--threads", "1"]
+            r = subprocess.run(cmd + (["--resume"] if i else []), stdout=log, stderr=subprocess.STDOUT, env=env)
+            if r.returncode:
+                return r.returncode
+    return 0
 
 
 def bake_all(out_root, variants, parallel=2):
-    """Bake the preview scenes of @a variants to frame 151, @a parallel at a time, one thread each."""
-    env = dict(os.environ, SAUCEPAN_PROGRESS="lines")
-    todo = list(variants.items())
-    running = []
-    while todo or running:
-        while todo and len(running) < parallel:
-            name, stem = todo.pop(0)
-            log = open(out_root / f"{stem}.log", "w")
-            cmd = [str(SAUCEPAN), "bake", str(SCENES / f"{stem}.preview.json"), "--out", str(out_root / stem),
-                   "--frames", f"1:{max(FRAMES.values())}", "--threads", "1"]
-            running.append((name, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), log))
-        time.sleep(1.0)
-        for item in list(running):
-            name, proc, log = item
-            if proc.poll() is not None:
-                log.close()
-                running.remove(item)
-                assert proc.returncode == 0, (name, (out_root / f"{variants[name]}.log").read_text()[-2000:])
+    """Bake @a variants (name: scene stem), @a parallel at a time."""
+    with ThreadPoolExecutor(parallel) as pool:
+        codes = dict(zip(variants, pool.map(lambda stem: bake_stages(out_root, stem), variants.values())))
+    for name, code in codes.items():
+        assert code == 0, (name, (out_root / f"{variants[name]}.log").read_text()[-2000:])
 
 
 @pytest.mark.slow
@@ -55,20 +62,21 @@ def test_nonlinear_mixture_flows_farthest(tmp_path):
     fronts = {}  # name: {t [s]: front [m]}
     for name, stem in VARIANTS.items():
         rows = front(tmp_path / stem, frames=list(FRAMES.values()))
-        fronts[name] = {t: fr for (_, t, fr) in rows}
-    print(f"\nbaked in {time.perf_counter() - t0:.0f} s; fronts [mm] at t = 1, 2, 3 s:")
+        fronts[name] = {round(t, 6): fr for (_, t, fr) in rows}
+    print(f"\nbaked in {time.perf_counter() - t0:.0f} s; fronts [mm] at t = {', '.join(map(str, FRAMES))} s:")
     for name, f in fronts.items():
         print(f"  {name:16} " + "  ".join(f"{1e3 * f[t]:5.1f}" for t in sorted(f)))
-    at3 = {name: f[3.0] for name, f in fronts.items()}
-    pure = max(at3["honey"], at3["mayo"])
-    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured 1.36 (docs/scenes.md); the
-    # 1.5 the footage suggests is more than a slow viscous film of these materials gives (the estimate there)
-    assert at3["nonlinear 50:50"] >= 1.3 * pure, at3
-    assert at3["mayo"] < at3["honey"], at3  # mayo's yield stress holds it nearest the nozzle
+    assert all(sorted(f) == sorted(FRAMES) for f in fronts.values()), fronts  # each stage's frame is there
+    at = {name: f[T] for name, f in fronts.items()}
+    pure = max(at["honey"], at["mayo"])
+    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured 1.40 at 2 s and 1.36 at 3 s
+    # (docs/scenes.md); the 1.5 the footage suggests is more than a slow viscous film of these materials gives
+    assert at["nonlinear 50:50"] >= 1.3 * pure, at
+    assert at["mayo"] < at["honey"], at  # mayo's yield stress holds it nearest the nozzle
     # Fig. 1(b, c): linear blending and random labels stay stagnant, no farther than the farther pure sauce
     for name in ("linear 50:50", "labels 50:50"):
-        assert at3[name] <= 1.15 * pure, (name, at3)
-    # the mixture leads at every time shown, not just at the end
+        assert at[name] <= 1.15 * pure, (name, at)
+    # the mixture leads at every time measured, not just at the end
     for t in FRAMES:
         assert fronts["nonlinear 50:50"][t] > max(fronts[n][t] for n in fronts if n != "nonlinear 50:50"), \
             (t, fronts)
