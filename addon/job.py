@@ -20,7 +20,7 @@ _UI_WORDS = [
      "press Resume to continue it, or Free Bake and then Bake to bake it anew"),
     (r"pass --overwrite to replace (it|them) or bake into another folder",
      r"Free Bake to replace \1, or choose another Cache folder"),
-    (r"bake elsewhere or pass --overwrite", "choose another Cache folder, or Free Bake"),
+    (r"so bake into another folder", "so choose another Cache folder"),
     (r"--resume continues once it is fixed", "Resume continues once it is fixed"),
     (r"--resume continues", "Resume continues"),
     (r"^--out (.*?): ", r"Cache folder \1: "),

@@ -23,7 +23,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import signal
 import threading
 import time
@@ -178,55 +177,108 @@ def read_manifest(out: str | Path) -> dict | None:
     try:
         m = json.loads(p.read_text(encoding="utf-8"))
     except (OSError, ValueError, UnicodeDecodeError) as e:
-        raise InputError(f"{p}: not a readable bake manifest ({e}); bake elsewhere or pass --overwrite") from None
+        raise InputError(f"{p}: not a readable bake manifest ({e}); saucepan deletes and replaces only the files a "
+                         "bake.json lists, so bake into another folder") from None
     if not isinstance(m, dict) or m.get("format") != BAKE_FORMAT:
-        raise InputError(f"{p}: not a {BAKE_FORMAT} manifest; bake elsewhere or pass --overwrite")
+        raise InputError(f"{p}: not a {BAKE_FORMAT} manifest; saucepan deletes and replaces only the files a "
+                         "bake.json lists, so bake into another folder")
     return m
+
+
+def _ints(values) -> list[int]:
+    """The whole numbers among @a values (a hand-edited or damaged bake.json may hold anything)."""
+    out = []
+    for v in values if isinstance(values, (list, dict)) else []:
+        try:
+            out.append(int(v))
+        except (TypeError, ValueError):
+            pass
+    return out
+
+
+def listed_files(out: str | Path, manifest: dict) -> list[Path]:
+    """The files that @a manifest (a folder's bake.json) says its bake wrote in @a out: each recorded frame's files
+    of the bake's outputs, the frame it was writing when it stopped, its checkpoints. bake.json itself is not
+    included. Names are built from numbers only, so nothing outside @a out can be named."""
+    out = Path(out)
+    settings = manifest.get("settings") if isinstance(manifest.get("settings"), dict) else {}
+    outputs = settings.get("outputs") if isinstance(settings.get("outputs"), list) else ["surface", "particles"]
+    kinds = [k for k in ("surface", "particles") if k in outputs]
+    frames = set(_ints(manifest.get("frames"))) | set(_ints(manifest.get("completed")))
+    frames |= set(_ints([manifest.get("writing")] if manifest.get("writing") is not None else []))
+    paths = [frame_path(out, kind, f) for f in sorted(frames) for kind in kinds]
+    return paths + [_checkpoint_path(out, c) for c in sorted(set(_ints(manifest.get("checkpoints"))))]
+
+
+def _unlisted_bake_names(out: Path, listed: set[Path]) -> list[Path]:
+    """Files in @a out that a bake could write over (frame files, checkpoints) and that no bake.json lists."""
+    found = [p for p in _frame_files(out) if p == frame_path(out, *_frame_of(p.name))]  # surface_01.vdb is not
+    if (out / CHECKPOINTS).is_dir():
+        for p in sorted((out / CHECKPOINTS).iterdir()):
+            m = re.match(r"^frame_(-?\d+)\.ckpt$", p.name)
+            if m and p == _checkpoint_path(out, int(m.group(1))) and not _is_our_checkpoint(p):
+                found.append(p)  # (one of ours, written just before a kill -9, has our header)
+    return [p for p in found if p not in listed]
+
+
+def _frame_of(name: str) -> tuple[str, int]:
+    m = _FRAME_FILE.match(name)
+    return m.group(1), int(m.group(2))
+
+
+def _is_our_checkpoint(path: Path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return f.read(len(_CKPT_MAGIC)) == _CKPT_MAGIC
+    except OSError:
+        return False
 
 
 def _frame_files(out: Path) -> list[Path]:
     return sorted(p for p in out.iterdir() if _FRAME_FILE.match(p.name)) if out.is_dir() else []
 
 
-def clear_bake(out: str | Path) -> None:
-    """Delete a bake's files (frames, checkpoints, bake.json, stale temporaries) and nothing else."""
+def clear_bake(out: str | Path) -> list[Path]:
+    """Delete the files the folder's bake.json lists (listed_files), their temporaries, and then bake.json; nothing
+    else, so a user's own files in the folder survive. A folder without bake.json is left as it is; InputError if
+    its bake.json is not readable (then nothing says which files are the bake's). Returns the paths deleted."""
     out = Path(out)
-    for p in _frame_files(out):
-        p.unlink()
-    for pattern in (".*.tmp-*", "*.vdb.tmp"):
-        for p in out.glob(pattern):
-            p.unlink()
-    if (out / CHECKPOINTS).is_dir():
-        shutil.rmtree(out / CHECKPOINTS)
-    if (out / MANIFEST).exists():
-        (out / MANIFEST).unlink()
+    m = read_manifest(out) if out.is_dir() else None
+    if m is None:
+        return []
+    deleted = []
+    for p in listed_files(out, m):
+        for q in [p, p.with_name(p.name + ".tmp"), *p.parent.glob(f".{p.name}.tmp-*")]:
+            try:
+                q.unlink()
+                deleted.append(q)
+            except FileNotFoundError:
+                pass
+    try:
+        (out / CHECKPOINTS).rmdir()  # only if nothing else is in it
+    except OSError:
+        pass
+    for q in [*out.glob(f".{MANIFEST}.tmp-*"), out / MANIFEST]:  # last: a clear stopped half-way can be redone
+        q.unlink(missing_ok=True)
+        deleted.append(q)
+    return deleted
 
 
 def _checkpoint_path(out: Path, frame: int) -> Path:
     return out / CHECKPOINTS / f"frame_{frame:04d}.ckpt"
 
 
-def _write_checkpoint(out: Path, frame: int, digest: str, state: bytes) -> None:
+def _write_checkpoint(out: Path, frame: int, digest: str, state: bytes, listed: list[int]) -> list[int]:
+    """Write the checkpoint of @a frame and delete the older of the bake's own (@a listed: bake.json's list) but
+    the last two; returns the new list. Files in checkpoints/ that the list does not name are left alone."""
     header = json.dumps({"frame": frame, "scene_sha256": digest, "saucepan_version": __version__,
                          "state_sha256": hashlib.sha256(state).hexdigest(), "bytes": len(state)})
     (out / CHECKPOINTS).mkdir(exist_ok=True)
     _write_atomic(_checkpoint_path(out, frame), _CKPT_MAGIC + header.encode() + b"\n" + state)
-    keep = sorted(_checkpoints(out))[-2:]
-    for f in _checkpoints(out):
-        if f not in keep:
-            _checkpoint_path(out, f).unlink(missing_ok=True)
-
-
-def _checkpoints(out: Path) -> list[int]:
-    d = out / CHECKPOINTS
-    if not d.is_dir():
-        return []
-    frames = []
-    for p in d.glob("frame_*.ckpt"):
-        m = re.match(r"^frame_(-?\d+)\.ckpt$", p.name)
-        if m:
-            frames.append(int(m.group(1)))
-    return sorted(frames)
+    mine = sorted(set(listed) | {frame})
+    for f in mine[:-2]:
+        _checkpoint_path(out, f).unlink(missing_ok=True)
+    return mine[-2:]
 
 
 def _read_checkpoint(out: Path, frame: int, digest: str) -> bytes | None:
@@ -332,28 +384,23 @@ class Baker:
             probe.unlink()
         except OSError as e:
             raise InputError(f"--out {out}: the folder is not writable ({e.strerror or e})") from None
-        try:
-            old = read_manifest(out)
-        except InputError:
-            if not self.overwrite:
-                raise
-            old = None
+        # Only our own files are ever deleted or replaced: those the folder's bake.json lists. An unreadable
+        # bake.json lists nothing, so it is refused even with --overwrite (read_manifest's InputError).
+        old = read_manifest(out)
+        scene = old.get("scene") if old is not None and isinstance(old.get("scene"), dict) else {}
+        if old is not None and scene.get("sha256") != digest and not self.overwrite:
+            raise InputError(f"--out {out}: holds the bake of another scene ('{scene.get('name', '?')}', "
+                             f"{scene.get('path', '?')}); pass --overwrite to replace it or bake into another folder")
+        # checked before anything is deleted: a refused bake leaves the folder as it was
+        strangers = _unlisted_bake_names(out, set(listed_files(out, old)) if old is not None else set())
+        if strangers:
+            names = ", ".join(str(q.relative_to(out)) for q in strangers[:3]) + (", ..." if len(strangers) > 3 else "")
+            raise InputError(f"--out {out}: holds {len(strangers)} file(s) named like a bake's ({names}) that no "
+                             f"{MANIFEST} lists; saucepan never deletes or replaces files it did not write, so bake "
+                             "into another folder or move them away")
         if old is None:
-            if _frame_files(out) and not self.overwrite:
-                raise InputError(f"--out {out}: holds frame files but no {MANIFEST}; pass --overwrite to replace "
-                                 "them or bake into another folder")
-            if self.overwrite:
-                clear_bake(out)
             return None
-        if old.get("scene", {}).get("sha256") != digest:
-            if not self.overwrite:
-                name = old.get("scene", {}).get("name", "?")
-                raise InputError(f"--out {out}: holds the bake of another scene ('{name}', "
-                                 f"{str(old.get('scene', {}).get('path', '?'))}); pass --overwrite to replace it or "
-                                 "bake into another folder")
-            clear_bake(out)
-            return None
-        if self.overwrite:
+        if scene.get("sha256") != digest or self.overwrite:
             clear_bake(out)
             return None
         if not self.resume and old.get("completed"):
@@ -406,6 +453,7 @@ class Baker:
         todo = [f for f in range(first, last + 1) if not (self.resume and f in completed)]
         result = BakeResult(out=out, skipped=[f for f in range(first, last + 1) if f not in todo])
         manifest = self._manifest(digest, threads, sim, completed)
+        manifest["checkpoints"] = sorted(set(_ints(old.get("checkpoints")))) if old is not None else []
         t_begin = time.perf_counter()
         start_event = {"format": PROGRESS_FORMAT, "scene": sc.name, "out": str(out), "first": first, "last": last,
                        "total": len(todo), "particles": int(sim.num_particles),
@@ -419,7 +467,7 @@ class Baker:
             return result
 
         start = sc.frame_start
-        for c in reversed(_checkpoints(out) if (old is not None or self.resume) else []):
+        for c in reversed(manifest["checkpoints"]):
             if sc.frame_start <= c <= todo[0]:
                 state = _read_checkpoint(out, c, digest)
                 if state is not None:
@@ -435,6 +483,10 @@ class Baker:
         if self._cancel.is_set():
             sim.core.cancel()
         self._emit("start", **start_event, resumed_from=result.resumed_from)
+        try:
+            self._save_manifest(manifest)  # before any frame file: every file the bake writes is listed
+        except OSError as e:
+            raise BakeError(self._failed(manifest, _io_message(e, out / MANIFEST), completed)) from None
 
         done = 0
         last_state: tuple[int, bytes] | None = None
@@ -450,6 +502,8 @@ class Baker:
                 rec = None
                 if write:
                     try:
+                        manifest["writing"] = f
+                        self._save_manifest(manifest)
                         rec = self._write_frame(f, sim, labels, sim_s, sim.core.substeps - steps0, t0)
                     except OSError as e:
                         raise BakeError(self._failed(manifest, f"frame {f}: {_io_message(e, out)}", completed)) \
@@ -460,14 +514,15 @@ class Baker:
                 need_ckpt = f > sc.frame_start and ((f - sc.frame_start) % sc.checkpoint_every == 0 or f == last)
                 try:
                     if need_ckpt:
-                        _write_checkpoint(out, f, digest, sim.core.save_state())
-                        manifest["checkpoints"] = _checkpoints(out)
+                        manifest["checkpoints"] = _write_checkpoint(out, f, digest, sim.core.save_state(),
+                                                                    manifest["checkpoints"])
                         last_state = None
                     else:
                         last_state = (f, sim.core.save_state())  # checkpointed if the bake is stopped now
                     if write:
                         manifest["frames"] = {str(k): completed[k] for k in sorted(completed)}
                         manifest["completed"] = sorted(completed)
+                        manifest["writing"] = None
                         manifest["status"] = "baking"
                         self._save_manifest(manifest)
                 except OSError as e:
@@ -484,8 +539,8 @@ class Baker:
             msg = "cancelled"
             if last_state is not None:
                 try:
-                    _write_checkpoint(out, last_state[0], digest, last_state[1])
-                    manifest["checkpoints"] = _checkpoints(out)
+                    manifest["checkpoints"] = _write_checkpoint(out, last_state[0], digest, last_state[1],
+                                                                manifest["checkpoints"])
                 except OSError:
                     pass
             manifest["status"] = "cancelled"
@@ -588,7 +643,8 @@ class Baker:
             "status": "baking",
             "completed": sorted(completed),
             "frames": {str(k): completed[k] for k in sorted(completed)},
-            "checkpoints": _checkpoints(self.out),
+            "checkpoints": [],
+            "writing": None,  # the frame whose files are being written (listed, so they count as the bake's)
         }
 
     def _save_manifest(self, manifest: dict) -> None:

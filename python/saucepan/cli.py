@@ -25,7 +25,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _library(args):
-    return load_library(args.presets or ())
+    lib = load_library(args.presets or ())
+    for w in lib.warnings:
+        print(f"saucepan: warning: {w}", file=sys.stderr)
+    return lib
 
 
 def _mixture(args):
@@ -109,7 +112,7 @@ def cmd_fit(args) -> int:
         from .schema import validate
 
         validate(material_to_json(m), PRESET_SCHEMA, f"--save-preset {label}")
-        path = save_user_preset(m, args.presets[0] if args.presets else None)
+        path = save_user_preset(m, args.presets[0] if args.presets else None, replace=args.replace)
         out["saved_preset"] = str(path)
     if args.json:
         _print_json(out)
@@ -419,6 +422,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("file")
     f.add_argument("--json", action="store_true")
     f.add_argument("--save-preset", metavar="NAME", help="save the fit as a user preset with this label")
+    f.add_argument("--replace", action="store_true",
+                   help="let --save-preset use the label of a built-in preset (yours then shadows it)")
     f.add_argument("--name", help="display name of the saved preset")
     f.add_argument("--density", type=float, default=None, help="density of the saved preset [kg/m^3] (default 1000)")
     f.add_argument("--color", default="#c8c8c8", help='display colour of the saved preset, "#RRGGBB"')

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
@@ -50,10 +50,15 @@ def load_preset_file(path: str | os.PathLike) -> Material:
         text = path.read_text(encoding="utf-8")
     except OSError as e:
         raise InputError(f"{path}: cannot read preset file: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"{path}: not a preset file: not UTF-8 text (byte {e.start}); a preset is a JSON "
+                         "file") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
         raise InputError(f"{path}: not valid JSON: {e.msg} at line {e.lineno}, column {e.colno}") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a preset file: JSON nested too deeply") from None
     d = validate(data, PRESET_SCHEMA, str(path))
     return Material(
         label=d["label"], name=d["name"], h=float(d["h"]), eta=float(d["eta"]), sigma_y=float(d["sigma_y"]),
@@ -89,6 +94,7 @@ class Library:
 
     materials: dict[str, Material]
     aliases: dict[str, str]
+    warnings: list[str] = field(default_factory=list)  # one line each: user presets that shadow built-ins
 
     def resolve(self, key: str) -> Material:
         """A material by label (exact) or by artist name (case-insensitive)."""
@@ -111,34 +117,71 @@ class Library:
 
 
 def load_library(extra_dirs: Iterable[str | os.PathLike] = (), builtin: bool = True) -> Library:
-    """Load the built-in presets and every user folder. Duplicate labels or aliases are errors naming both files."""
-    files: list[Path] = []
-    if builtin:
-        files += preset_files(builtin_dir() / "sauces")
+    """Load the built-in presets and every user folder.
+
+    A user preset may shadow a built-in one: the same label, or an alias or name of a built-in. It then replaces
+    the built-in, and ``Library.warnings`` has a line naming both files (the command line prints it). Two user
+    presets with the same label or alias are an error naming both files."""
+    builtins = preset_files(builtin_dir() / "sauces") if builtin else []
     extra = list(extra_dirs)
     for d in extra:
         if not Path(d).is_dir():
             raise InputError(f"--presets {d}: not a folder")
-    for d in user_dirs(extra):
-        files += preset_files(d)
+    users = [f for d in user_dirs(extra) for f in preset_files(d)]
     materials: dict[str, Material] = {}
     aliases: dict[str, str] = {}
-    for f in files:
+    warnings: list[str] = []
+    for f in builtins:
         m = load_preset_file(f)
-        if m.label in materials:
-            raise InputError(f"{f}: label: '{m.label}' is already defined by {materials[m.label].path}; "
-                             "labels must be unique")
         materials[m.label] = m
         for a in m.aliases:
-            if a in aliases and aliases[a] != m.label:
-                raise InputError(f"{f}: aliases: '{a}' already names '{aliases[a]}' "
-                                 f"({materials[aliases[a]].path}); aliases must be unique")
             aliases[a] = m.label
-    return Library(materials, aliases)
+    shipped = dict(materials)
+    for f in users:
+        m = load_preset_file(f)
+        if m.label in materials and materials[m.label] is not shipped.get(m.label):
+            raise InputError(f"{f}: label: '{m.label}' is already defined by {materials[m.label].path}; "
+                             "labels must be unique")
+        hidden = {shipped[m.label]} if m.label in shipped else set()
+        for a in m.aliases:
+            owner = aliases.get(a)
+            if owner is not None and owner != m.label:
+                if materials[owner] is not shipped.get(owner):
+                    raise InputError(f"{f}: aliases: '{a}' already names '{owner}' ({materials[owner].path}); "
+                                     "aliases must be unique")
+                hidden.add(shipped[owner])
+        for b in sorted(hidden, key=lambda b: b.label):
+            warnings.append(f"the user preset {f} ('{m.label}') shadows the built-in preset {b.path} "
+                            f"('{b.label}', {b.name})")
+            materials.pop(b.label, None)
+            for a in [a for a, lab in aliases.items() if lab == b.label]:
+                del aliases[a]
+        materials[m.label] = m
+        for a in m.aliases:
+            aliases[a] = m.label
+    return Library(materials, aliases, warnings)
 
 
-def save_user_preset(m: Material, folder: str | os.PathLike | None = None, overwrite: bool = False) -> Path:
-    """Write ``m`` as a user preset (``folder`` or the first user folder); never silently replaces a file."""
+def builtin_conflicts(m: Material, library: Library) -> list[Material]:
+    """The built-in presets that @a m would shadow: the same label, or a label or alias among m's aliases."""
+    root = (builtin_dir() / "sauces").resolve()
+    keys = {m.label, *m.aliases}
+    hits = []
+    for b in library:
+        if b.path and Path(b.path).resolve().parent == root and ({b.label, *b.aliases} & keys):
+            hits.append(b)
+    return hits
+
+
+def save_user_preset(m: Material, folder: str | os.PathLike | None = None, overwrite: bool = False,
+                     replace: bool = False) -> Path:
+    """Write ``m`` as a user preset (``folder`` or the first user folder); never silently replaces a file, and
+    refuses a label or alias of a built-in preset unless ``replace`` (the user preset then shadows it)."""
+    if not replace:
+        lib = load_library([folder] if folder and Path(folder).is_dir() else ())
+        for b in builtin_conflicts(m, lib):
+            raise InputError(f"--save-preset {m.label}: '{m.label}' is the built-in preset '{b.label}' ({b.name}, "
+                             f"{b.path}); choose another label, or pass --replace to shadow the built-in with yours")
     target = Path(folder) if folder else user_dirs()[0]
     try:
         target.mkdir(parents=True, exist_ok=True)

@@ -68,11 +68,14 @@ def test_a_refused_bake_reports_in_the_panels_words(tmp_path):
     ("--out /x: holds the bake of another scene ('a', /a.json); pass --overwrite to replace it or bake into another "
      "folder", "Cache folder /x: holds the bake of another scene ('a', /a.json); Free Bake to replace it, or choose "
      "another Cache folder"),
-    ("--out /x: holds frame files but no bake.json; pass --overwrite to replace them or bake into another folder",
-     "Cache folder /x: holds frame files but no bake.json; Free Bake to replace them, or choose another Cache "
-     "folder"),
-    ("/x/bake.json: not a saucepan.bake/1 manifest; bake elsewhere or pass --overwrite",
-     "/x/bake.json: not a saucepan.bake/1 manifest; choose another Cache folder, or Free Bake"),
+    ("--out /x: holds 1 file(s) named like a bake's (surface_0001.vdb) that no bake.json lists; saucepan never "
+     "deletes or replaces files it did not write, so bake into another folder or move them away",
+     "Cache folder /x: holds 1 file(s) named like a bake's (surface_0001.vdb) that no bake.json lists; saucepan "
+     "never deletes or replaces files it did not write, so choose another Cache folder or move them away"),
+    ("/x/bake.json: not a saucepan.bake/1 manifest; saucepan deletes and replaces only the files a bake.json lists, "
+     "so bake into another folder",
+     "/x/bake.json: not a saucepan.bake/1 manifest; saucepan deletes and replaces only the files a bake.json lists, "
+     "so choose another Cache folder"),
     ("the simulation became unstable: ...; try a smaller cell size (domain.cell_size), lower stiffness "
      "(solver.moduli_scale) or a smaller time step (solver.cfl)",
      "the simulation became unstable: ...; try a smaller cell size (the domain's Cell Size), lower stiffness "
@@ -87,7 +90,7 @@ def test_bake_messages_that_name_flags_are_all_translated():
     job_mod = load_job()
     src = (ROOT / "python" / "saucepan" / "bake.py").read_text(encoding="utf-8")
     pieces = re.findall(r'f?"([^"\n]*--(?:resume|overwrite)[^"\n]*)"', src)
-    assert len(pieces) >= 5
+    assert len(pieces) >= 4
     for p in pieces:
         assert "--resume" not in job_mod.ui_message(p) and "--overwrite" not in job_mod.ui_message(p), p
 

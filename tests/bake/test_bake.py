@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from saucepan import _core
-from saucepan.bake import Baker, BakeError, read_manifest
-from saucepan.scene import SCENE_FORMAT, parse_scene
+from saucepan.bake import MANIFEST, Baker, BakeError, clear_bake, listed_files, read_manifest
+from saucepan.errors import InputError
+from saucepan.scene import SCENE_FORMAT, load_scene, parse_scene
 
 from tests.helpers import ROOT, SAUCEPAN, run_cli, write_scene
 
@@ -507,3 +508,100 @@ def test_threads_default_is_openmp_s(tmp_path):
     r = run_cli("bake", str(path), "--out", str(tmp_path / "out"), env={"OMP_NUM_THREADS": "3"})
     assert r.returncode == 0, r.stderr
     assert read_manifest(tmp_path / "out")["frames"]["2"]["threads"] == 3
+
+
+# --- only our own files (issue: --overwrite deleted a user's files) ---------------------------------------------
+
+def seed(folder, names):
+    """User files at @a names (relative paths) in @a folder; returns {name: content}."""
+    files = {}
+    for n in names:
+        p = folder / n
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(f"the user's own {n}".encode())
+        files[n] = p.read_bytes()
+    return files
+
+
+def intact(folder, files):
+    return {n: (folder / n).read_bytes() if (folder / n).exists() else None for n in files} == files
+
+
+@pytest.mark.parametrize("names", [
+    ["checkpoints/mine.txt", "checkpoints/frame_0007.ckpt", "surface_9999.vdb", "notes.txt"],  # the issue's case
+    ["particles_0001.vdb"],
+    ["checkpoints/frame_0001.ckpt"],
+])
+def test_overwrite_into_a_folder_without_bake_json_touches_nothing(tmp_path, names):
+    """Files named like a bake's but listed by no bake.json are somebody else's: refused even with --overwrite,
+    before anything is written or deleted."""
+    p = write_scene(tmp_path, scene(frames=3))
+    out = tmp_path / "out"
+    files = seed(out, names)
+    before = sorted(x.relative_to(out) for x in out.rglob("*"))
+    for extra in ([], ["--overwrite"], ["--resume"]):
+        r = run_cli("bake", p, "--out", out, *extra)
+        assert r.returncode == 2 and "no bake.json lists" in r.stderr and "Traceback" not in r.stderr, r.stderr
+        bakelike = [n for n in names if n.endswith((".vdb", ".ckpt"))]
+        assert str(out) in r.stderr and f"holds {len(bakelike)} file(s)" in r.stderr and bakelike[0] in r.stderr
+    assert intact(out, files) and sorted(x.relative_to(out) for x in out.rglob("*")) == before
+
+
+def test_a_folder_of_user_files_keeps_every_one_through_bake_overwrite_and_clear(tmp_path):
+    """Bake into a folder that holds the user's files, --overwrite it with another scene, resume it, clear it
+    (the add-on's Free Bake): the user's files are all still there, byte for byte, and ours are gone at the end."""
+    a = write_scene(tmp_path, scene(frames=4, checkpoint_every=1), "a.json")
+    b = write_scene(tmp_path, scene(frames=3, checkpoint_every=1, blending="linear"), "b.json")
+    out = tmp_path / "out"
+    files = seed(out, ["notes.txt", "checkpoints/mine.txt", "checkpoints/frame_0002.ckpt.bak", "surface_01.vdb",
+                       "renders/surface_0001.vdb", "surface_0001.vdb.txt", ".hidden"])
+    assert run_cli("bake", a, "--out", out, "--frames", "1:2").returncode == 0
+    assert run_cli("bake", a, "--out", out, "--resume").returncode == 0
+    assert read_manifest(out)["completed"] == [1, 2, 3, 4] and intact(out, files)
+    assert len(list((out / "checkpoints").glob("frame_*.ckpt"))) == 2  # pruned to the last two, ours only
+    r = run_cli("bake", b, "--out", out, "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert read_manifest(out)["completed"] == [1, 2, 3] and intact(out, files)
+    assert not (out / "surface_0004.vdb").exists()  # frame 4 of the other scene's bake was ours: deleted
+    deleted = clear_bake(out)
+    assert intact(out, files) and (out / MANIFEST) in deleted
+    left = sorted(str(x.relative_to(out)) for x in out.rglob("*") if x.is_file())
+    assert left == sorted(files), left
+
+
+def test_a_damaged_bake_json_is_not_overwritten(tmp_path):
+    """An unreadable bake.json lists nothing, so --overwrite cannot tell the bake's files from the user's."""
+    p = write_scene(tmp_path, scene(frames=2))
+    out = tmp_path / "out"
+    assert run_cli("bake", p, "--out", out).returncode == 0
+    (out / MANIFEST).write_text("{ damaged")
+    names = sorted(str(x.relative_to(out)) for x in out.rglob("*"))
+    r = run_cli("bake", p, "--out", out, "--overwrite")
+    assert r.returncode == 2 and "not a readable bake manifest" in r.stderr and "another folder" in r.stderr
+    assert sorted(str(x.relative_to(out)) for x in out.rglob("*")) == names
+    with pytest.raises(InputError):
+        clear_bake(out)
+
+
+def test_a_bake_that_fails_in_its_first_frame_leaves_a_bake_json_listing_it(tmp_path, monkeypatch):
+    """bake.json is written before any frame file and names the frame being written, so the files of a bake that
+    dies half-way through a frame are still listed as its own (and --overwrite can replace them)."""
+    p = write_scene(tmp_path, scene(frames=3))
+    out = tmp_path / "out"
+    real = Baker._write_frame
+
+    def dies_after_the_surface(self, f, *args):
+        real(self, f, *args)
+        (out / "particles_0001.vdb").unlink()  # as if it died between the two files
+        raise RuntimeError("died")
+
+    monkeypatch.setattr(Baker, "_write_frame", dies_after_the_surface)
+    with pytest.raises(RuntimeError):
+        Baker(load_scene(p), out).run()
+    m = read_manifest(out)
+    assert m["writing"] == 1 and m["completed"] == []
+    assert out / "surface_0001.vdb" in listed_files(out, m)
+    monkeypatch.undo()
+    r = run_cli("bake", p, "--out", out, "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert read_manifest(out)["completed"] == [1, 2, 3]

@@ -134,13 +134,61 @@ def test_bad_user_preset_is_one_line_on_the_command_line(tmp_path):
     assert "bad.json: h: must be a number > 0 [-], got 0" in r.stderr
 
 
-def test_duplicate_labels_and_aliases_are_refused(tmp_path):
-    _write(tmp_path, "x.json", _valid("Ho"))
-    with pytest.raises(InputError, match="label: 'Ho' is already defined by .*Ho.json"):
-        load_library([tmp_path])
-    _write(tmp_path, "x.json", _valid("Hx") | {"aliases": ["honey"]})
-    with pytest.raises(InputError, match="aliases: 'honey' already names 'Ho'"):
-        load_library([tmp_path])
+def test_user_presets_with_the_same_label_or_alias_are_refused(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    _write(a, "x.json", _valid("Gv"))
+    _write(b, "y.json", _valid("Gv"))
+    with pytest.raises(InputError, match=r"y\.json: label: 'Gv' is already defined by .*x\.json"):
+        load_library([a, b])
+    _write(b, "y.json", _valid("Gw") | {"aliases": ["gv-alias"]})
+    _write(a, "x.json", _valid("Gv") | {"aliases": ["gv-alias"]})
+    with pytest.raises(InputError, match="aliases: 'gv-alias' already names 'Gv'"):
+        load_library([a, b])
+
+
+def test_a_user_preset_shadows_a_built_in_with_a_warning_naming_both_files(tmp_path):
+    """The issue's case: a user preset labelled like a built-in broke every command. It now replaces the built-in,
+    with one warning line naming both files, and every command keeps working."""
+    _write(tmp_path, "mine.json", _valid("Ho") | {"h": 0.9})
+    lib = load_library([tmp_path])
+    assert lib.resolve("Ho").h == 0.9 and len(lib) == len(load_library())
+    (w,) = lib.warnings
+    assert "mine.json" in w and "Ho.json" in w and "shadows the built-in preset" in w
+    _write(tmp_path, "mine.json", _valid("Hx") | {"aliases": ["honey"]})  # by alias: Ho goes, Hx answers to honey
+    lib = load_library([tmp_path])
+    assert lib.resolve("honey").label == "Hx" and "Ho" not in lib.materials and len(lib.warnings) == 1
+    for args in (["presets", "list"], ["blend", "honey=1", "My=1"], ["presets", "show", "honey"]):
+        r = run_cli("--presets", tmp_path, *args)
+        assert r.returncode == 0, (args, r.stderr)
+        assert r.stderr.count("saucepan: warning:") == 1 and "shadows the built-in preset" in r.stderr, r.stderr
+
+
+def test_save_preset_refuses_a_built_in_label_unless_replace(tmp_path):
+    p = tmp_path / "gravy.csv"  # a Herschel-Bulkley flow curve: 2 Pa + 3 Pa s^0.7 rate^0.7
+    p.write_text("shear rate [1/s],shear stress [Pa]\n" + "".join(f"{g},{2 + 3 * g ** 0.7}\n" for g in
+                                                                    (0.1, 0.3, 1, 3, 10, 30, 100)))
+    presets = tmp_path / "presets"
+    r = run_cli("--presets", presets, "fit", p, "--save-preset", "Ho", env={})
+    assert r.returncode == 2 and "'Ho' is the built-in preset 'Ho'" in r.stderr and "--replace" in r.stderr
+    assert not presets.exists() or not list(presets.iterdir())  # nothing written
+    r = run_cli("--presets", presets, "fit", p, "--save-preset", "Ho", "--replace", env={})
+    assert r.returncode == 0, r.stderr
+    r = run_cli("--presets", presets, "blend", "Ho=1", "--json")
+    assert r.returncode == 0 and "shadows the built-in preset" in r.stderr, r.stderr
+
+
+def test_binary_and_deeply_nested_preset_files_are_one_line_errors(tmp_path):
+    (tmp_path / "bin.json").write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(InputError, match=r"bin\.json: not a preset file: not UTF-8 text"):
+        load_preset_file(tmp_path / "bin.json")
+    (tmp_path / "bin.json").unlink()
+    (tmp_path / "deep.json").write_text("[" * 100000 + "]" * 100000)
+    with pytest.raises(InputError, match=r"deep\.json: not a preset file: JSON nested too deeply"):
+        load_preset_file(tmp_path / "deep.json")
+    (tmp_path / "deep.json").rename(tmp_path / "deep2.json")
+    r = run_cli("--presets", tmp_path, "presets", "list")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0, r.stderr
 
 
 def test_material_round_trips_through_a_preset_file(tmp_path, library):
