@@ -132,6 +132,13 @@ def blend(materials: Sequence[Material], weights: Sequence[float], model: str | 
         raise InputError("blend: give at least one LABEL=WEIGHT")
     mo = get_model(model)
     p = _core.blend([(m.label, m.h, m.eta, m.sigma_y) for m in materials], [float(w) for w in weights], mo)
+    bad = [(k, v) for k, v in (("h", p.h), ("eta", p.eta), ("sigma_y", p.sigma_y))
+           if not (v == v and abs(v) != float("inf")) or v < 0 or (k != "sigma_y" and v == 0)]
+    if bad:
+        got = ", ".join(f"{k} = {v}" for k, v in bad)
+        raise InputError(f"--model {model if isinstance(model, str) else mo.describe()}: gives {got} "
+                         "for this mixture; a model must give a finite h > 0, eta > 0 [Pa s^h] and sigma_y >= 0 "
+                         "[Pa]")
     total = float(sum(weights))
     fractions = [float(w) / total for w in weights]
     density = _core.blend_density(fractions, [m.density for m in materials])  # 1/rho = sum alpha_i / rho_i

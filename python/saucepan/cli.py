@@ -15,6 +15,7 @@ from typing import Sequence
 from . import __version__
 from .blending import DEFAULT_MODEL, MODEL_HELP, blend, get_model, parse_mixture
 from .errors import USER_ERRORS, InputError
+from .schema import MAX_CONSTITUENTS
 from .materials import Material
 from .presets import load_library, save_user_preset, user_dirs
 
@@ -34,7 +35,15 @@ def _library(args):
 def _mixture(args):
     lib = _library(args)
     pairs = parse_mixture(args.mixture)
-    return [lib.resolve(label) for label, _ in pairs], [w for _, w in pairs]
+    mats = [lib.resolve(label) for label, _ in pairs]
+    if len(mats) > MAX_CONSTITUENTS:
+        raise InputError(f"blend: at most {MAX_CONSTITUENTS} constituents (as in a scene), got {len(mats)}")
+    for i, m in enumerate(mats):
+        j = next(j for j, o in enumerate(mats) if o.label == m.label)
+        if j != i:  # e.g. Ho=1 honey=1: one preset by its label and by its name
+            raise InputError(f"blend: {pairs[j][0]} and {pairs[i][0]} are the same preset '{m.label}' ({m.name}); "
+                             "give each constituent once")
+    return mats, [w for _, w in pairs]
 
 
 def _print_json(obj) -> None:

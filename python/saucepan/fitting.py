@@ -84,7 +84,14 @@ def read_flow_curve(path: str | Path) -> FlowCurve:
     nonempty = [l for l in lines[:200] if l.strip()]
     # Tabs, then semicolons (exports with decimal commas), then commas: the first that most lines contain.
     delim = next((d for d in ("\t", ";") if sum(d in l for l in nonempty) >= 0.5 * len(nonempty)), ",")
-    rows = list(csv.reader(io.StringIO(text), delimiter=delim))
+    if "\x00" in text[:65536]:
+        raise InputError(f"{path}: not a flow-curve table: it holds binary data (NUL bytes); export the "
+                         "measurement as CSV or tab-separated text")
+    try:
+        rows = list(csv.reader(io.StringIO(text), delimiter=delim))
+    except csv.Error as e:
+        raise InputError(f"{path}: not a flow-curve table: {e}; export the measurement as CSV or tab-separated "
+                         "text") from None
     decimal_comma = delim != ","
 
     header = None
@@ -163,11 +170,21 @@ class Fit:
         }
 
 
-def fit_flow_curve(curve: FlowCurve) -> Fit:
-    """Eq. (2): argmin over (sigma_Y >= 0, eta, h) of the summed squared relative stress error."""
+def fit_flow_curve(curve: FlowCurve, source: str = "flow curve") -> Fit:
+    """Eq. (2): argmin over (sigma_Y >= 0, eta, h) of the summed squared relative stress error.
+
+    InputError if the data hold no viscosity: when the fitted viscous stress eta rate^h at the largest rate is
+    under 0.1% of the measured stress there (a constant stress, say), eta and h are not determined by the data."""
     r = _core.fit_herschel_bulkley(curve.rates, curve.stresses)
+    top = max(range(len(curve.rates)), key=lambda i: curve.rates[i])
+    viscous = r["eta"] * curve.rates[top] ** r["h"]
+    if not (viscous >= 1e-3 * curve.stresses[top]):
+        raise InputError(f"{source}: the stress hardly grows with the shear rate ({min(curve.stresses):.4g} to "
+                         f"{max(curve.stresses):.4g} Pa over {min(curve.rates):.4g} to {max(curve.rates):.4g} 1/s), "
+                         f"so eq. 2 finds no viscosity (eta = {r['eta']:.3g} Pa s^h); measure over a wider range of "
+                         "shear rates")
     return Fit(r["h"], r["eta"], r["sigma_y"], curve, list(r["relative_error"]), r["objective"])
 
 
 def fit_file(path: str | Path) -> Fit:
-    return fit_flow_curve(read_flow_curve(path))
+    return fit_flow_curve(read_flow_curve(path), str(path))

@@ -36,7 +36,7 @@ from .errors import InputError
 from .meshio import MESH_FILE_SUFFIXES, read_mesh
 from .presets import Library
 from .schema import (OUTPUT, SCENE, SCENE_FORMAT, SIMULATION, SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME,
-                     check_field, check_known, check_number, check_section)
+                     check_domain, check_field, check_known, check_number, check_section)
 
 
 @dataclass(frozen=True)
@@ -168,6 +168,8 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
             mo["times"] = [(check_number(f, f"{mp}.frames[{j}]") - fs) / fps for j, f in enumerate(frames)]
 
     dom = data.get("domain") if isinstance(data.get("domain"), dict) else {}
+    if "domain" in data:
+        check_domain(copy.deepcopy(data["domain"]))  # first: the surfacing's defaults derive from cell_size
     dx = dom.get("cell_size")
     dx = dx if isinstance(dx, (int, float)) and not isinstance(dx, bool) and dx > 0 else None
     spacing = dx / 2 if dx else 1e-3  # particle spacing [m]: 2 per cell and axis
@@ -204,6 +206,8 @@ def load_scene(path: str | Path) -> Scene:
         raw = json.loads(text)
     except json.JSONDecodeError as e:
         raise InputError(f"{p}:{e.lineno}:{e.colno}: not valid JSON: {e.msg}") from None
+    except RecursionError:
+        raise InputError(f"{p}: not a scene: its JSON is nested too deeply") from None
     try:
         return parse_scene(raw, p.parent, str(p))
     except InputError as e:

@@ -36,6 +36,11 @@ if TYPE_CHECKING:
 MAX_CONSTITUENTS: int = _core.MAX_CONSTITUENTS
 #: The finest surface voxel is cell_size / this: a guard against a voxel_size typo exhausting memory.
 SURFACE_VOXELS_PER_CELL_MAX = 64
+#: The most grid cells a domain may have (512^3). The solver's grid arrays take about 35 bytes a cell, so this is
+#: about 4.7 GB; a typo in cell_size (a millimetre for a metre) otherwise exhausts the machine's memory.
+MAX_GRID_CELLS = 512 ** 3
+#: The widest narrow band a surface file may have [voxels] (OpenVDB's default is 3).
+SURFACE_HALF_WIDTH_MAX = 32.0
 
 BOUNDARIES = ("sticky", "slip", "separate", "periodic")
 COLLIDER_BOUNDARIES = ("sticky", "slip", "separate")  # periodic is for domain walls only
@@ -308,7 +313,7 @@ MATERIAL: dict[str, Field] = {  # an inline material of a scene (a preset file i
     "h": Field("number", lo=0, lo_open=True, unit="-", doc="flow index h"),
     "eta": Field("number", lo=0, lo_open=True, unit="Pa s^h", doc="consistency eta"),
     "sigma_y": Field("number", lo=0, unit="Pa", doc="yield stress"),
-    "density": Field("number", lo=0, lo_open=True, unit="kg/m^3", doc="density"),
+    "density": Field("number", lo=100, hi=5000, unit="kg/m^3", doc="density (as in a preset file)"),
     "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, lo_open=True, unit="Pa", doc="bulk modulus"),
     "mu": Field("number", default=DEFAULT_MU, lo=0, lo_open=True, unit="Pa", doc="shear modulus"),
     "color": Field("any", default="#c8c8c8", doc="display colour #RRGGBB"),
@@ -417,6 +422,11 @@ def check_domain(dom: Any) -> tuple[dict[str, Any], list[tuple]]:
         if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
             raise InputError(f"domain.cell_size: the domain's extent along {'xyz'[a]} ({hi[a] - lo[a]:g} m) must be "
                              f"a whole number of cells of {dx:g} m")
+    n = [round((hi[a] - lo[a]) / dx) for a in range(3)]
+    if n[0] * n[1] * n[2] > MAX_GRID_CELLS:
+        raise InputError(f"domain.cell_size: {dx:g} m makes {n[0]} x {n[1]} x {n[2]} = {n[0] * n[1] * n[2]:.3g} cells; "
+                         f"at most {MAX_GRID_CELLS:.3g} (512^3, about 4.7 GB of grid) are allowed: use a larger "
+                         "cell size or a smaller domain")
     wd = check_object(v.pop("walls"), "domain.walls", "an object of wall: boundary")
     check_known(wd, "domain.walls", ("default",) + WALLS)
     walls = []
@@ -604,7 +614,15 @@ def check_simulation(d: Any, library: Library) -> CheckedSimulation:
         v["mixture"] = constituents.mixture(v["mixture"], f"{fp}.mixture")
         out.fills.append(Item(shape, v))
     for i, e in enumerate(top["emitters"]):
-        out.emitters.append(check_emitter(e, f"emitters[{i}]", constituents))
+        item = check_emitter(e, f"emitters[{i}]", constituents)
+        c, lo, hi = item.args["center"], domain["min"], domain["max"]
+        if not all(lo[a] <= c[a] <= hi[a] for a in range(3)):
+            raise InputError(f"emitters[{i}].center: must lie inside the domain, from {list(lo)} to {list(hi)} [m], "
+                             f"got {list(c)}")
+        if item.args["speed"] > solver["max_speed"]:
+            raise InputError(f"emitters[{i}].speed: must be <= solver.max_speed = {solver['max_speed']:g} [m/s] "
+                             f"(faster counts as an instability), got {item.args['speed']:g}")
+        out.emitters.append(item)
     for i, c in enumerate(top["colliders"]):
         cp = f"colliders[{i}]"
         shape = check_shape(check_object(c, cp), cp, COLLIDER_SHAPES, COLLIDER, dx)
@@ -643,7 +661,8 @@ SURFACING: dict[str, Field] = {  # the context's "spacing" is the particle spaci
                              doc="sphere radius per particle (default cell_size / 2, the particle spacing)"),
     "erode": Field("number", default=lambda got: got["spacing"] / 2, lo=0, unit="m",
                    doc="inward offset after rasterizing (default cell_size / 4)"),
-    "half_width": Field("number", default=3.0, lo=1, unit="voxels", doc="narrow band half width"),
+    "half_width": Field("number", default=3.0, lo=1, hi=SURFACE_HALF_WIDTH_MAX, unit="voxels",
+                        doc="narrow band half width"),
     "smoothing": Field("int", default=1, lo=0, doc="mean-curvature smoothing iterations"),
 }
 

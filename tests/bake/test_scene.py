@@ -60,11 +60,34 @@ def check_error(tmp_path, d, message):
     (lambda d: d.update(colliders=[{"shape": "sphere", "center": [0, 0, 0], "radius": 0.01,
                                     "motion": {"frames": [1, 1], "positions": [[0, 0, 0]] * 2}}]),
      "colliders[0].motion.times[1]: must exceed the previous time"),
+    # bad input that used to exhaust memory, hang, or be blamed on the wrong field
+    (lambda d: d["domain"].update(max=[1, 1, 1], cell_size=0.001),  # 10^9 cells
+     "domain.cell_size: 0.001 m makes 1000 x 1000 x 1000 = 1e+09 cells; at most 1.34e+08"),
+    (lambda d: d["domain"].update(max=[1000, 1000, 1000], cell_size=0.001), "= 1e+18 cells; at most"),
+    (lambda d: d["domain"].update(cell_size=float("inf")), "domain.cell_size: must be a finite number [m]"),
+    (lambda d: d.update(surfacing={"half_width": 1e9}), "surfacing.half_width: must be <= 32 [voxels], got 1000000000"),
+    (lambda d: d.update(materials=[{"label": "Air", "h": 1, "eta": 1, "sigma_y": 0, "density": 1e-9}],
+                        fills=[dict(d["fills"][0], mixture={"Air": 1})]),
+     "materials[0].density: must be >= 100 [kg/m^3], got 1e-09"),
+    (lambda d: d.update(emitters=[{"center": [0.5, 0.5, 0.5], "radius": 0.002, "speed": 0.1,
+                                   "mixture": {"Ho": 1}}]),
+     "emitters[0].center: must lie inside the domain, from [0.0, 0.0, 0.0] to [0.02, 0.02, 0.02] [m]"),
+    (lambda d: d.update(emitters=[{"center": [0.01, 0.01, 0.015], "radius": 0.002, "speed": 1e6,
+                                   "mixture": {"Ho": 1}}]),
+     "emitters[0].speed: must be <= solver.max_speed = 100 [m/s]"),
 ])
 def test_schema_errors_name_the_field_and_what_is_allowed(tmp_path, change, message):
     d = base()
     change(d)
     check_error(tmp_path, d, message)
+
+
+def test_a_deeply_nested_scene_is_one_line(tmp_path):
+    p = tmp_path / "deep.json"
+    p.write_text('{"a":' * 10000 + "1" + "}" * 10000)
+    r = run_cli("scene", "check", p)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert f"{p}: not a scene: its JSON is nested too deeply" in r.stderr
 
 
 def test_bad_json_names_the_line(tmp_path):
@@ -211,8 +234,10 @@ def test_documented_schema_agrees_with_the_validators_field_specs():
                 assert prop["type"] == _JSON_TYPES[f.kind], where
             if f.kind == "vec3":
                 assert prop["minItems"] == prop["maxItems"] == 3, where
-            if "minimum" in prop:
-                assert (f.lo, f.lo_open) == (prop["minimum"], False), where
+            if f.kind in ("number", "int") and not isinstance(f.lo, str):  # every number's range is documented
+                lo = prop.get("minimum", prop.get("exclusiveMinimum"))
+                assert (lo, "exclusiveMinimum" in prop) == (f.lo, f.lo_open and f.lo is not None), where
+                assert prop.get("maximum") == f.hi, where
             text = _documented_default(prop.get("description", ""))
             if text is None:
                 continue

@@ -76,7 +76,24 @@ BAD_INPUT = [
     (["fit", "/nonexistent.csv"], "/nonexistent.csv: cannot read"),
     (["plot", "Ho=1", "My=1", "--out", "x.jpg"], "--out x.jpg: must be a .png file"),
     (["--presets", "/nonexistent", "presets", "list"], "--presets /nonexistent: not a folder"),
+    (["blend", "Ho=1", "honey=1"], "blend: Ho and honey are the same preset 'Ho' (honey)"),
+    (["blend"] + [f"{m}=1" for m in ("Ho", "My", "To", "Oy", "Ms", "Bb", "Wo", "Ke", "Ho_b")],
+     "blend: at most 8 constituents (as in a scene), got 9"),
+    (["blend", "Ho=1", "My=1", "--model", "general:q=-5,p=1e300,f=0.116-3.2h+2.7h^2"],
+     "--model general:q=-5,p=1e300,f=0.116-3.2h+2.7h^2: gives sigma_y = inf for this mixture"),
+    (["fit", "binary.csv"], "binary.csv: not a flow-curve table: it holds binary data"),
+    (["fit", "broken.csv"], "broken.csv: not a flow-curve table: new-line character seen in unquoted field"),
+    (["fit", "constant.csv"], "constant.csv: the stress hardly grows with the shear rate (5 to 5 Pa over 1 to 8 1/s)"),
 ]
+
+
+@pytest.fixture(autouse=True)
+def bad_files(tmp_path):
+    """Files the bad-input cases name, in the folder they run in."""
+    (tmp_path / "binary.csv").write_bytes(bytes(range(256)) * 8)
+    (tmp_path / "broken.csv").write_bytes(b'shear rate [1/s],shear\r stress [Pa]\n1,"2\r3\n' +
+                                          bytes(range(1, 255)) * 3)  # a stray CR: the csv module's own error
+    (tmp_path / "constant.csv").write_text("shear rate [1/s],shear stress [Pa]\n1,5\n2,5\n4,5\n8,5\n")
 
 
 @pytest.mark.parametrize("args,msg", BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
