@@ -670,20 +670,26 @@ class Baker:
         return f"{why}; {self._intact(completed)}; --resume continues once it is fixed"
 
     def _install_signals(self):
+        """SIGTERM and SIGINT both stop the bake as Ctrl-C does. SIGINT too: a process started in the background
+        by a shell without job control inherits SIGINT ignored, and Python then never raises KeyboardInterrupt, so
+        a parent's explicit SIGINT (the add-on's cancel, a test, a pipeline) did nothing."""
         if threading.current_thread() is not threading.main_thread():
             return None
 
         def on_term(signum, frame):
             raise KeyboardInterrupt
 
-        try:
-            return signal.signal(signal.SIGTERM, on_term)
-        except (ValueError, OSError):
-            return None
+        previous = {}
+        for sig, handler in ((signal.SIGTERM, on_term), (signal.SIGINT, signal.default_int_handler)):
+            try:
+                previous[sig] = signal.signal(sig, handler)
+            except (ValueError, OSError):
+                pass
+        return previous
 
     def _restore_signals(self, previous) -> None:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in (previous or {}).items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
 def bake(scene: Scene | str | Path, out: str | Path | None = None, **kw) -> BakeResult:

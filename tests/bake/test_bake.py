@@ -217,6 +217,21 @@ def test_ctrl_c_checkpoints_the_last_frame_and_resume_matches(reference, tmp_pat
     assert states(out) == states(reference)
 
 
+def test_sigint_stops_a_bake_started_with_sigint_ignored(tmp_path):
+    """A shell without job control starts background jobs with SIGINT ignored (``saucepan bake ... &`` in a
+    script or CI); a parent's explicit SIGINT must still stop the bake, as Ctrl-C does."""
+    p = write_scene(tmp_path, scene(frames=200))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(SAUCEPAN), "bake", str(p), "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    _wait_for_frames(out, 2, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "cancelled" in err, err
+    assert read_manifest(out)["status"] == "cancelled"
+
+
 def test_sigterm_stops_like_ctrl_c(tmp_path):
     p = write_scene(tmp_path, scene())
     out = tmp_path / "out"
