@@ -19,6 +19,7 @@ import zipfile
 from pathlib import Path
 
 from .errors import InputError
+from .schema import check_output_file
 
 ADDON_MODULE = "saucepan_blender"
 PATHS_FILE = "saucepan_paths.json"
@@ -110,12 +111,9 @@ def install(blender: str | None = None) -> dict:
 
 def build_extension(out: str | Path) -> Path:
     """A Blender 4.2+ extension package (zip with blender_manifest.toml at its root)."""
-    out = Path(out)
-    if out.suffix.lower() != ".zip":
-        raise InputError(f"--out {out}: must be a .zip file")
+    out = check_output_file(out, "--out", (".zip",))
     src = addon_source()
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
             for p in sorted(src.rglob("*")):
                 if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc" and p.name != "README.md":

@@ -15,7 +15,7 @@ from typing import Sequence
 from . import __version__
 from .blending import DEFAULT_MODEL, MODEL_HELP, blend, get_model, parse_mixture
 from .errors import USER_ERRORS, InputError
-from .schema import MAX_CONSTITUENTS
+from .schema import MAX_CONSTITUENTS, check_output_file
 from .materials import Material
 from .presets import load_library, save_user_preset, user_dirs
 
@@ -266,6 +266,8 @@ def cmd_bake(args) -> int:
     try:
         try:
             frames = parse_frames(args.frames) if args.frames else None
+            if args.preview:
+                check_output_file(args.preview, "--preview", (".png",))  # before the bake, not after it
             baker = Baker(args.scene, args.out, frames=frames, resume=args.resume, overwrite=args.overwrite,
                           threads=args.threads, library=_library(args), progress=printer, log=printer.log,
                           events=events)
@@ -288,7 +290,7 @@ def cmd_bake(args) -> int:
     if args.preview:
         from .preview import contact_sheet
 
-        print(f"contact sheet: {contact_sheet(result.out, args.preview)}")
+        print(f"contact sheet: {contact_sheet(result.out, args.preview, flag='--preview')}")
     return 0
 
 

@@ -15,10 +15,14 @@ from . import _core
 from .bake import frame_path, read_manifest
 from .errors import InputError
 from .materials import hex_rgb
+from .schema import check_output_file
 
 
-def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count: int = 8) -> Path:
-    """Draw up to ``count`` frames of the bake in ``bake_dir``, evenly spread, to the PNG ``out``."""
+def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count: int = 8,
+                  flag: str = "--out") -> Path:
+    """Draw up to ``count`` frames of the bake in ``bake_dir``, evenly spread, to the PNG ``out``; errors about
+    ``out`` name it as the command line's ``flag``."""
+    check_output_file(out, flag, (".png",))
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,11 +79,10 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
     fig.suptitle(f"{m.get('scene', {}).get('name', bake_dir.name)}: side view (x right, z up); {names}",
                  fontsize=8)
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
     try:
         fig.savefig(out, dpi=110)
     except OSError as e:
-        raise InputError(f"--out {out}: cannot write ({e.strerror or e})") from None
+        raise InputError(f"{flag} {out}: cannot write ({e.strerror or e})") from None
     finally:
         plt.close(fig)
     return out

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -205,6 +206,20 @@ def check_choice(v: Any, path: str, allowed: Sequence[str]) -> str:
     if v not in allowed:
         raise InputError(f"{path}: must be one of {', '.join(allowed)}, got {v!r}")
     return v
+
+
+def check_output_file(path: Any, flag: str, suffixes: Sequence[str]) -> Path:
+    """A file the command line is to write: not a folder, ending in one of @a suffixes, in a folder that exists
+    (a typo in a path must not create folders silently)."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{flag} {p}: is a folder; give a file path ending in {' or '.join(suffixes)}")
+    if p.suffix.lower() not in suffixes:
+        raise InputError(f"{flag} {p}: must be a {' or '.join(suffixes)} file")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{flag} {p}: the folder {parent} does not exist; create it first")
+    return p
 
 
 def check_known(d: dict, path: str, allowed: Sequence[str]) -> None:

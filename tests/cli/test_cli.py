@@ -81,6 +81,10 @@ BAD_INPUT = [
      "blend: at most 8 constituents (as in a scene), got 9"),
     (["blend", "Ho=1", "My=1", "--model", "general:q=-5,p=1e300,f=0.116-3.2h+2.7h^2"],
      "--model general:q=-5,p=1e300,f=0.116-3.2h+2.7h^2: gives sigma_y = inf for this mixture"),
+    (["blender", "extension", "--out", "no/such/x.zip"], "--out no/such/x.zip: the folder no/such does not exist"),
+    (["preview", "somewhere", "--out", "sheets"], "--out sheets: is a folder; give a file path ending in .png"),
+    (["bake", "missing.json", "--preview", "no/such/x.png"], "--preview no/such/x.png: the folder no/such does not"),
+    (["bake", "missing.json", "--preview", "x.jpg"], "--preview x.jpg: must be a .png file"),
     (["fit", "binary.csv"], "binary.csv: not a flow-curve table: it holds binary data"),
     (["fit", "broken.csv"], "broken.csv: not a flow-curve table: new-line character seen in unquoted field"),
     (["fit", "constant.csv"], "constant.csv: the stress hardly grows with the shear rate (5 to 5 Pa over 1 to 8 1/s)"),
@@ -90,6 +94,7 @@ BAD_INPUT = [
 @pytest.fixture(autouse=True)
 def bad_files(tmp_path):
     """Files the bad-input cases name, in the folder they run in."""
+    (tmp_path / "sheets").mkdir()
     (tmp_path / "binary.csv").write_bytes(bytes(range(256)) * 8)
     (tmp_path / "broken.csv").write_bytes(b'shear rate [1/s],shear\r stress [Pa]\n1,"2\r3\n' +
                                           bytes(range(1, 255)) * 3)  # a stray CR: the csv module's own error
