@@ -392,8 +392,8 @@ def test_preview_draws_the_mixture_colours(tmp_path):
 
 
 def test_bake_error_of_an_unstable_scene_keeps_frames(tmp_path):
-    d = scene(frames=6)
-    d["solver"] = {"moduli_scale": 0.1, "max_speed": 0.05}  # a pour faster than this counts as blowing up
+    d = scene(frames=6, emitters=[])  # (an emitter faster than max_speed is refused by validation)
+    d["solver"] = {"moduli_scale": 0.1, "max_speed": 0.05}  # a fall faster than this counts as blowing up
     s = parse_scene(d, tmp_path, "s.json")
     with pytest.raises(BakeError, match="unstable.*are intact"):
         Baker(s, tmp_path / "out").run()
