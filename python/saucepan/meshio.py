@@ -16,6 +16,16 @@ from .errors import InputError
 MESH_FILE_SUFFIXES = (".obj", ".ply")
 
 
+def open_edges(triangles) -> tuple[int, int]:
+    """(edges not shared by exactly two triangles, all edges): a closed surface, one with an inside, has none."""
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    if not len(t):
+        return 0, 0
+    e = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(e, axis=0, return_counts=True)
+    return int((counts != 2).sum()), len(counts)
+
+
 def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (n by 3) and triangles (m by 3) of an OBJ or PLY file, by its suffix."""
     return read_obj(path) if path.suffix.lower() == ".obj" else read_ply(path)

@@ -33,7 +33,7 @@ import numpy as np
 
 from . import sim as _sim
 from .errors import InputError
-from .meshio import MESH_FILE_SUFFIXES, read_mesh
+from .meshio import MESH_FILE_SUFFIXES, open_edges, read_mesh
 from .presets import Library
 from .schema import (OUTPUT, SCENE, SCENE_FORMAT, SIMULATION, SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME,
                      check_domain, check_field, check_known, check_number, check_section)
@@ -124,6 +124,10 @@ def _load_mesh(item: dict, path: str, base: Path | None, digests: dict) -> None:
             raise InputError(f"{path}.file: {p} is not a readable mesh ({e})") from None
         if len(t) == 0:
             raise InputError(f"{path}.file: {p} holds no faces")
+        bad, edges = open_edges(t)
+        if bad:
+            raise InputError(f"{path}.file: {p} is not a closed surface: {bad} of its {edges} edges do not join "
+                             "exactly two triangles; a fill or collider mesh needs an inside (close its holes)")
         item["vertices"], item["triangles"] = v, t
     scale = item.pop("scale", 1.0)
     check_number(scale, f"{path}.scale", 0, lo_open=True)

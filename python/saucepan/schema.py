@@ -26,6 +26,7 @@ from . import _core
 from .blending import get_model
 from .errors import InputError
 from .materials import DEFAULT_KAPPA, DEFAULT_MU, Material
+from .meshio import open_edges
 
 if TYPE_CHECKING:
     from .presets import Library
@@ -560,6 +561,10 @@ def check_mesh(vertices: Any, triangles: Any, path: str) -> tuple[np.ndarray, np
     if tris.size and (tris.min() < 0 or tris.max() >= len(verts)):
         raise InputError(f"{field_path(path, 'triangles')}: index {int(tris.max())} out of range for {len(verts)} "
                          "vertices")
+    bad, edges = open_edges(tris)
+    if bad:
+        raise InputError(f"{field_path(path, 'triangles')}: not a closed surface: {bad} of its {edges} edges do not "
+                         "join exactly two triangles; a fill or collider mesh needs an inside (close its holes)")
     return verts, tris.astype(np.int32)
 
 

@@ -82,6 +82,31 @@ def test_schema_errors_name_the_field_and_what_is_allowed(tmp_path, change, mess
     check_error(tmp_path, d, message)
 
 
+OPEN_BOX = (  # a unit cube without its top: 5 faces, 10 triangles, 4 edges with one triangle each
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+    "f 1 3 2\nf 1 4 3\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n")
+
+
+@pytest.mark.parametrize("group", ["fills", "colliders"])
+def test_an_open_mesh_is_refused_naming_the_file(tmp_path, group):
+    """An open mesh has no inside: a fill of it said 'holds no particle', a collider of it was accepted."""
+    (tmp_path / "open.obj").write_text(OPEN_BOX)
+    item = {"shape": "mesh", "file": "open.obj", "scale": 0.01}
+    d = base()
+    d[group] = [dict(item, mixture={"Ho": 1}) if group == "fills" else item] + (d["fills"] if group != "fills" else [])
+    check_error(tmp_path, d, f"{group}[0].file: {tmp_path / 'open.obj'} is not a closed surface: 4 of its 17 edges "
+                             "do not join exactly two triangles")
+
+
+def test_an_open_inline_mesh_is_refused(tmp_path):
+    v = [[0, 0, 0], [0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]
+    d = base(colliders=[{"shape": "mesh", "vertices": v, "triangles": [[0, 2, 1], [0, 1, 3], [0, 3, 2]]}])
+    check_error(tmp_path, d, "colliders[0].triangles: not a closed surface: 3 of its 6 edges")
+    d["colliders"][0]["triangles"].append([1, 2, 3])  # the fourth face closes the tetrahedron
+    p = write_scene(tmp_path, d)
+    assert run_cli("scene", "check", p).returncode == 0
+
+
 def test_a_deeply_nested_scene_is_one_line(tmp_path):
     p = tmp_path / "deep.json"
     p.write_text('{"a":' * 10000 + "1" + "}" * 10000)
