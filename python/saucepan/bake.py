@@ -36,6 +36,7 @@ from . import __version__, _core
 from .errors import USER_ERRORS, InputError, SaucepanError
 from .presets import Library
 from .scene import Scene, load_scene
+from .schema import MAX_FRAMES
 
 BAKE_FORMAT = "saucepan.bake/1"
 PROGRESS_FORMAT = "saucepan.progress/1"
@@ -434,6 +435,10 @@ class Baker:
         first, last = self.frames or (sc.frame_start, sc.frame_end)
         if first < sc.frame_start:
             raise InputError(f"--frames: the scene starts at frame {sc.frame_start}, got {first}")
+        if last - sc.frame_start + 1 > MAX_FRAMES:
+            raise InputError(f"--frames: a bake spans at most {MAX_FRAMES} frames from the scene's first frame "
+                             f"({sc.frame_start}), so the last frame is at most {sc.frame_start + MAX_FRAMES - 1}, "
+                             f"got {last}")
         old = self._prepare_folder(digest)
         out = self.out
 

@@ -35,8 +35,8 @@ from . import sim as _sim
 from .errors import InputError
 from .meshio import MESH_FILE_SUFFIXES, open_edges, read_mesh
 from .presets import Library
-from .schema import (OUTPUT, SCENE, SCENE_FORMAT, SIMULATION, SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME,
-                     check_domain, check_field, check_known, check_number, check_section)
+from .schema import (MAX_FRAMES, OUTPUT, SCENE, SCENE_FORMAT, SIMULATION, SURFACE_VOXELS_PER_CELL_MAX, SURFACING,
+                     TIME, check_domain, check_field, check_known, check_number, check_section)
 
 
 @dataclass(frozen=True)
@@ -151,6 +151,9 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
     t = check_section(check_field(raw, "", "time", SCENE["time"]), "time", TIME,
                       "an object with fps, frame_start, frame_end")
     fps, fs, fe = t["fps"], t["frame_start"], t["frame_end"]
+    if fe - fs + 1 > MAX_FRAMES:
+        raise InputError(f"time.frame_end: at most {MAX_FRAMES} frames from frame_start = {fs}, so at most "
+                         f"{fs + MAX_FRAMES - 1}, got {fe}")
 
     data = {k: copy.deepcopy(raw[k]) for k in SIMULATION if k in raw}
     digests: dict[str, str] = {}

@@ -41,6 +41,9 @@ SURFACE_VOXELS_PER_CELL_MAX = 64
 #: The most grid cells a domain may have (512^3). The solver's grid arrays take about 35 bytes a cell, so this is
 #: about 4.7 GB; a typo in cell_size (a millimetre for a metre) otherwise exhausts the machine's memory.
 MAX_GRID_CELLS = 512 ** 3
+#: The most frames one bake may span from the scene's first frame (33 minutes at 50 fps). A bake keeps a record
+#: per frame, and a typo in a frame range (1:99999999999) otherwise fills the machine's memory.
+MAX_FRAMES = 100_000
 #: The widest narrow band a surface file may have [voxels] (OpenVDB's default is 3).
 SURFACE_HALF_WIDTH_MAX = 32.0
 

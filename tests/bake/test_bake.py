@@ -620,3 +620,16 @@ def test_a_bake_that_fails_in_its_first_frame_leaves_a_bake_json_listing_it(tmp_
     r = run_cli("bake", p, "--out", out, "--overwrite")
     assert r.returncode == 0, r.stderr
     assert read_manifest(out)["completed"] == [1, 2, 3]
+
+
+def test_a_huge_frame_range_is_refused_before_anything_is_held(tmp_path):
+    """--frames 1:99999999999 grew to the machine's 24 GB in 72 s; the range is bounded first."""
+    p = write_scene(tmp_path, scene(frames=3))
+    r = run_cli("bake", p, "--out", tmp_path / "out", "--frames", "1:99999999999")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "--frames: a bake spans at most 100000 frames from the scene's first frame (1)" in r.stderr
+    assert "got 99999999999" in r.stderr and not (tmp_path / "out").exists()
+    d = scene(frames=3)
+    d["time"]["frame_end"] = 10 ** 9
+    r = run_cli("scene", "check", write_scene(tmp_path, d))
+    assert r.returncode == 2 and "time.frame_end: at most 100000 frames from frame_start = 1" in r.stderr
