@@ -38,6 +38,10 @@ from .presets import Library
 from .scene import Scene, load_scene
 from .schema import MAX_FRAMES
 
+#: A frame that needs more substeps than this is refused: the time step has collapsed (a 1/50 s frame of the
+#: example scenes takes about 500).
+MAX_SUBSTEPS_PER_FRAME = 100_000
+
 BAKE_FORMAT = "saucepan.bake/1"
 PROGRESS_FORMAT = "saucepan.progress/1"
 MANIFEST = "bake.json"
@@ -501,6 +505,7 @@ class Baker:
                 t0 = time.perf_counter()
                 steps0 = sim.core.substeps
                 if f > start:
+                    self._check_time_step(sim, sc.time_of(f) - sim.time, f, manifest, completed)
                     self._advance(sim, sc.time_of(f) - sim.time)
                 sim_s = time.perf_counter() - t0
                 write = f in todo
@@ -569,6 +574,17 @@ class Baker:
     # ---
     def _kinds(self) -> list[str]:
         return [k for k, on in (("surface", self.scene.write_surface), ("particles", self.scene.write_points)) if on]
+
+    def _check_time_step(self, sim, seconds: float, f: int, manifest: dict, completed: dict) -> None:
+        """A collapsed time step is an error naming its cause, not a silent crawl."""
+        dt = sim.core.stable_dt()
+        if seconds / dt > MAX_SUBSTEPS_PER_FRAME:
+            why = (f"frame {f}: the stable time step is {dt:.3g} s, {seconds / dt:.3g} substeps for this frame (at most "
+                   f"{MAX_SUBSTEPS_PER_FRAME:,}). It is dt <= cfl dx / (c + max |v|) (docs/physics.md, 'Time step'): "
+                   f"the stiffest material's elastic wave speed c, the fastest particle ({sim.core.max_speed:.3g} m/s) "
+                   "and the cell size dx set it. Lower the stiffness (solver.moduli_scale, or a material's kappa "
+                   "and mu), or use a larger domain.cell_size")
+            raise BakeError(self._failed(manifest, why, completed))
 
     def _advance(self, sim, seconds: float) -> None:
         """Advance in a worker thread so that the main thread can take Ctrl-C and SIGTERM at once. However the

@@ -633,3 +633,19 @@ def test_a_huge_frame_range_is_refused_before_anything_is_held(tmp_path):
     d["time"]["frame_end"] = 10 ** 9
     r = run_cli("scene", "check", write_scene(tmp_path, d))
     assert r.returncode == 2 and "time.frame_end: at most 100000 frames from frame_start = 1" in r.stderr
+
+
+def test_a_collapsed_time_step_is_an_error_naming_its_cause(tmp_path):
+    """A material a million times stiffer than a sauce needs about 700,000 substeps a frame: refused with the
+    cause, not baked at a crawl. The first frame (the initial state) is kept."""
+    d = scene(frames=3, emitters=[])
+    d["materials"] = [{"label": "Stiff", "h": 1, "eta": 1, "sigma_y": 0, "density": 1000, "kappa": 1e12, "mu": 1e9}]
+    d["fills"][0]["mixture"] = {"Stiff": 1}
+    d["solver"] = {"moduli_scale": 1}
+    p = write_scene(tmp_path, d)
+    r = run_cli("bake", p, "--out", tmp_path / "out")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "frame 2: the stable time step is" in r.stderr and "(at most 100,000)" in r.stderr
+    assert "solver.moduli_scale" in r.stderr and "finished frames 1-1 are intact" in r.stderr
+    m = read_manifest(tmp_path / "out")
+    assert m["status"] == "failed" and m["completed"] == [1]
