@@ -36,11 +36,7 @@ from . import __version__, _core
 from .errors import USER_ERRORS, InputError, SaucepanError
 from .presets import Library
 from .scene import Scene, load_scene
-from .schema import MAX_FRAMES
-
-#: A frame that needs more substeps than this is refused: the time step has collapsed (a 1/50 s frame of the
-#: example scenes takes about 500).
-MAX_SUBSTEPS_PER_FRAME = 100_000
+from .schema import MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, time_step_message
 
 BAKE_FORMAT = "saucepan.bake/1"
 PROGRESS_FORMAT = "saucepan.progress/1"
@@ -579,11 +575,7 @@ class Baker:
         """A collapsed time step is an error naming its cause, not a silent crawl."""
         dt = sim.core.stable_dt()
         if seconds / dt > MAX_SUBSTEPS_PER_FRAME:
-            why = (f"frame {f}: the stable time step is {dt:.3g} s, {seconds / dt:.3g} substeps for this frame (at most "
-                   f"{MAX_SUBSTEPS_PER_FRAME:,}). It is dt <= cfl dx / (c + max |v|) (docs/physics.md, 'Time step'): "
-                   f"the stiffest material's elastic wave speed c, the fastest particle ({sim.core.max_speed:.3g} m/s) "
-                   "and the cell size dx set it. Lower the stiffness (solver.moduli_scale, or a material's kappa "
-                   "and mu), or use a larger domain.cell_size")
+            why = f"frame {f}: " + time_step_message(dt, seconds, sim.core.max_speed)
             raise BakeError(self._failed(manifest, why, completed))
 
     def _advance(self, sim, seconds: float) -> None:

@@ -35,8 +35,9 @@ from . import sim as _sim
 from .errors import InputError
 from .meshio import MESH_FILE_SUFFIXES, open_edges, read_mesh
 from .presets import Library
-from .schema import (MAX_FRAMES, OUTPUT, SCENE, SCENE_FORMAT, SIMULATION, SURFACE_VOXELS_PER_CELL_MAX, SURFACING,
-                     TIME, check_domain, check_field, check_known, check_number, check_section)
+from .schema import (MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, OUTPUT, SCENE, SCENE_FORMAT, SIMULATION,
+                     SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_domain, check_field, check_known, check_number,
+                     check_section, time_step_message)
 
 
 @dataclass(frozen=True)
@@ -227,6 +228,9 @@ def check_scene(scene: Scene, library: Library | None = None) -> dict:
         s = scene.simulation(library)
     except InputError as e:
         raise InputError(f"{scene.source}: {e}") from None
+    dt = s.core.stable_dt()  # what the bake would meet at its first frame (it checks before every frame)
+    if (1.0 / scene.fps) / dt > MAX_SUBSTEPS_PER_FRAME:
+        raise InputError(f"{scene.source}: {time_step_message(dt, 1.0 / scene.fps, 0.0)}")
     return {"name": scene.name, "particles": int(s.num_particles), "materials": [m.label for m in s.materials],
             "frames": [scene.frame_start, scene.frame_end], "fps": scene.fps,
             "seconds": (scene.frame_end - scene.frame_start) / scene.fps}

@@ -44,6 +44,20 @@ MAX_GRID_CELLS = 512 ** 3
 #: The most frames one bake may span from the scene's first frame (33 minutes at 50 fps). A bake keeps a record
 #: per frame, and a typo in a frame range (1:99999999999) otherwise fills the machine's memory.
 MAX_FRAMES = 100_000
+#: A frame that needs more substeps than this is refused: the time step has collapsed (a 1/50 s frame of the
+#: example scenes takes about 500).
+MAX_SUBSTEPS_PER_FRAME = 100_000
+
+
+def time_step_message(dt: float, seconds: float, max_speed: float) -> str:
+    """Why a stable time step @a dt [s] is too short for a frame of @a seconds, and what to change."""
+    return (f"the stable time step is {dt:.3g} s, {seconds / dt:.3g} substeps for this frame (at most "
+            f"{MAX_SUBSTEPS_PER_FRAME:,}). It is dt <= cfl dx / (c + max |v|) (docs/physics.md, 'Time step'): the "
+            f"stiffest material's elastic wave speed c, the fastest particle ({max_speed:.3g} m/s) and the cell size "
+            "dx set it. Lower the stiffness (solver.moduli_scale, or a material's kappa and mu), or use a larger "
+            "domain.cell_size")
+
+
 #: The widest narrow band a surface file may have [voxels] (OpenVDB's default is 3).
 SURFACE_HALF_WIDTH_MAX = 32.0
 

@@ -649,3 +649,5 @@ def test_a_collapsed_time_step_is_an_error_naming_its_cause(tmp_path):
     assert "solver.moduli_scale" in r.stderr and "finished frames 1-1 are intact" in r.stderr
     m = read_manifest(tmp_path / "out")
     assert m["status"] == "failed" and m["completed"] == [1]
+    r = run_cli("scene", "check", p)  # what check accepts, bake runs
+    assert r.returncode == 2 and "the stable time step is" in r.stderr and str(p) in r.stderr, r.stderr
