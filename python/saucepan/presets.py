@@ -17,7 +17,7 @@ from typing import Iterable
 
 from .errors import InputError
 from .materials import Material
-from .schema import PRESET_FORMAT, PRESET_SCHEMA, validate
+from .schema import PRESET_FORMAT, PRESET_SCHEMA, read_json_file, validate
 
 
 def builtin_dir() -> Path:
@@ -46,19 +46,7 @@ def user_dirs(extra: Iterable[str | os.PathLike] = ()) -> list[Path]:
 def load_preset_file(path: str | os.PathLike) -> Material:
     """Read and validate one preset file; errors name the file, the field, the value and what is allowed."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"{path}: cannot read preset file: {e.strerror}") from None
-    except UnicodeDecodeError as e:
-        raise InputError(f"{path}: not a preset file: not UTF-8 text (byte {e.start}); a preset is a JSON "
-                         "file") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise InputError(f"{path}: not valid JSON: {e.msg} at line {e.lineno}, column {e.colno}") from None
-    except RecursionError:
-        raise InputError(f"{path}: not a preset file: JSON nested too deeply") from None
+    data = read_json_file(path, "preset file")
     d = validate(data, PRESET_SCHEMA, str(path))
     return Material(
         label=d["label"], name=d["name"], h=float(d["h"]), eta=float(d["eta"]), sigma_y=float(d["sigma_y"]),

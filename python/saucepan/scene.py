@@ -37,7 +37,7 @@ from .meshio import MESH_FILE_SUFFIXES, open_edges, read_mesh
 from .presets import Library
 from .schema import (MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, OUTPUT, SCENE, SCENE_FORMAT, SIMULATION,
                      SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_domain, check_field, check_known, check_number,
-                     check_section, time_step_message)
+                     check_section, read_json_file, time_step_message)
 
 
 @dataclass(frozen=True)
@@ -200,22 +200,7 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
 def load_scene(path: str | Path) -> Scene:
     """Read, parse and validate a scene file (its simulation part is validated when it is built)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such scene file") from None
-    except IsADirectoryError:
-        raise InputError(f"{p}: is a folder, not a scene file") from None
-    except OSError as e:
-        raise InputError(f"{p}: cannot read ({e.strerror or e})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{p}: not a text (UTF-8 JSON) file") from None
-    try:
-        raw = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise InputError(f"{p}:{e.lineno}:{e.colno}: not valid JSON: {e.msg}") from None
-    except RecursionError:
-        raise InputError(f"{p}: not a scene: its JSON is nested too deeply") from None
+    raw = read_json_file(p, "scene file")
     try:
         return parse_scene(raw, p.parent, str(p))
     except InputError as e:

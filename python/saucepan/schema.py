@@ -14,6 +14,7 @@ Every error names the path of the bad field, the value and what is allowed, e.g.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -224,6 +225,27 @@ def check_choice(v: Any, path: str, allowed: Sequence[str]) -> str:
     if v not in allowed:
         raise InputError(f"{path}: must be one of {', '.join(allowed)}, got {v!r}")
     return v
+
+
+def read_json_file(path: Path, what: str) -> Any:
+    """The parsed JSON of the file @a path, a @a what ("scene file", "preset file"); otherwise an InputError that
+    names the file and says what is wrong (missing, a folder, not UTF-8, not JSON and where, nested too deeply)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such {what}") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, not a {what}") from None
+    except OSError as e:
+        raise InputError(f"{path}: cannot read {what} ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"{path}: not a {what}: not UTF-8 text (byte {e.start}); a {what} is JSON") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path}:{e.lineno}:{e.colno}: not valid JSON: {e.msg}") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a {what}: its JSON is nested too deeply") from None
 
 
 def check_output_file(path: Any, flag: str, suffixes: Sequence[str]) -> Path:

@@ -112,7 +112,7 @@ def test_a_deeply_nested_scene_is_one_line(tmp_path):
     p.write_text('{"a":' * 10000 + "1" + "}" * 10000)
     r = run_cli("scene", "check", p)
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
-    assert f"{p}: not a scene: its JSON is nested too deeply" in r.stderr
+    assert f"{p}: not a scene file: its JSON is nested too deeply" in r.stderr
 
 
 def test_bad_json_names_the_line(tmp_path):

@@ -122,7 +122,7 @@ def test_missing_field_and_bad_json(tmp_path):
     del d["density"]
     with pytest.raises(InputError, match=r"bad\.json: density: missing; must be a number from 100 to 5000"):
         load_preset_file(_write(tmp_path, "bad.json", d))
-    with pytest.raises(InputError, match=r"broken\.json: not valid JSON: .* line 1"):
+    with pytest.raises(InputError, match=r"broken\.json:1:\d+: not valid JSON: "):
         load_preset_file(_write(tmp_path, "broken.json", "{\"label\": "))
 
 
@@ -184,7 +184,7 @@ def test_binary_and_deeply_nested_preset_files_are_one_line_errors(tmp_path):
         load_preset_file(tmp_path / "bin.json")
     (tmp_path / "bin.json").unlink()
     (tmp_path / "deep.json").write_text("[" * 100000 + "]" * 100000)
-    with pytest.raises(InputError, match=r"deep\.json: not a preset file: JSON nested too deeply"):
+    with pytest.raises(InputError, match=r"deep\.json: not a preset file: its JSON is nested too deeply"):
         load_preset_file(tmp_path / "deep.json")
     (tmp_path / "deep.json").rename(tmp_path / "deep2.json")
     r = run_cli("--presets", tmp_path, "presets", "list")
