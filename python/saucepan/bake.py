@@ -442,7 +442,10 @@ class Baker:
         old = self._prepare_folder(digest)
         out = self.out
 
-        sim = sc.simulation(self.library)
+        try:
+            sim = sc.simulation(self.library)
+        except InputError as e:  # named as scene check names it
+            raise InputError(f"{sc.source}: {e}" if sc.source != "<scene>" else str(e)) from None
         threads = self.threads or sim.threads
         if threads:
             sim.core.threads = threads  # the core applies it on the worker thread that advances (see _advance)

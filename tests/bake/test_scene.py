@@ -36,7 +36,7 @@ def check_error(tmp_path, d, message):
         r = run_cli(*args)
         assert r.returncode == 2, r.stdout + r.stderr
         assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr
-        assert message in r.stderr, r.stderr
+        assert message in r.stderr and str(p) in r.stderr, r.stderr  # both name the file
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())  # nothing ran
 
 
