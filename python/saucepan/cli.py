@@ -536,6 +536,35 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except Exception as e:  # not bad input: a bug of ours. One line, and the traceback in a log to report
+        log = _write_crash_log(argv)
+        where = f"; the details are in {log}" if log else ""
+        print(f"saucepan: internal error: {type(e).__name__}: {e}. This is a bug in saucepan, not in your input: "
+              f"please report it{' with that file' if log else ''}{where}", file=sys.stderr)
+        return 70  # EX_SOFTWARE
+
+
+def _write_crash_log(argv) -> str | None:
+    """The traceback of the exception being handled, with the command and versions, in a file of its own."""
+    import tempfile
+    import time
+    import traceback
+
+    from . import __version__
+
+    try:
+        folder = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "saucepan"
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        folder = Path(tempfile.gettempdir())
+    path = folder / f"crash-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.log"
+    try:
+        path.write_text(f"saucepan {__version__}, Python {sys.version.split()[0]}\ncommand: "
+                        f"{' '.join(map(str, sys.argv[:1] + list(argv if argv is not None else sys.argv[1:])))}\n\n"
+                        f"{traceback.format_exc()}", encoding="utf-8")
+    except OSError:
+        return None
+    return str(path)
 
 
 if __name__ == "__main__":

@@ -139,3 +139,23 @@ def test_models_lists_every_model():
     names = {m["name"] for m in json.loads(r.stdout)}
     assert names == {"nonlinear", "linear", "multiplicative", "bingham", "kendall-monroe", "refutas",
                      "refutas-approx", "general"}
+
+
+def test_a_bug_of_ours_is_one_line_and_a_log_to_report(tmp_path, monkeypatch, capsys):
+    """Tracebacks are for our own bugs, and even those reach the user as one line that says so and names a log
+    holding the traceback, the command and the versions; exit status 70 (EX_SOFTWARE), not 2 (bad input)."""
+    from saucepan import cli
+
+    def broken(args):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(cli, "cmd_presets_list", broken)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert cli.main(["presets", "list"]) == 70
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "saucepan: internal error: ZeroDivisionError: a bug. This is a bug in saucepan" in err
+    (log,) = (tmp_path / "saucepan").glob("crash-*.log")
+    assert str(log) in err
+    text = log.read_text()
+    assert "Traceback" in text and "ZeroDivisionError: a bug" in text and "presets list" in text
