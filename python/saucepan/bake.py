@@ -459,7 +459,8 @@ class Baker:
                 if all(frame_path(out, kind, f).exists() for kind in self._kinds()):
                     completed[f] = rec
         todo = [f for f in range(first, last + 1) if not (self.resume and f in completed)]
-        result = BakeResult(out=out, skipped=[f for f in range(first, last + 1) if f not in todo])
+        todo_set = set(todo)  # a range may hold 100,000 frames: no list lookups per frame
+        result = BakeResult(out=out, skipped=[f for f in range(first, last + 1) if f not in todo_set])
         manifest = self._manifest(digest, threads, sim, completed)
         manifest["checkpoints"] = sorted(set(_ints(old.get("checkpoints")))) if old is not None else []
         t_begin = time.perf_counter()
@@ -507,7 +508,7 @@ class Baker:
                     self._check_time_step(sim, sc.time_of(f) - sim.time, f, manifest, completed)
                     self._advance(sim, sc.time_of(f) - sim.time)
                 sim_s = time.perf_counter() - t0
-                write = f in todo
+                write = f in todo_set
                 rec = None
                 if write:
                     try:

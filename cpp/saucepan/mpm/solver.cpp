@@ -132,7 +132,7 @@ void Simulation::g2pAndUpdate(double dt)
 #pragma omp parallel for schedule(static) reduction(max : maxSpeed, maxJ, team) reduction(+ : unstable)
     for (long long p = 0; p < n; ++p) {
 #ifdef _OPENMP
-        team = omp_get_num_threads();
+        if (p == 0) team = omp_get_num_threads(); // any thread of the team can say its size; once is enough
 #endif
         const Mat3 gradV = g2p(p);                            // G2P: v_p, B_p, eq. (44); returns grad v_p
         const ParticleCheck c = updateParticle(p, gradV, dt); // advect, blend, return map, stress
