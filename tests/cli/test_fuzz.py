@@ -110,7 +110,11 @@ def test_fuzzed_scenes_validate_or_fail_in_one_line(tmp_path, capsys, d):
 def test_corrupted_scene_files_fail_in_one_line(tmp_path, capsys, raw):
     p = tmp_path / "scene.json"
     p.write_bytes(raw)
-    assert run(capsys, "scene", "check", p) == 2
+    rc = run(capsys, "scene", "check", p)
+    try:
+        json.loads(raw)
+    except ValueError:  # not JSON (or not UTF-8) at all: that must be refused; a flip of a digit may stay valid
+        assert rc == 2
 
 
 @FUZZ
