@@ -27,16 +27,7 @@ void Simulation::applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Bounda
     v = rel + vWall;
 }
 
-namespace {
-
-/// A collider posed where the material will be after this step, with its world bounds and rigid velocity.
-struct PosedCollider {
-    const Collider* collider;
-    Quat R, Rinv;        // rotation local -> world and back
-    Vec3 T;              // translation [m]
-    Vec3 v, omega;       // linear [m/s] and angular [rad/s] velocity
-    Vec3 lo, hi;         // world bounds of the inside [m] (infinite for unbounded SDFs, e.g. planes)
-};
+namespace internal {
 
 PosedCollider poseCollider(const Collider& c, double tPose, double tVelocity)
 {
@@ -63,6 +54,10 @@ PosedCollider poseCollider(const Collider& c, double tPose, double tVelocity)
     return pc;
 }
 
+} // namespace internal
+
+namespace {
+
 /// The bore of an emitting nozzle: the nodes within 1.5 cells behind its disk move at its speed.
 struct Bore {
     Vec3 center;    // [m]
@@ -78,8 +73,9 @@ void Simulation::gridUpdate(double dt)
     const double dx = mDomain.dx;
     const std::size_t K = mNumMaterials; // constituents
     const bool mixing = !mNodeVolume.empty();
-    std::vector<PosedCollider> posed;
-    for (const Collider& c : mColliders) posed.push_back(poseCollider(c, mTime + dt, mTime));
+    mPosedColliders.clear();
+    for (const Collider& c : mColliders) mPosedColliders.push_back(internal::poseCollider(c, mTime + dt, mTime));
+    const std::vector<internal::PosedCollider>& posed = mPosedColliders;
     std::vector<Bore> bores;
     for (const Emitter& e : mEmitters)
         if (mTime >= e.start && mTime < e.stop)
@@ -93,7 +89,7 @@ void Simulation::gridUpdate(double dt)
             Vec3 v = mNodeVelocity[n] / m + dt * mDomain.gravity; // momentum to velocity, plus gravity [m/s]
             const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]}; // logical index
             const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]); // node position [m]
-            for (const PosedCollider& pc : posed) {
+            for (const internal::PosedCollider& pc : posed) {
                 if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
                 const Vec3 local = pc.Rinv * (xi - pc.T);
                 const Sdf& sdf = *pc.collider->sdf;

@@ -12,7 +12,7 @@
 namespace saucepan {
 namespace mpm {
 
-using internal::fmt;
+using saucepan::internal::fmt;
 
 namespace {
 

@@ -142,8 +142,8 @@ RigidMotion::RigidMotion(std::vector<double> times, std::vector<Vec3> positions,
         throw DomainError("motion: times, positions and rotations need the same, non-zero count");
     for (std::size_t i = 1; i < mTimes.size(); ++i)
         if (!(mTimes[i] > mTimes[i - 1]))
-            throw DomainError("motion: keyframe times must increase, got " + internal::fmt(mTimes[i - 1]) +
-                              " then " + internal::fmt(mTimes[i]));
+            throw DomainError("motion: keyframe times must increase, got " + saucepan::internal::fmt(mTimes[i - 1]) +
+                              " then " + saucepan::internal::fmt(mTimes[i]));
     for (auto& q : mRotations) {
         if (!(q.norm() > 0)) throw DomainError("motion: a rotation quaternion is zero");
         q.normalize();

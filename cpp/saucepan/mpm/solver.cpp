@@ -14,7 +14,7 @@
 namespace saucepan {
 namespace mpm {
 
-using internal::fmt;
+using saucepan::internal::fmt;
 
 Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials, const Settings& settings)
     : mDomain(domain), mMaterials(std::move(materials)), mSettings(settings), mRandomState(settings.seed)

@@ -119,6 +119,19 @@ struct Emitter {
     std::int64_t layersEmitted = 0;      ///< emission state: layers placed so far
 };
 
+namespace internal {
+/// A collider posed where the material will be after a substep, with its world bounds and rigid velocity.
+struct PosedCollider {
+    const Collider* collider;
+    Quat R, Rinv;        ///< rotation local -> world and back
+    Vec3 T;              ///< translation [m]
+    Vec3 v, omega;       ///< linear [m/s] and angular [rad/s] velocity
+    Vec3 lo, hi;         ///< world bounds of the inside [m] (infinite for unbounded SDFs, e.g. planes)
+};
+/// @a c at its pose at time @a tPose [s], moving with its velocity at @a tVelocity [s].
+PosedCollider poseCollider(const Collider& c, double tPose, double tVelocity);
+} // namespace internal
+
 /// @brief Per-substep statistics.
 struct StepStats {
     std::int64_t substeps = 0; ///< substeps taken since the start
@@ -247,9 +260,14 @@ private:
     void applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Boundary type, double friction) const;
 
     // update.cpp
-    /// Advects particle @a p, blends its parameters, runs the return mapping with @a gradV [1/s] over @a dt [s] and
-    /// sets its stress.
+    /// Advects particle @a p (and puts it back out of any collider or wall it entered, pushOut), blends its
+    /// parameters, runs the return mapping with @a gradV [1/s] over @a dt [s] and sets its stress.
     ParticleCheck updateParticle(std::size_t p, const Mat3& gradV, double dt);
+    /// A particle at @a x [m] with velocity @a v [m/s] that ended a substep inside a collider goes back to the
+    /// nearest point of its surface and takes its boundary condition there (applyBoundary: sticky takes the
+    /// collider's velocity, slip and separate lose the velocity into it and keep friction); one outside a
+    /// non-periodic domain wall likewise.
+    void pushOut(Vec3& x, Vec3& v) const;
     /// Keeps the statistics stableDt() reads; throws InstabilityError if any particle was unstable.
     void checkStability(double dt, double maxSpeed, double maxJ, long long unstable);
     /// Parameters of particle @a p: its pure constituent, or the blend of its dynamic ratios (reused while they
@@ -274,6 +292,7 @@ private:
     std::unique_ptr<blend::Blender> mBlender;   // null unless blending (Mixing::Blend and 2 or more constituents)
     std::vector<EhbParams> mPureParameters;     // model-space parameters of each pure constituent
     std::vector<Collider> mColliders;
+    std::vector<internal::PosedCollider> mPosedColliders; // at the end of the current substep (gridUpdate sets them)
     std::vector<Emitter> mEmitters;
 
     double mTime = 0;                           // [s]

@@ -11,7 +11,7 @@
 namespace saucepan {
 namespace mpm {
 
-using internal::fmt;
+using saucepan::internal::fmt;
 
 void Simulation::updateParameters(std::size_t p)
 {
@@ -42,18 +42,45 @@ void Simulation::updateParameters(std::size_t p)
     out = toModel(mBlender->blendNormalized(a), kappa, mu, mSettings.calibration); // eq. (18), then calibration
 }
 
-Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& gradV, double dt)
+void Simulation::pushOut(Vec3& x, Vec3& v) const
 {
-    const Vec3& v = mVelocities[p];
-    Vec3 x = mPositions[p] + dt * v;
+    for (const internal::PosedCollider& pc : mPosedColliders) {
+        if ((x.array() < pc.lo.array()).any() || (x.array() > pc.hi.array()).any()) continue;
+        const Vec3 local = pc.Rinv * (x - pc.T);
+        const Sdf& sdf = *pc.collider->sdf;
+        const double phi = sdf.phi(local); // [m], negative inside
+        if (!(phi < 0)) continue;
+        Vec3 normal = pc.R * sdf.gradient(local);
+        const double len = normal.norm();
+        if (!(len > 0)) continue;
+        normal /= len;
+        x -= phi * normal; // the nearest surface point (exact for a true distance field)
+        const Vec3 vc = pc.v + pc.omega.cross(x - pc.T); // the collider's velocity there [m/s]
+        applyBoundary(v, normal, vc, pc.collider->type, pc.collider->friction);
+    }
     for (int a = 0; a < 3; ++a) {
         if (mPeriodic[a]) {
             const double len = mDomain.hi[a] - mDomain.lo[a];
             x[a] = mDomain.lo[a] + std::fmod(std::fmod(x[a] - mDomain.lo[a], len) + len, len);
-        } else {
-            x[a] = std::clamp(x[a], mDomain.lo[a], mDomain.hi[a]);
+            continue;
+        }
+        for (int side = 0; side < 2; ++side) {
+            const double wall = side ? mDomain.hi[a] : mDomain.lo[a];
+            if (side ? !(x[a] > wall) : !(x[a] < wall)) continue;
+            x[a] = wall;
+            Vec3 normal = Vec3::Zero();
+            normal[a] = side ? -1 : 1;
+            const Wall& w = mDomain.walls[2 * a + side];
+            applyBoundary(v, normal, w.velocity, w.type, w.friction);
         }
     }
+}
+
+Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& gradV, double dt)
+{
+    Vec3& v = mVelocities[p];
+    Vec3 x = mPositions[p] + dt * v;
+    pushOut(x, v);
     mPositions[p] = x;
     updateParameters(p);
     const EhbParams& ep = mParameters[p];
