@@ -183,10 +183,11 @@ def build_scene(context, domain):
         else:
             materials.append({"label": m.label, "name": m.name, "h": m.h, "eta": m.eta, "sigma_y": m.sigma_y,
                               "density": m.density, "color": m.color})
-    surfacing = {"smoothing": s.smoothing}
+    surfacing = {}
     if s.voxel_size > 0:
-        vs = s.voxel_size * unit
-        surfacing.update(voxel_size=vs, erode=min(dx / 4, 2.5 * vs))
+        surfacing["voxel_size"] = s.voxel_size * unit
+    if s.smoothing_radius > 0:
+        surfacing["smoothing_radius"] = s.smoothing_radius * unit
     d = {
         "format": "saucepan.scene/1",
         "name": f"{bpy.path.basename(bpy.data.filepath) or 'untitled'}: {domain.name}",

@@ -62,7 +62,9 @@ class SAUCEPAN_PG_object(bpy.types.PropertyGroup):
                               description="Bake folder (// is relative to the .blend file)")
     voxel_size: FloatProperty(name="Voxel Size", description="Surface voxel size; 0 is a quarter cell",
                               default=0.0, min=0.0, precision=5, subtype="DISTANCE")
-    smoothing: IntProperty(name="Smoothing", description="Surface smoothing iterations", default=1, min=0, max=10)
+    smoothing_radius: FloatProperty(name="Smoothing", description="Width of the surface's smoothing (the standard "
+                                    "deviation of its Gaussian); 0 is 0.6 cells, 1.2 particle spacings",
+                                    default=0.0, min=0.0, precision=5, subtype="DISTANCE")
     checkpoint_every: IntProperty(name="Checkpoint Every", description="Frames between solver checkpoints",
                                   default=10, min=1)
     # sauce and emitter

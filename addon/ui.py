@@ -96,7 +96,7 @@ class SAUCEPAN_PT_physics(bpy.types.Panel):
             col.prop(s, "blending")
             col.prop(s, "moduli_scale")
             col.prop(s, "voxel_size")
-            col.prop(s, "smoothing")
+            col.prop(s, "smoothing_radius")
             col.prop(s, "checkpoint_every")
             layout.prop(s, "cache_dir")
             job = ops.JOBS.get(obj.name)

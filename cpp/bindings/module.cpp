@@ -192,12 +192,12 @@ PYBIND11_MODULE(_core, m)
     m.def(
         "write_surface",
         [checkRows](const std::string& path, F64 x, F64 v, F32 mix, const std::vector<std::string>& labels,
-                    double voxel, double radius, double erode, double halfWidth, int smoothing) {
+                    double voxel, double spacing, double smoothing, double halfWidth, bool keepVolume) {
             const py::ssize_t n = x.ndim() == 2 ? x.shape(0) : 0;
             checkRows(x, n, 3, "positions");
             checkRows(v, n, 3, "velocities");
             checkRows(mix, n, static_cast<py::ssize_t>(labels.size()), "mixture");
-            vdb::SurfaceSettings s{voxel, radius, erode, halfWidth, smoothing};
+            vdb::SurfaceSettings s{voxel, spacing, smoothing, halfWidth, keepVolume};
             vdb::SurfaceResult r;
             {
                 py::gil_scoped_release release;
@@ -205,15 +205,40 @@ PYBIND11_MODULE(_core, m)
             }
             py::dict out;
             out["active_voxels"] = r.activeVoxels;
+            out["level"] = r.level;
+            out["particle_volume"] = r.particleVolume;
+            out["enclosed_volume"] = r.enclosedVolume;
             out["surfacing_s"] = r.buildSeconds;
             out["write_s"] = r.writeSeconds;
             return out;
         },
         py::arg("path"), py::arg("positions"), py::arg("velocities"), py::arg("mixture"), py::arg("labels"),
-        py::arg("voxel_size"), py::arg("particle_radius"), py::arg("erode") = 0.0, py::arg("half_width") = 3.0,
-        py::arg("smoothing") = 1,
-        "Write grids surface (level set), velocity and mix_<label> to an OpenVDB file; returns a dict of "
-        "active_voxels, surfacing_s and write_s (wall times [s]).");
+        py::arg("voxel_size"), py::arg("particle_spacing"), py::arg("smoothing_radius"), py::arg("half_width") = 3.0,
+        py::arg("keep_volume") = true,
+        "Write grids surface (level set), velocity and mix_<label> to an OpenVDB file: an isosurface of the "
+        "particles' volume fraction (each particle stands for particle_spacing^3 [m^3]) smoothed by a Gaussian of "
+        "standard deviation smoothing_radius [m], at the level that encloses the particles' volume (keep_volume) "
+        "or 1/2. Returns a dict of active_voxels, level [-], particle_volume and enclosed_volume [m^3], "
+        "surfacing_s and write_s (wall times [s]).");
+    m.def(
+        "normal_deviation",
+        [](const std::string& path, const std::string& grid, double radius) {
+            vdb::NormalDeviation d;
+            {
+                py::gil_scoped_release release;
+                d = vdb::normalDeviation(path, grid, radius);
+            }
+            py::dict out;
+            out["count"] = d.count;
+            out["median"] = d.median;
+            out["p90"] = d.p90;
+            out["volume"] = d.volume;
+            return out;
+        },
+        py::arg("path"), py::arg("grid") = "surface", py::arg("radius") = 0.001,
+        "How rough a level set is: over the voxels of its zero band (|phi| <= voxel/2), the angle [degrees] between "
+        "each unit normal and the mean normal of the band within radius [m]; dict of count, median, p90 (90th "
+        "percentile) and volume (enclosed [m^3]).");
     m.def(
         "write_points",
         [checkRows](const std::string& path, F64 x, F64 v, F32 mix,

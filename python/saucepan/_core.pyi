@@ -307,11 +307,17 @@ def write_sphere_level_set(path: str, grid_name: str, center: Sequence[float], r
     """Write a sphere level set (center, radius, voxel_size [m]; half_width [voxels]); returns the active voxels."""
 
 def write_surface(path: str, positions: ArrayLike, velocities: ArrayLike, mixture: ArrayLike, labels: Sequence[str],
-                  voxel_size: float, particle_radius: float, erode: float = 0.0, half_width: float = 3.0,
-                  smoothing: int = 1) -> dict[str, Any]:
+                  voxel_size: float, particle_spacing: float, smoothing_radius: float, half_width: float = 3.0,
+                  keep_volume: bool = True) -> dict[str, Any]:
     """Write the grids surface (level set [m]), velocity [m/s] and mix_<label> [-] from particles (positions [m],
-    velocities [m/s], mixture (n, K)); voxel_size, particle_radius, erode [m]; half_width [voxels]; smoothing
-    [iterations]. Returns active_voxels, surfacing_s and write_s (wall times [s])."""
+    velocities [m/s], mixture (n, K)): the isosurface of their volume fraction (particle_spacing^3 each [m^3])
+    smoothed by a Gaussian of smoothing_radius [m], at the level enclosing their volume (keep_volume) or 1/2;
+    voxel_size [m]; half_width [voxels]. Returns active_voxels, level [-], particle_volume and enclosed_volume
+    [m^3], surfacing_s and write_s (wall times [s])."""
+
+def normal_deviation(path: str, grid: str = "surface", radius: float = 0.001) -> dict[str, Any]:
+    """Over the zero band of a level set, the angles [degrees] between each normal and the mean normal within
+    radius [m]: count, median, p90; and the enclosed volume [m^3]."""
 
 def write_points(path: str, positions: ArrayLike, velocities: ArrayLike, mixture: ArrayLike, ids: ArrayLike,
                  labels: Sequence[str], voxel_size: float) -> int:

@@ -623,7 +623,8 @@ class Baker:
         if sc.write_surface:
             s = sc.surfacing
             r = _core.write_surface(str(frame_path(out, "surface", f)), x, v, mix, labels, s.voxel_size,
-                                    s.particle_radius, erode=s.erode, half_width=s.half_width, smoothing=s.smoothing)
+                                    s.particle_spacing, s.smoothing_radius, half_width=s.half_width,
+                                    keep_volume=s.keep_volume)
             surf_s, write_s = r["surfacing_s"], r["write_s"]
         if sc.write_points:
             tw = time.perf_counter()
@@ -649,8 +650,9 @@ class Baker:
                 "threads": threads or _core.openmp_max_threads(), "cell_size": sc.data["domain"]["cell_size"],
                 "domain": {"min": list(sc.data["domain"]["min"]), "max": list(sc.data["domain"]["max"])},
                 "blending": sc.data.get("blending", "nonlinear"), "checkpoint_every": sc.checkpoint_every,
-                "surfacing": {"voxel_size": s.voxel_size, "particle_radius": s.particle_radius, "erode": s.erode,
-                              "half_width": s.half_width, "smoothing": s.smoothing},
+                "surfacing": {"voxel_size": s.voxel_size, "smoothing_radius": s.smoothing_radius,
+                              "half_width": s.half_width, "keep_volume": s.keep_volume,
+                              "particle_spacing": s.particle_spacing},
                 "outputs": self._kinds(),
             },
             "materials": [{"label": m.label, "name": m.name, "color": m.color, "h": m.h, "eta": m.eta,

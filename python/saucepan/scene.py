@@ -11,7 +11,7 @@ On top of the simulation description of :mod:`saucepan.sim` a scene adds:
     name        a display name; description: free text
     units       "SI" (the only system; stated so that a file says what its numbers mean)
     time        fps [1/s], frame_start, frame_end (inclusive): frame f shows the state at t = (f - frame_start) / fps
-    surfacing   voxel_size [m], particle_radius [m], erode [m], half_width [voxels], smoothing [iterations]
+    surfacing   voxel_size [m], smoothing_radius [m], half_width [voxels], keep_volume
     output      surface, points (write those files), checkpoint_every [frames]
     meshes      a mesh fill or collider gives ``file`` (OBJ or PLY, relative to the scene file) or embedded
                 ``vertices`` and ``triangles``; coordinates in metres (``scale`` converts, e.g. 0.01 for cm)
@@ -36,7 +36,7 @@ from .errors import InputError
 from .meshio import MESH_FILE_SUFFIXES, open_edges, read_mesh
 from .presets import Library
 from .schema import (MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, OUTPUT, SCENE, SCENE_FORMAT, SIMULATION,
-                     SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_domain, check_field, check_known, check_number,
+                     SMOOTHING_RADIUS_MAX_SPACINGS, SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_domain, check_field, check_known, check_number,
                      check_section, read_json_file, time_step_message)
 
 
@@ -44,11 +44,11 @@ from .schema import (MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, OUTPUT, SCENE, SCENE_FO
 class Surfacing:
     """How the surface file is made from the particles (vdb/cache.h). Lengths in metres."""
 
-    voxel_size: float       # [m]
-    particle_radius: float  # radius of each particle's sphere [m]
-    erode: float            # inward offset after rasterizing [m]
-    half_width: float       # narrow band half width [voxels]
-    smoothing: int          # LevelSetFilter mean-curvature iterations
+    voxel_size: float        # [m]
+    smoothing_radius: float  # standard deviation of the Gaussian over the particles' volume fraction [m]
+    half_width: float        # narrow band half width [voxels]
+    keep_volume: bool        # the level that encloses the particles' volume (else 1/2)
+    particle_spacing: float = 0.0005  # the particles' spacing at rest, cell_size / 2 [m]
 
 
 @dataclass
@@ -183,17 +183,18 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
     spacing = dx / 2 if dx else 1e-3  # particle spacing [m]: 2 per cell and axis
     sf = check_section(check_field(raw, "", "surfacing", SCENE["surfacing"]), "surfacing", SURFACING,
                        context={"spacing": spacing})
-    vs, hw, er = sf["voxel_size"], sf["half_width"], sf["erode"]
-    if er >= hw * vs:
-        raise InputError(f"surfacing.erode: must be less than the narrow band, half_width x voxel_size = "
-                         f"{hw * vs:g} m, got {er:g}")
+    vs, sr = sf["voxel_size"], sf["smoothing_radius"]
+    if not 0.5 * spacing <= sr <= SMOOTHING_RADIUS_MAX_SPACINGS * spacing:
+        raise InputError(f"surfacing.smoothing_radius: must be 0.5 to {SMOOTHING_RADIUS_MAX_SPACINGS:g} particle "
+                         f"spacings (cell_size / 2), {0.5 * spacing:g} to {SMOOTHING_RADIUS_MAX_SPACINGS * spacing:g} "
+                         f"m, got {sr:g}")
     if dx and vs < dx / SURFACE_VOXELS_PER_CELL_MAX:
         raise InputError(f"surfacing.voxel_size: must be >= cell_size / {SURFACE_VOXELS_PER_CELL_MAX} = "
                          f"{dx / SURFACE_VOXELS_PER_CELL_MAX:g} m, got {vs:g}")
     o = check_section(check_field(raw, "", "output", SCENE["output"]), "output", OUTPUT)
 
     return Scene(data=data, source=source, name=name, fps=fps, frame_start=fs, frame_end=fe,
-                 surfacing=Surfacing(**sf), write_surface=o["surface"], write_points=o["points"],
+                 surfacing=Surfacing(**sf, particle_spacing=spacing), write_surface=o["surface"], write_points=o["points"],
                  checkpoint_every=o["checkpoint_every"], raw=copy.deepcopy(raw), mesh_digests=digests)
 
 

@@ -61,6 +61,9 @@ def time_step_message(dt: float, seconds: float, max_speed: float) -> str:
 
 #: The widest narrow band a surface file may have [voxels] (OpenVDB's default is 3).
 SURFACE_HALF_WIDTH_MAX = 32.0
+#: The widest surface smoothing [m], and [particle spacings]: the smoothing's cost grows with its cube.
+SMOOTHING_RADIUS_MAX = 0.01
+SMOOTHING_RADIUS_MAX_SPACINGS = 8.0
 
 BOUNDARIES = ("sticky", "slip", "separate", "periodic")
 COLLIDER_BOUNDARIES = ("sticky", "slip", "separate")  # periodic is for domain walls only
@@ -716,13 +719,15 @@ TIME: dict[str, Field] = {
 SURFACING: dict[str, Field] = {  # the context's "spacing" is the particle spacing [m], cell_size / 2
     "voxel_size": Field("number", default=lambda got: got["spacing"] / 2, lo=0, lo_open=True, unit="m",
                         doc="surface voxel size (default cell_size / 4)"),
-    "particle_radius": Field("number", default=lambda got: got["spacing"], lo=0, lo_open=True, unit="m",
-                             doc="sphere radius per particle (default cell_size / 2, the particle spacing)"),
-    "erode": Field("number", default=lambda got: got["spacing"] / 2, lo=0, unit="m",
-                   doc="inward offset after rasterizing (default cell_size / 4)"),
+    "smoothing_radius": Field("number", default=lambda got: 1.2 * got["spacing"], lo=0,
+                              hi=SMOOTHING_RADIUS_MAX, unit="m",
+                              doc="standard deviation of the Gaussian that smooths the particles' volume fraction "
+                                  "(default 0.6 cell_size, 1.2 particle spacings)"),
     "half_width": Field("number", default=3.0, lo=1, hi=SURFACE_HALF_WIDTH_MAX, unit="voxels",
                         doc="narrow band half width"),
-    "smoothing": Field("int", default=1, lo=0, doc="mean-curvature smoothing iterations"),
+    "keep_volume": Field("bool", default=True,
+                         doc="draw the surface at the level of the smoothed volume fraction that encloses the "
+                             "particles' volume (else at 1/2)"),
 }
 
 OUTPUT: dict[str, Field] = {

@@ -60,7 +60,7 @@ def check_results(out, env_cli=None):
     # the panel: each type shows its settings; with a bake in the cache they are locked, and the read-out is there
     panels = check["panels"]
     dom = {x[1]: x[2] for x in panels["Domain"] if x[0] == "prop"}
-    assert {"type", "cell_size", "blending", "moduli_scale", "cache_dir", "smoothing"} <= set(dom)
+    assert {"type", "cell_size", "blending", "moduli_scale", "cache_dir", "smoothing_radius"} <= set(dom)
     assert dom["cell_size"] is False and dom["blending"] is False  # locked while a bake exists
     assert ["operator", "saucepan.bake"] in [list(x) for x in panels["Domain"]]
     labels = " ".join(x[1] for x in panels["Sauce"] if x[0] == "label")

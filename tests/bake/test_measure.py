@@ -17,8 +17,7 @@ from saucepan.scene import SCENE_FORMAT, load_scene
 from tests.helpers import run_cli
 
 H = 0.0005            # particle spacing [m]
-RADIUS = H            # particle sphere radius [m]
-ERODE = H / 2         # [m]
+SMOOTHING = 1.2 * H   # the surfacing's Gaussian [m] (the scenes' default)
 VOXEL = H / 2         # [m]
 LABELS = ["Ho", "My"]
 
@@ -43,7 +42,9 @@ def fake_bake(folder, frames, scene_path=None, digest=None, fps=50.0):
 
 def write_box_surface(path, x_max):
     x, v, mix = box_particles([0.002, 0.004, 0.003], [x_max, 0.010, 0.006])
-    _core.write_surface(str(path), x, v, mix, LABELS, VOXEL, RADIUS, erode=ERODE, half_width=3.0, smoothing=1)
+    # at the level 1/2 a flat face lies where the particles' volume ends (the volume-true level moves the faces of
+    # a box this small out, to make up for its rounded edges)
+    _core.write_surface(str(path), x, v, mix, LABELS, VOXEL, H, SMOOTHING, half_width=3.0, keep_volume=False)
     return x[:, 0].max()
 
 

@@ -16,8 +16,10 @@ import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
 import pytest
 
+from saucepan import _core
 from saucepan.measure import front
 
 from tests.helpers import ROOT, SAUCEPAN
@@ -32,14 +34,20 @@ VARIANTS = {  # name: scene file stem
 }
 FRAMES = {1.0: 51, 1.2: 61, 2.0: 101}  # t [s]: frame (frame 1 is t = 0, 50 frames per second)
 T = max(FRAMES)  # the time of the ratio checks [s]
+DEFAULT = "nonlinear 50:50"  # the default scene (./run main), whose surfaces are checked too
+SURFACE_FRAMES = (20, 40, 60, 100)
+SPACING = 0.0005  # the preview scenes' particle spacing, cell_size / 2 [m]
+NOZZLE = np.array([0.008485281, 0.018, 0.035764719])  # the emitter's centre [m]; it points down -z
+PLATE_POINT, PLATE_NORMAL = np.array([0.008485281, 0.018, 0.031764719]), np.array([1.0, 0.0, 1.0]) / np.sqrt(2)
 
 
 def bake_stages(out_root, stem):
     """Bake one preview scene, writing only the measured frames; returns the exit status of the last stage run."""
     env = dict(os.environ, SAUCEPAN_PROGRESS="lines")
     scene, out = SCENES / f"{stem}.preview.json", out_root / stem
+    frames = set(FRAMES.values()) | (set(SURFACE_FRAMES) if stem == VARIANTS[DEFAULT] else set())
     with open(out_root / f"{stem}.log", "w") as log:
-        for i, f in enumerate(sorted(FRAMES.values())):
+        for i, f in enumerate(sorted(frames)):
             cmd = [str(SAUCEPAN), "bake", str(scene), "--out", str(out), "--frames", f"{f}:{f}", "--threads", "1"]
             r = subprocess.run(cmd + (["--resume"] if i else []), stdout=log, stderr=subprocess.STDOUT, env=env)
             if r.returncode:
@@ -85,3 +93,36 @@ def test_nonlinear_mixture_flows_farthest(tmp_path):
     at = {name: f[1.2] for name, f in fronts.items()}
     assert at["nonlinear 50:50"] > at["honey"] > max(at["labels 50:50"], at["linear 50:50"]), at
     assert min(at["labels 50:50"], at["linear 50:50"]) > at["mayo"], at
+    check_default_scene_surfaces(tmp_path / VARIANTS[DEFAULT])
+
+
+def check_default_scene_surfaces(bake):
+    """Issue 10's acceptance on the default scene at frames 20, 40, 60 and 100: a smooth surface (the unit normal of
+    each zero-band voxel within 5 degrees of its 1 mm neighbourhood's mean at the median, 20 at the 90th
+    percentile), the particles' volume to 10%, an unbroken stream under the nozzle (round too until the heap on the
+    plate rises beside it), and no sauce in the plate (at most 0.1% of the particles deeper than a quarter
+    cell)."""
+    for f in SURFACE_FRAMES:
+        surface, particles = bake / f"surface_{f:04d}.vdb", _core.read_points(str(bake / f"particles_{f:04d}.vdb"))
+        n = len(particles["positions"])
+        m = _core.normal_deviation(str(surface), "surface", 0.001)
+        print(f"  frame {f}: {n} particles; normals {m['median']:.1f} / {m['p90']:.1f} degrees; volume "
+              f"{m['volume'] / (n * SPACING ** 3):.3f} of the particles'")
+        assert m["median"] <= 5 and m["p90"] <= 20, (f, m)
+        assert abs(m["volume"] / (n * SPACING ** 3) - 1) <= 0.10, (f, m, n)
+        depth = (PLATE_POINT - particles["positions"]) @ PLATE_NORMAL  # [m], positive below the plate
+        assert np.mean(depth > 2 * SPACING / 4) <= 0.001, (f, np.sort(depth)[-10:])
+        band = _core.read_level_set(str(surface), "surface")
+        x, phi, vs = band["positions"], band["values"], band["voxel_size"]
+        edge = x[(phi < 0) & (phi > -vs)]  # the voxels just inside the surface
+        z = NOZZLE[2] - 0.001  # [m]: 1 mm below the nozzle, above the heap on the plate
+        ring = edge[(np.abs(edge[:, 2] - z) < vs / 2) & (np.linalg.norm(edge[:, :2] - NOZZLE[:2], axis=1) < 0.005)]
+        d = ring[:, :2] - ring[:, :2].mean(axis=0)
+        r = np.linalg.norm(d, axis=1)
+        turns = np.unique(np.floor((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * 36))
+        print(f"    stream 1 mm below the nozzle: radius {1e3 * r.mean():.2f} mm ({1e3 * r.min():.2f} to "
+              f"{1e3 * r.max():.2f}), edge in {len(turns)} of 36 directions")
+        assert 0.0020 <= r.mean() <= 0.0036, (f, r.mean())  # the 2.5 mm nozzle's stream, swelling a little
+        if f <= 60:  # by frame 100 (2 s) the heap on the plate has risen to this height beside the stream
+            assert r.max() <= 1.6 * r.min(), (f, r.min(), r.max())  # round, no hole or tear inside it
+        assert len(turns) == 36, (f, len(turns))  # unbroken: its edge goes all the way round

@@ -45,10 +45,8 @@ def test_surface_of_a_particle_sphere(tmp_path):
     v = np.tile([0.1, 0.0, -0.2], (n, 1))
     mix = np.tile(np.array([0.25, 0.75], np.float32), (n, 1))
     path = tmp_path / "surface_0001.vdb"
-    # spheres of radius H close the gaps between lattice neighbours; eroding by H/2 puts the surface back where
-    # the particles' volume ends (the outermost centres lie H/2 inside it)
-    active = _core.write_surface(str(path), x, v, mix, ["Ho", "My"], VOXEL, H, erode=H / 2, half_width=3.0,
-                                 smoothing=1)["active_voxels"]
+    # the isosurface of the smoothed volume fraction that encloses the particles' volume: where it ends
+    active = _core.write_surface(str(path), x, v, mix, ["Ho", "My"], VOXEL, H, 1.2 * H, half_width=3.0)["active_voxels"]
     assert active > 1000
     c = np.array([0.05, 0.05, 0.05])
     rays = [np.array(d, float) / np.linalg.norm(d) for d in ([1, 0, 0], [0, -1, 0], [0, 0, 1], [1, 1, 0], [1, 1, 1])]

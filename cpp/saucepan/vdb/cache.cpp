@@ -6,13 +6,27 @@
 #include <openvdb/points/AttributeArray.h>
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointDataGrid.h>
-#include <openvdb/tools/LevelSetFilter.h>
-#include <openvdb/tools/LevelSetRebuild.h>
-#include <openvdb/tools/ParticlesToLevelSet.h>
+#include <openvdb/tools/Filter.h>
+#include <openvdb/tools/Interpolation.h>
+#include <openvdb/tools/LevelSetMeasure.h>
+#include <openvdb/tools/LevelSetTracker.h>
+#include <openvdb/tools/Morphology.h>
 #include <openvdb/tools/PointIndexGrid.h>
+#include <openvdb/tools/Prune.h>
+#include <openvdb/tools/SignedFloodFill.h>
+#include <openvdb/tree/LeafManager.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <functional>
+#include <unordered_map>
+#ifdef _OPENMP
+#include <omp.h>
+#else
+inline int omp_get_num_threads() { return 1; }
+inline int omp_get_thread_num() { return 0; }
+#endif
 #include <memory>
 #include <cstdio>
 #include <mutex>
@@ -27,21 +41,71 @@ namespace {
 using internal::ensureInitialized;
 using internal::writeAtomically;
 
-/// The ParticleList interface of tools::ParticlesToLevelSet over our arrays; the attribute is the particle index.
-struct ParticleList {
-    using PosType = openvdb::Vec3R;
-    const double* x;
-    std::size_t n;
-    double radius;
-    std::size_t size() const { return n; }
-    void getPos(std::size_t i, openvdb::Vec3R& p) const { p = openvdb::Vec3R(x[3 * i], x[3 * i + 1], x[3 * i + 2]); }
-    void getPosRad(std::size_t i, openvdb::Vec3R& p, openvdb::Real& r) const
-    {
-        getPos(i, p);
-        r = radius;
+/// Adds @a value times the trilinear weights of index-space point @a u to the 8 voxels around it (voxel centres at
+/// integer index coordinates).
+template <typename Accessor, typename T> void splatTrilinear(Accessor& acc, const openvdb::Vec3d& u, const T& value)
+{
+    const openvdb::Coord base(static_cast<int>(std::floor(u[0])), static_cast<int>(std::floor(u[1])),
+                              static_cast<int>(std::floor(u[2])));
+    const openvdb::Vec3d f = u - base.asVec3d();
+    for (int c = 0; c < 8; ++c) {
+        const double w = ((c & 1) ? f[0] : 1 - f[0]) * ((c & 2) ? f[1] : 1 - f[1]) * ((c & 4) ? f[2] : 1 - f[2]);
+        const openvdb::Coord q = base.offsetBy(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+        acc.setValue(q, acc.getValue(q) + T(value * static_cast<float>(w)));
     }
-    void getAtt(std::size_t i, openvdb::Index32& att) const { att = static_cast<openvdb::Index32>(i); }
-};
+}
+
+/// Passes of a 3-tap box filter (tools::Filter::mean, width 1) whose combined variance is closest to a Gaussian of
+/// standard deviation @a sigma voxels: each pass adds 2/3 voxel^2.
+int boxPasses(double sigma) { return std::max(0, static_cast<int>(std::lround(sigma * sigma / (2.0 / 3.0)))); }
+
+/// The level t of the smoothed volume fraction at which the region {fog > t} holds as many voxels as the fog
+/// sums to (the particles' volume in voxels); bounded to [lo, hi].
+float volumeLevel(const openvdb::FloatGrid& fog, double total, float lo, float hi)
+{
+    std::vector<float> values;
+    values.reserve(fog.activeVoxelCount());
+    for (auto it = fog.cbeginValueOn(); it; ++it) values.push_back(*it);
+    const std::size_t want = static_cast<std::size_t>(std::llround(total));
+    if (values.empty() || want == 0) return 0.5f;
+    if (want >= values.size()) return lo;
+    std::nth_element(values.begin(), values.begin() + want, values.end(), std::greater<float>());
+    return std::clamp(values[want], lo, hi);
+}
+
+/// The largest value within @a r voxels along each axis (a separable box maximum), on @a in's active voxels.
+openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r)
+{
+    auto cur = in.deepCopy();
+    for (int a = 0; a < 3; ++a) {
+        auto next = cur->deepCopy();
+        openvdb::tree::LeafManager<openvdb::FloatTree> leaves(next->tree());
+        leaves.foreach([&](openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+            auto acc = cur->getConstAccessor();
+            for (auto it = leaf.beginValueOn(); it; ++it) {
+                openvdb::Coord c = it.getCoord();
+                float m = *it;
+                for (int o = -r; o <= r; ++o) {
+                    openvdb::Coord q = c;
+                    q[a] += o;
+                    m = std::max(m, acc.getValue(q));
+                }
+                it.setValue(m);
+            }
+        });
+        cur = next;
+    }
+    return cur;
+}
+
+template <typename GridT> typename GridT::Ptr makeGrid(const openvdb::math::Transform::Ptr& xform,
+                                                       const std::string& name)
+{
+    auto g = GridT::create();
+    g->setTransform(xform);
+    g->setName(name);
+    return g;
+}
 
 } // namespace
 
@@ -49,80 +113,246 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
                            std::size_t n, const std::vector<std::string>& labels, const SurfaceSettings& s)
 {
     using Clock = std::chrono::steady_clock;
+    using openvdb::Coord;
+    using openvdb::FloatGrid;
+    using openvdb::Vec3d;
+    using openvdb::Vec3f;
     const auto t0 = Clock::now();
     ensureInitialized();
-    if (!(s.voxelSize > 0)) throw DomainError("surface.voxel_size: must be > 0 [m], got " + fmt(s.voxelSize));
-    if (!(s.erode >= 0 && s.erode < s.halfWidth * s.voxelSize))
-        throw DomainError("surface.erode: must be >= 0 and less than the narrow band (" +
-                          fmt(s.halfWidth * s.voxelSize) + " m), got " + fmt(s.erode));
-    if (!(s.particleRadius > 0))
-        throw DomainError("surface.particle_radius: must be > 0 [m], got " + fmt(s.particleRadius));
+    if (!(s.voxelSize > 0)) throw DomainError("surfacing.voxel_size: must be > 0 [m], got " + fmt(s.voxelSize));
+    if (!(s.particleSpacing > 0))
+        throw DomainError("surfacing: the particle spacing must be > 0 [m], got " + fmt(s.particleSpacing));
+    if (!(s.smoothingRadius >= 0))
+        throw DomainError("surfacing.smoothing_radius: must be >= 0 [m], got " + fmt(s.smoothingRadius));
+    if (!(s.halfWidth >= 1)) throw DomainError("surfacing.half_width: must be >= 1 [voxels], got " + fmt(s.halfWidth));
     const std::size_t k = labels.size();
-    auto xform = openvdb::math::Transform::createLinearTransform(s.voxelSize);
-    const float background = static_cast<float>(s.halfWidth * s.voxelSize);
-    auto surface = openvdb::FloatGrid::create(background);
+    const double vs = s.voxelSize;
+    auto xform = openvdb::math::Transform::createLinearTransform(vs);
+    const float background = static_cast<float>(s.halfWidth * vs);
+    auto surface = FloatGrid::create(background);
     surface->setTransform(xform);
     surface->setGridClass(openvdb::GRID_LEVEL_SET);
     surface->setName("surface");
+    SurfaceResult r;
+    r.particleVolume = static_cast<double>(n) * std::pow(s.particleSpacing, 3);
 
-    openvdb::GridCPtrVec grids{surface};
-    if (n > 0) {
-        openvdb::tools::ParticlesToLevelSet<openvdb::FloatGrid, openvdb::Index32> raster(*surface);
-        raster.setRmin(0.0); // keep every particle, however small its sphere is in voxels
-        ParticleList list{x, n, s.particleRadius};
-        raster.rasterizeSpheres(list);
-        raster.finalize(/*prune=*/true);
-        auto closest = raster.attributeGrid(); // index of the closest particle per voxel
+    // 1. The particles' volume fraction and their density-weighted velocity and mixture, on a grid of twice the
+    //    voxel size (the smoothing is wider than a voxel, so the coarse grid loses nothing and is 8 times smaller).
+    const double h = 2 * vs; // [m]
+    auto coarseXform = openvdb::math::Transform::createLinearTransform(h);
+    auto fog = makeGrid<FloatGrid>(coarseXform, "fog");
+    auto momentum = makeGrid<openvdb::Vec3fGrid>(coarseXform, "momentum");
+    std::vector<FloatGrid::Ptr> mixSums;
+    for (std::size_t j = 0; j < k; ++j) mixSums.push_back(makeGrid<FloatGrid>(coarseXform, "m"));
+    const float cellVolume = static_cast<float>(std::pow(s.particleSpacing / h, 3)); // a particle, in voxels of h
+    {
+        auto fa = fog->getAccessor();
+        auto ma = momentum->getAccessor();
+        std::vector<FloatGrid::Accessor> xa;
+        for (auto& g : mixSums) xa.push_back(g->getAccessor());
+        for (std::size_t i = 0; i < n; ++i) {
+            const Vec3d u(x[3 * i] / h, x[3 * i + 1] / h, x[3 * i + 2] / h);
+            splatTrilinear(fa, u, cellVolume);
+            splatTrilinear(ma, u, Vec3f(v[3 * i], v[3 * i + 1], v[3 * i + 2]) * cellVolume);
+            for (std::size_t j = 0; j < k; ++j) splatTrilinear(xa[j], u, mix[i * k + j] * cellVolume);
+        }
+    }
+    const double total = n * static_cast<double>(cellVolume);
 
-        // Inside a union of spheres the CSG distance is shallow (to the nearest sphere's own boundary, not to the
-        // union's outside), so rebuild a true signed distance band first; only then can it be offset.
-        if (s.erode != 0.0) {
-            surface = openvdb::tools::levelSetRebuild(*surface, 0.0f, static_cast<float>(s.halfWidth));
+    // 2. Gaussian smoothing (iterated box filters) over the region it reaches.
+    const int passes = boxPasses(s.smoothingRadius / h);
+    const int reach = std::max(passes, 1) + static_cast<int>(std::ceil(s.halfWidth * vs / h)) + 1; // [coarse voxels]
+    openvdb::tools::dilateActiveValues(fog->tree(), reach, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                       openvdb::tools::EXPAND_TILES);
+    momentum->tree().topologyUnion(fog->tree());
+    for (auto& g : mixSums) g->tree().topologyUnion(fog->tree());
+    if (passes > 0) {
+        openvdb::tools::Filter<FloatGrid>(*fog).mean(1, passes);
+        openvdb::tools::Filter<openvdb::Vec3fGrid>(*momentum).mean(1, passes);
+        for (auto& g : mixSums) openvdb::tools::Filter<FloatGrid>(*g).mean(1, passes);
+    }
+
+    // 3. The level whose region holds the particles' volume (or 1/2, where a flat filled face lies).
+    const float level = s.keepVolume ? volumeLevel(*fog, total, 0.2f, 0.8f) : 0.5f;
+    r.level = level;
+    // Thin parts (a sheet or strand a particle or two thick) never reach the bulk's level once smoothed: there the
+    // level is a fixed fraction of the largest smoothed fraction nearby (within two smoothing radii), so that they
+    // show, at about their own thickness.
+    const int peakReach = std::max(1, static_cast<int>(std::ceil(2 * s.smoothingRadius / h)));
+    auto peak = boxMaximum(*fog, peakReach);
+    openvdb::tools::Filter<FloatGrid>(*peak).mean(1, std::max(passes, 1));
+    constexpr float kThinLevel = 0.75f; // of the nearby peak [-]
+    constexpr float kLowestLevel = 0.05f; // below it (a lone particle's peak is ~0.04), nothing shows [-]
+    std::uint64_t insideCount = 0;
+    for (auto it = fog->cbeginValueOn(); it; ++it) insideCount += *it > level;
+    r.enclosedVolume = static_cast<double>(insideCount) * h * h * h;
+
+    // 4. A first signed distance, (level - fog) / |grad fog|, on the fine voxels near the level, then the exact
+    //    distance by LevelSetTracker normalisation, and the inside's sign by flood fill.
+    if (n > 0 && fog->activeVoxelCount() > 0) {
+        std::vector<Coord> coarse;
+        coarse.reserve(fog->activeVoxelCount());
+        for (auto it = fog->cbeginValueOn(); it; ++it)
+            if (it.isVoxelValue()) coarse.push_back(it.getCoord());
+        const double bandWorld = (s.halfWidth + 1) * vs; // [m]
+        std::vector<std::vector<std::pair<Coord, float>>> found(1);
+#pragma omp parallel
+        {
+#pragma omp single
+            found.resize(static_cast<std::size_t>(omp_get_num_threads()));
+            auto& mine = found[static_cast<std::size_t>(omp_get_thread_num())];
+            auto fa = fog->getConstAccessor();
+            auto pa = peak->getConstAccessor();
+#pragma omp for schedule(dynamic, 1024)
+            for (long long c = 0; c < static_cast<long long>(coarse.size()); ++c) {
+                const Coord cc = coarse[static_cast<std::size_t>(c)];
+                const float f0 = fa.getValue(cc);
+                // the gradient of fog [1/m] at the coarse voxel bounds how far away the level can be
+                const Vec3d g((fa.getValue(cc.offsetBy(1, 0, 0)) - fa.getValue(cc.offsetBy(-1, 0, 0))) / (2 * h),
+                              (fa.getValue(cc.offsetBy(0, 1, 0)) - fa.getValue(cc.offsetBy(0, -1, 0))) / (2 * h),
+                              (fa.getValue(cc.offsetBy(0, 0, 1)) - fa.getValue(cc.offsetBy(0, 0, -1))) / (2 * h));
+                const double gl = g.length();
+                const float l0 = std::max(kLowestLevel, std::min(level, kThinLevel * pa.getValue(cc)));
+                if (std::abs(f0 - l0) > gl * (bandWorld + 2 * h) + 1e-6) continue; // no level nearby
+                for (int q = 0; q < 8; ++q) {
+                    const Coord fc(2 * cc[0] + (q & 1), 2 * cc[1] + ((q >> 1) & 1), 2 * cc[2] + ((q >> 2) & 1));
+                    const Vec3d u = fc.asVec3d() * 0.5; // the fine voxel's centre in coarse index space
+                    const float ff = openvdb::tools::BoxSampler::sample(fa, u);
+                    const float lf = std::max(
+                        kLowestLevel, std::min(level, kThinLevel * openvdb::tools::BoxSampler::sample(pa, u)));
+                    const double phi = (lf - ff) / std::max(gl, 1e-3 / h);
+                    if (std::abs(phi) <= bandWorld) mine.emplace_back(fc, static_cast<float>(phi));
+                }
+            }
+        }
+        {
+            auto sa = surface->getAccessor();
+            for (const auto& list : found)
+                for (const auto& [c, phi] : list) sa.setValue(c, phi);
+        }
+        if (surface->activeVoxelCount() > 0) {
+            // (level - fog) / |grad fog| is a distance to first order; three normalisation passes of
+            // LevelSetTracker make |grad phi| = 1 across the band (fast sweeping, tools::sdfToSdf, measured worse:
+            // faceted spheres from the coarse first guess)
+            openvdb::tools::LevelSetTracker<FloatGrid> tracker(*surface);
+            tracker.setNormCount(3);
+            tracker.normalize();
+            for (auto it = surface->beginValueOn(); it; ++it) // the band: halfWidth voxels each side
+                if (!(std::abs(*it) <= background)) {
+                    it.setValue(*it > 0 ? background : -background);
+                    it.setValueOff();
+                }
+            openvdb::tools::signedFloodFill(surface->tree());
+            openvdb::tools::pruneLevelSet(surface->tree());
             surface->setName("surface");
             surface->setGridClass(openvdb::GRID_LEVEL_SET);
-            grids[0] = surface;
         }
-        if (s.erode != 0.0 || s.smoothing > 0) {
-            openvdb::tools::LevelSetFilter<openvdb::FloatGrid> filter(*surface);
-            if (s.erode != 0.0) filter.offset(static_cast<float>(s.erode)); // positive: moves the surface inwards
-            for (int i = 0; i < s.smoothing; ++i) filter.meanCurvature();
-        }
-        auto velocity = openvdb::Vec3fGrid::create(openvdb::Vec3f(0));
-        velocity->setTransform(xform);
-        velocity->setName("velocity");
+    }
+    openvdb::GridCPtrVec grids{surface};
+
+    // 5. Velocity and mixture: the smoothed sums over the smoothed fraction, sampled at every voxel of the band.
+    if (n > 0) {
+        auto velocity = makeGrid<openvdb::Vec3fGrid>(xform, "velocity");
         velocity->setVectorType(openvdb::VEC_CONTRAVARIANT_RELATIVE);
-        velocity->topologyUnion(*surface);
-        std::vector<openvdb::FloatGrid::Ptr> mixes;
+        velocity->tree().topologyUnion(surface->tree());
+        std::vector<FloatGrid::Ptr> mixes;
         for (const auto& label : labels) {
-            auto g = openvdb::FloatGrid::create(0.0f);
-            g->setTransform(xform);
-            g->setName("mix_" + label);
-            g->topologyUnion(*surface);
+            auto g = makeGrid<FloatGrid>(xform, "mix_" + label);
+            g->tree().topologyUnion(surface->tree());
             mixes.push_back(g);
         }
-        auto ca = closest->getConstAccessor();
-        auto va = velocity->getAccessor();
-        std::vector<openvdb::FloatGrid::Accessor> ma;
-        for (auto& g : mixes) ma.push_back(g->getAccessor());
-        for (auto it = surface->cbeginValueOn(); it; ++it) {
-            const openvdb::Coord c = it.getCoord();
-            const openvdb::Index32 idx = ca.getValue(c);
-            if (idx >= n) continue; // background: no particle recorded here
-            va.setValue(c, openvdb::Vec3f(v[3 * idx], v[3 * idx + 1], v[3 * idx + 2]));
-            for (std::size_t j = 0; j < k; ++j) ma[j].setValue(c, mix[idx * k + j]);
-        }
+        openvdb::tree::LeafManager<openvdb::FloatTree> leaves(surface->tree());
+        const float floor = 1e-4f; // fractions below this carry no average
+        leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+            auto fa = fog->getConstAccessor();
+            auto ma = momentum->getConstAccessor();
+            std::vector<FloatGrid::ConstAccessor> xa;
+            for (auto& g : mixSums) xa.push_back(g->getConstAccessor());
+            auto* vl = velocity->tree().probeLeaf(leaf.origin());
+            std::vector<openvdb::FloatTree::LeafNodeType*> ml;
+            for (auto& g : mixes) ml.push_back(g->tree().probeLeaf(leaf.origin()));
+            for (auto it = leaf.cbeginValueOn(); it; ++it) {
+                const Vec3d u = it.getCoord().asVec3d() * 0.5;
+                const float w = std::max(openvdb::tools::BoxSampler::sample(fa, u), floor);
+                if (vl) vl->setValueOnly(it.pos(), openvdb::tools::BoxSampler::sample(ma, u) / w);
+                for (std::size_t j = 0; j < k; ++j)
+                    if (ml[j]) ml[j]->setValueOnly(it.pos(), openvdb::tools::BoxSampler::sample(xa[j], u) / w);
+            }
+        }, /*threaded=*/true, /*grainSize=*/8);
         grids.push_back(velocity);
         for (auto& g : mixes) grids.push_back(g);
     }
     openvdb::MetaMap meta;
     meta.insertMeta("creator", openvdb::StringMetadata("saucepan"));
+    meta.insertMeta("saucepan_level", openvdb::FloatMetadata(level));
     const auto t1 = Clock::now();
     writeAtomically(path, grids, meta);
-    SurfaceResult r;
     r.activeVoxels = surface->activeVoxelCount();
     r.buildSeconds = std::chrono::duration<double>(t1 - t0).count();
     r.writeSeconds = std::chrono::duration<double>(Clock::now() - t1).count();
     return r;
+}
+
+NormalDeviation normalDeviation(const std::string& path, const std::string& gridName, double radius)
+{
+    ensureInitialized();
+    openvdb::FloatGrid::Ptr grid;
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        if (!file.hasGrid(gridName)) {
+            file.close();
+            throw IoError("'" + path + "': has no grid '" + gridName + "'");
+        }
+        grid = openvdb::GridBase::grid<openvdb::FloatGrid>(file.readGrid(gridName));
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw IoError("cannot read '" + path + "': " + e.what());
+    }
+    if (!grid) throw IoError("'" + path + "': grid '" + gridName + "' is not a FloatGrid");
+    using openvdb::Coord;
+    const double vs = grid->voxelSize()[0];
+    auto acc = grid->getConstAccessor();
+    std::vector<Coord> band;
+    std::vector<openvdb::Vec3d> normal;
+    for (auto it = grid->cbeginValueOn(); it; ++it) {
+        if (!it.isVoxelValue() || std::abs(*it) > vs / 2) continue;
+        const Coord c = it.getCoord();
+        const openvdb::Vec3d g(acc.getValue(c.offsetBy(1, 0, 0)) - acc.getValue(c.offsetBy(-1, 0, 0)),
+                               acc.getValue(c.offsetBy(0, 1, 0)) - acc.getValue(c.offsetBy(0, -1, 0)),
+                               acc.getValue(c.offsetBy(0, 0, 1)) - acc.getValue(c.offsetBy(0, 0, -1)));
+        if (!(g.length() > 0)) continue;
+        band.push_back(c);
+        normal.push_back(g.unit());
+    }
+    NormalDeviation out;
+    out.count = band.size();
+    out.volume = openvdb::tools::levelSetVolume(*grid);
+    if (band.empty()) return out;
+    std::unordered_map<Coord, std::size_t> index;
+    index.reserve(band.size());
+    for (std::size_t i = 0; i < band.size(); ++i) index.emplace(band[i], i);
+    const int R = static_cast<int>(std::floor(radius / vs + 1e-9));
+    std::vector<double> angle(band.size());
+#pragma omp parallel for schedule(dynamic, 256)
+    for (long long i = 0; i < static_cast<long long>(band.size()); ++i) {
+        openvdb::Vec3d mean(0);
+        for (int a = -R; a <= R; ++a)
+            for (int b = -R; b <= R; ++b)
+                for (int c = -R; c <= R; ++c) {
+                    if (a * a + b * b + c * c > R * R) continue;
+                    const auto f = index.find(band[static_cast<std::size_t>(i)].offsetBy(a, b, c));
+                    if (f != index.end()) mean += normal[f->second];
+                }
+        const double len = mean.length(); // opposite faces within the radius can cancel (no exceptions here)
+        const double cosine =
+            len > 0 ? std::clamp(mean.dot(normal[static_cast<std::size_t>(i)]) / len, -1.0, 1.0) : 0.0;
+        angle[static_cast<std::size_t>(i)] = std::acos(cosine) * 180.0 / M_PI;
+    }
+    std::sort(angle.begin(), angle.end());
+    out.median = angle[angle.size() / 2];
+    out.p90 = angle[angle.size() * 9 / 10];
+    return out;
 }
 
 std::uint64_t writePoints(const std::string& path, const double* x, const double* v, const float* mix,
