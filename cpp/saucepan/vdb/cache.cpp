@@ -98,6 +98,27 @@ openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r)
     return cur;
 }
 
+/// FloatGrid @a gridName of the file at @a path; throws IoError if it cannot be read or is not a FloatGrid.
+openvdb::FloatGrid::Ptr readFloatGrid(const std::string& path, const std::string& gridName)
+{
+    ensureInitialized();
+    openvdb::FloatGrid::Ptr grid;
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        if (!file.hasGrid(gridName)) {
+            file.close();
+            throw IoError("'" + path + "': has no grid '" + gridName + "'");
+        }
+        grid = openvdb::GridBase::grid<openvdb::FloatGrid>(file.readGrid(gridName));
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw IoError("cannot read '" + path + "': " + e.what());
+    }
+    if (!grid) throw IoError("'" + path + "': grid '" + gridName + "' is not a FloatGrid");
+    return grid;
+}
+
 template <typename GridT> typename GridT::Ptr makeGrid(const openvdb::math::Transform::Ptr& xform,
                                                        const std::string& name)
 {
@@ -295,21 +316,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
 
 NormalDeviation normalDeviation(const std::string& path, const std::string& gridName, double radius)
 {
-    ensureInitialized();
-    openvdb::FloatGrid::Ptr grid;
-    try {
-        openvdb::io::File file(path);
-        file.open();
-        if (!file.hasGrid(gridName)) {
-            file.close();
-            throw IoError("'" + path + "': has no grid '" + gridName + "'");
-        }
-        grid = openvdb::GridBase::grid<openvdb::FloatGrid>(file.readGrid(gridName));
-        file.close();
-    } catch (const openvdb::Exception& e) {
-        throw IoError("cannot read '" + path + "': " + e.what());
-    }
-    if (!grid) throw IoError("'" + path + "': grid '" + gridName + "' is not a FloatGrid");
+    const openvdb::FloatGrid::Ptr grid = readFloatGrid(path, gridName);
     using openvdb::Coord;
     const double vs = grid->voxelSize()[0];
     auto acc = grid->getConstAccessor();
@@ -449,22 +456,7 @@ PointsData readPoints(const std::string& path, const std::string& gridName)
 
 LevelSetData readLevelSet(const std::string& path, const std::string& gridName, bool insideOnly)
 {
-    ensureInitialized();
-    openvdb::FloatGrid::Ptr grid;
-    try {
-        openvdb::io::File file(path);
-        file.open();
-        if (!file.hasGrid(gridName)) {
-            file.close();
-            throw IoError("'" + path + "': has no grid '" + gridName + "'");
-        }
-        auto base = file.readGrid(gridName);
-        file.close();
-        grid = openvdb::GridBase::grid<openvdb::FloatGrid>(base);
-    } catch (const openvdb::Exception& e) {
-        throw IoError("cannot read '" + path + "': " + e.what());
-    }
-    if (!grid) throw IoError("'" + path + "': grid '" + gridName + "' is not a FloatGrid");
+    const openvdb::FloatGrid::Ptr grid = readFloatGrid(path, gridName);
     LevelSetData out;
     out.voxelSize = grid->voxelSize()[0];
     out.isLevelSet = grid->getGridClass() == openvdb::GRID_LEVEL_SET;
