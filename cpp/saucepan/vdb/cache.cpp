@@ -73,8 +73,9 @@ float volumeLevel(const openvdb::FloatGrid& fog, double total, float lo, float h
     return std::clamp(values[want], lo, hi);
 }
 
-/// The largest value within @a r voxels along each axis (a separable box maximum), on @a in's active voxels.
-openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r)
+/// The largest (or, with @a smallest, the smallest) value within @a r voxels along each axis (a separable box
+/// maximum or minimum), on @a in's active voxels; inactive neighbours count with the background value.
+openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r, bool smallest = false)
 {
     auto cur = in.deepCopy();
     for (int a = 0; a < 3; ++a) {
@@ -88,7 +89,7 @@ openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r)
                 for (int o = -r; o <= r; ++o) {
                     openvdb::Coord q = c;
                     q[a] += o;
-                    m = std::max(m, acc.getValue(q));
+                    m = smallest ? std::min(m, acc.getValue(q)) : std::max(m, acc.getValue(q));
                 }
                 it.setValue(m);
             }
@@ -198,12 +199,20 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
     r.level = level;
     // Thin parts (a sheet or strand a particle or two thick) never reach the bulk's level once smoothed: there the
     // level is a fixed fraction of the largest smoothed fraction nearby (within two smoothing radii), so that they
-    // show, at about their own thickness.
-    const int peakReach = std::max(1, static_cast<int>(std::ceil(2 * s.smoothingRadius / h)));
-    auto peak = boxMaximum(*fog, peakReach);
-    openvdb::tools::Filter<FloatGrid>(*peak).mean(1, std::max(passes, 1));
-    constexpr float kThinLevel = 0.75f; // of the nearby peak [-]
+    // show, at about their own thickness. That local level is then eroded (its smallest value within one
+    // smoothing radius), so that a sheet joining a thick body keeps its low level up to the body's own surface:
+    // without it, a sheet one spacing thick overhanging a block was cut off by a 2 mm crack along the block's
+    // edge (12% of its columns empty; docs/surfacing.md).
+    const int peakReach = std::max(1, static_cast<int>(std::ceil(2 * s.smoothingRadius / h - 1e-9)));
+    const int erodeReach = std::max(1, static_cast<int>(std::ceil(s.smoothingRadius / h - 1e-9)));
+    constexpr float kThinLevel = 0.8f;    // of the nearby peak [-]
     constexpr float kLowestLevel = 0.05f; // below it (a lone particle's peak is ~0.04), nothing shows [-]
+    auto localLevel = boxMaximum(*fog, peakReach);
+    localLevel->tree().root().setBackground(level, /*updateChildNodes=*/true);
+    for (auto it = localLevel->beginValueOn(); it; ++it)
+        it.setValue(std::max(kLowestLevel, std::min(level, kThinLevel * *it)));
+    localLevel = boxMaximum(*localLevel, erodeReach, /*smallest=*/true);
+    openvdb::tools::Filter<FloatGrid>(*localLevel).mean(1, std::max(passes, 1));
     std::uint64_t insideCount = 0;
     for (auto it = fog->cbeginValueOn(); it; ++it) insideCount += *it > level;
     r.enclosedVolume = static_cast<double>(insideCount) * h * h * h;
@@ -223,7 +232,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
             found.resize(static_cast<std::size_t>(omp_get_num_threads()));
             auto& mine = found[static_cast<std::size_t>(omp_get_thread_num())];
             auto fa = fog->getConstAccessor();
-            auto pa = peak->getConstAccessor();
+            auto pa = localLevel->getConstAccessor();
 #pragma omp for schedule(dynamic, 1024)
             for (long long c = 0; c < static_cast<long long>(coarse.size()); ++c) {
                 const Coord cc = coarse[static_cast<std::size_t>(c)];
@@ -233,14 +242,13 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
                               (fa.getValue(cc.offsetBy(0, 1, 0)) - fa.getValue(cc.offsetBy(0, -1, 0))) / (2 * h),
                               (fa.getValue(cc.offsetBy(0, 0, 1)) - fa.getValue(cc.offsetBy(0, 0, -1))) / (2 * h));
                 const double gl = g.length();
-                const float l0 = std::max(kLowestLevel, std::min(level, kThinLevel * pa.getValue(cc)));
+                const float l0 = pa.getValue(cc);
                 if (std::abs(f0 - l0) > gl * (bandWorld + 2 * h) + 1e-6) continue; // no level nearby
                 for (int q = 0; q < 8; ++q) {
                     const Coord fc(2 * cc[0] + (q & 1), 2 * cc[1] + ((q >> 1) & 1), 2 * cc[2] + ((q >> 2) & 1));
                     const Vec3d u = fc.asVec3d() * 0.5; // the fine voxel's centre in coarse index space
                     const float ff = openvdb::tools::BoxSampler::sample(fa, u);
-                    const float lf = std::max(
-                        kLowestLevel, std::min(level, kThinLevel * openvdb::tools::BoxSampler::sample(pa, u)));
+                    const float lf = openvdb::tools::BoxSampler::sample(pa, u);
                     const double phi = (lf - ff) / std::max(gl, 1e-3 / h);
                     if (std::abs(phi) <= bandWorld) mine.emplace_back(fc, static_cast<float>(phi));
                 }
