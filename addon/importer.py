@@ -2,11 +2,14 @@
 mesh object whose Volume to Mesh modifier turns its level set `surface` into the sauce's surface (threshold 0), and
 a Cycles-ready material whose colour follows the mixture.
 
-The colour: a hidden helper mesh holds the frame's particles (read from particles_####.vdb, whose mixing ratios are
-the ones the mix_<label> grids sample) with a colour attribute, the mixture-weighted mean of the presets' display
-colours; a geometry-nodes modifier after Volume to Mesh gives each surface vertex the colour of the nearest
-particle (attribute ``sauce_color``), and the material reads it. A frame-change handler loads each frame's
-particles.
+The colour: a hidden helper mesh holds, for the frame, the voxels of the surface file's narrow band nearest the
+zero crossing (|surface| <= one voxel) with a colour attribute: the mixture-weighted mean of the presets' display
+colours, weighted by the file's `mix_<label>` grids. Those grids are the particles' mixing ratios smoothed with the
+same Gaussian as the surface (docs/surfacing.md), so the colour varies smoothly over the surface, with no
+nearest-particle blotches. A geometry-nodes modifier after Volume to Mesh gives each surface vertex the colour of
+the nearest band voxel (attribute ``sauce_color``, less than a voxel away), and the material reads it. A surface
+file without mix grids falls back to the frame's particles (particles_####.vdb). A frame-change handler loads
+each frame's points.
 """
 
 import json
@@ -80,7 +83,7 @@ def _socket(sockets, name, kind=None):
 
 
 def _colour_nodes(points_obj):
-    """Geometry nodes: each vertex takes the colour attribute of the nearest particle of ``points_obj``."""
+    """Geometry nodes: each vertex takes the colour attribute of the nearest point of ``points_obj``."""
     ng = bpy.data.node_groups.new("Saucepan mixture colour", "GeometryNodeTree")
     if hasattr(ng, "interface"):  # Blender 4.0+
         ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
@@ -180,24 +183,50 @@ def import_cache(context, domain, out):
     return surf
 
 
+def _band_colour_points(surface_path):
+    """Positions [m] and mixture ratios (n by k) at the band voxels within one voxel of the zero crossing of a
+    surface file, with the labels of its mix_<label> grids; None if the file has no mix grids to read."""
+    import numpy as np
+    from saucepan import _core
+
+    labels = [g[4:] for g in _core.vdb_grid_names(surface_path) if g.startswith("mix_")]
+    if not labels:
+        return None
+    s = _core.read_level_set(surface_path, "surface")
+    keep = np.abs(s["values"]) <= s["voxel_size"]
+    mix = np.zeros((int(keep.sum()), len(labels)))
+    for j, label in enumerate(labels):
+        d = _core.read_level_set(surface_path, f"mix_{label}")
+        if d["positions"].shape != s["positions"].shape or not np.array_equal(d["positions"], s["positions"]):
+            return None  # not written on the surface's band (an older file): the particles give the colour
+        mix[:, j] = d["values"][keep]
+    return s["positions"][keep], np.clip(mix, 0.0, None), labels
+
+
 def load_particles(pts, frame):
-    """Put frame ``frame``'s particles and their mixture colours into the helper mesh (empty if none)."""
+    """Put frame ``frame``'s colour points (the surface band's smoothed mixture, else the particles) and their
+    mixture colours into the helper mesh (empty if the frame has no file); returns the number of points."""
     import numpy as np
 
     out = pts.get(TAG)
     mesh = pts.data
-    path = os.path.join(out, f"particles_{frame:04d}.vdb") if out else ""
-    if not path or not os.path.isfile(path):
-        mesh.clear_geometry()
-        return 0
+    surface = os.path.join(out, f"surface_{frame:04d}.vdb") if out else ""
+    points = os.path.join(out, f"particles_{frame:04d}.vdb") if out else ""
     from saucepan import _core
     from saucepan.materials import hex_rgb
 
-    d = _core.read_points(path)
+    band = _band_colour_points(surface) if surface and os.path.isfile(surface) else None
+    if band is not None:
+        x, mix, labels = band
+    elif points and os.path.isfile(points):
+        d = _core.read_points(points)
+        x, mix, labels = d["positions"], d["mixture"], d["labels"]
+    else:
+        mesh.clear_geometry()
+        return 0
     colors = json.loads(pts.get("saucepan_colors", "{}"))
-    x, mix = d["positions"], d["mixture"]
     rgb = np.zeros((len(x), 3))
-    for j, label in enumerate(d["labels"]):
+    for j, label in enumerate(labels):
         rgb += mix[:, j:j + 1] * np.array(_srgb_to_linear(hex_rgb(colors.get(label, ""))))
     w = mix.sum(1, keepdims=True)
     rgb /= np.where(w > 0, w, 1)

@@ -81,6 +81,11 @@ def check_results(out, env_cli=None):
     colors = {m["label"]: m["color"] for m in read_manifest(cache)["materials"]}
     expect = (np.array(lin(colors["Ho"])) + np.array(lin(colors["My"]))) / 2
     assert np.allclose(check["color_frame3"], expect, atol=0.03), (check["color_frame3"], expect)
+    # ... taken from the surface file's smoothed mix grids at the band voxels within a voxel of the zero crossing,
+    # not from the particles (whose nearest one would paint blotches where the mixture varies)
+    band = _core.read_level_set(str(cache / "surface_0003.vdb"))
+    assert check["colour_points_frame3"] == int((np.abs(band["values"]) <= band["voxel_size"]).sum())
+    assert check["colour_points_frame3"] != len(_core.read_points(str(cache / "particles_0003.vdb"))["positions"])
     # the render: the sauce in the middle, not the background
     import matplotlib.image as mpimg
 

@@ -182,6 +182,7 @@ def check():
         n = len(attr.data)
         color = [sum(vals[i::4]) / n for i in range(3)]
     ev.to_mesh_clear()
+    colour_points = len(bpy.data.objects["Domain sauce particles"].data.vertices)
     vol = bpy.data.objects["Domain sauce volume"]
     scene.render.engine = "CYCLES"
     scene.cycles.samples = 8
@@ -211,7 +212,8 @@ def check():
     valid = all("surface" in _core.vdb_grid_names(os.path.join(addon.export.cache_dir(dom), f"surface_{k:04d}.vdb"))
                 for k in m["completed"])
     panels = {name: draw_panel(bpy.data.objects[name]) for name in ("Domain", "Sauce", "Nozzle", "Plate")}
-    out = {"panels": panels, "files": files, "verts_frame3": nverts, "color_frame3": color, "volume_is_sequence": vol.data.is_sequence,
+    out = {"panels": panels, "files": files, "verts_frame3": nverts, "color_frame3": color,
+           "colour_points_frame3": colour_points, "volume_is_sequence": vol.data.is_sequence,
             "volume_frame_duration": vol.data.frame_duration, "modifier": surf.modifiers[0].type,
             "threshold": surf.modifiers[0].threshold, "render": scene.render.filepath,
             "cancel_rc": rc, "cancel_error": job.error, "cancel_status": m["status"], "cancel_completed": m["completed"],
