@@ -283,6 +283,21 @@ void bindMpm(py::module_& m)
             const Vec3 p = s.sim->totalAngularMomentum();
             return std::array<double, 3>{p[0], p[1], p[2]};
         })
+        .def("collider_distances", [](PySimulation& s, py::array_t<double, py::array::c_style | py::array::forcecast> x) {
+            if (x.ndim() != 2 || x.shape(1) != 3) throw DomainError("collider_distances: points must be n by 3");
+            const auto n = static_cast<std::size_t>(x.shape(0));
+            std::vector<double> phi;
+            {
+                py::gil_scoped_release release;
+                phi = s.sim->colliderDistances(x.data(), n);
+            }
+            const auto k = static_cast<py::ssize_t>(s.sim->numColliders());
+            py::array_t<double> out({static_cast<py::ssize_t>(n), k});
+            std::copy(phi.begin(), phi.end(), out.mutable_data());
+            return out;
+        }, py::arg("points"),
+             "(n, colliders) signed distances [m] (negative inside) of the points [m] to each collider, posed at the "
+             "current time")
         .def_property_readonly("positions", [](py::object self) {
             auto& s = self.cast<PySimulation&>();
             auto& x = s.sim->positions();

@@ -269,6 +269,9 @@ class Simulation:
     @property
     def total_angular_momentum(self) -> list[float]:
         """About the origin, the APIC affine part included [kg m^2/s]."""
+    def collider_distances(self, points: ArrayLike) -> NDArray[np.float64]:
+        """(n, colliders) signed distances [m], negative inside, of the points [m] to each collider, posed at the
+        current time."""
     @property
     def positions(self) -> NDArray[np.float64]:
         """(n, 3) positions [m], a writable view."""

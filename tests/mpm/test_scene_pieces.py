@@ -149,3 +149,35 @@ def test_coulomb_friction_on_a_slip_floor(friction):
     v = np.average(sim.velocities[:, 0], weights=sim.mass)
     drop = friction * 9.81 * 0.04  # Coulomb: dv = -friction g t [m/s]
     assert v0 - v == pytest.approx(drop, rel=0.25, abs=0.01)
+
+
+@pytest.mark.slow
+def test_a_moving_spoon_in_the_cup_scene_leaves_no_particle_inside_it():
+    # The shipped cup scene (preview), its spoon's keyframes four times as fast: it plunges into the mayo and honey
+    # by 0.1 s and circles through them. The grid's boundary conditions act on nodes, so without the particles'
+    # push-out (docs/solver.md) sauce ends up inside the moving spoon; with it, every particle at every frame is
+    # outside the spoon and the cup, up to the mesh distance field's interpolation (measured: at most 2 um inside,
+    # 0.1% of the 2.4 mm cell)
+    import json
+
+    from saucepan.presets import builtin_dir
+    from saucepan.scene import parse_scene
+
+    path = builtin_dir() / "scenes" / "cup_spoon_mayo_honey.preview.json"
+    raw = json.loads(path.read_text())
+    spoon = raw["colliders"][1]
+    assert "spoon" in spoon["file"]
+    spoon["motion"]["times"] = [t / 4 for t in spoon["motion"]["times"]]
+    scene = parse_scene(raw, base=path.parent, source=str(path))
+    sim = scene.simulation()
+    core = sim.core
+    dx = raw["domain"]["cell_size"]
+    touching = 0
+    for frame in range(1, 13):  # 0.24 s at 50 fps
+        sim.advance(1 / 50)
+        phi = core.collider_distances(core.positions)  # [m], columns: cup, spoon
+        assert phi.shape == (core.num_particles, 2)
+        assert phi[:, 1].min() > -0.01 * dx, (frame, phi[:, 1].min(), int((phi[:, 1] < -0.01 * dx).sum()))
+        assert phi[:, 0].min() > -0.01 * dx, (frame, phi[:, 0].min())
+        touching = max(touching, int((phi[:, 1] < 0.5 * dx).sum()))
+    assert touching > 200  # the spoon is in the sauce: hundreds of particles lie within half a cell of it

@@ -199,6 +199,10 @@ public:
     double totalMass() const;                   ///< [kg]
     Vec3 totalMomentum() const;                 ///< [kg m/s]
     Vec3 totalAngularMomentum() const;          ///< about the origin, including the APIC affine part [kg m^2/s]
+    /// The signed distance [m] (negative inside) of each of the @a n points @a x [m] to each collider, posed at the
+    /// current time: row-major n by numColliders(). For tests and diagnostics (is any sauce inside a solid?).
+    std::vector<double> colliderDistances(const double* x, std::size_t n) const;
+    std::size_t numColliders() const { return mColliders.size(); }
 
     /// @brief The whole evolving state (time, statistics, generator, emitters, every particle array) as bytes.
     ///        A Simulation built from the same scene that loads it continues exactly as this one would: the

@@ -76,6 +76,21 @@ void Simulation::pushOut(Vec3& x, Vec3& v) const
     }
 }
 
+std::vector<double> Simulation::colliderDistances(const double* x, std::size_t n) const
+{
+    std::vector<internal::PosedCollider> posed;
+    for (const Collider& c : mColliders) posed.push_back(internal::poseCollider(c, mTime, mTime));
+    const std::size_t k = posed.size();
+    std::vector<double> phi(n * k);
+#pragma omp parallel for schedule(static)
+    for (long long i = 0; i < static_cast<long long>(n); ++i) {
+        const Vec3 xi(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+        for (std::size_t j = 0; j < k; ++j)
+            phi[static_cast<std::size_t>(i) * k + j] = posed[j].collider->sdf->phi(posed[j].Rinv * (xi - posed[j].T));
+    }
+    return phi;
+}
+
 Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& gradV, double dt)
 {
     Vec3& v = mVelocities[p];
