@@ -307,6 +307,33 @@ PYBIND11_MODULE(_core, m)
         "Read the active voxels of a FloatGrid (e.g. a surface file's level set 'surface'): dict of positions "
         "(N by 3 voxel centres [m]), values (N; signed distance [m], negative inside), voxel_size [m] and "
         "level_set (the grid class is level set). inside_only keeps the voxels with a negative value.");
+    m.def(
+        "write_mesh",
+        [](const std::string& surfacePath, const std::string& plyPath, double adaptivity, const std::string& grid,
+           const std::vector<std::string>& labels) {
+            vdb::MeshResult r;
+            {
+                py::gil_scoped_release release;
+                r = vdb::writeSurfaceMesh(surfacePath, plyPath, adaptivity, grid, labels);
+            }
+            py::dict out;
+            out["vertices"] = r.vertices;
+            out["triangles"] = r.triangles;
+            out["properties"] = r.properties;
+            out["read_s"] = r.readSeconds;
+            out["mesh_s"] = r.meshSeconds;
+            out["sample_s"] = r.sampleSeconds;
+            out["write_s"] = r.writeSeconds;
+            return out;
+        },
+        py::arg("surface_path"), py::arg("ply_path"), py::arg("adaptivity") = vdb::kMeshAdaptivity,
+        py::arg("grid") = "surface", py::arg("labels") = std::vector<std::string>(),
+        "Polygonise the level set of a surface file (OpenVDB volumeToMesh, isovalue 0, adaptivity 0 to 1) into a "
+        "binary little-endian PLY of outward-facing triangles: vertex x y z [m], then vx vy vz [m/s] and "
+        "mix_<label> [-] sampled trilinearly from the file's velocity and mix_<label> grids (the labels given, in "
+        "their order, or else every mix_ grid by name). Returns a dict of "
+        "vertices, triangles, properties (after x y z), read_s, mesh_s, sample_s and write_s (wall times [s]).");
+    m.attr("MESH_ADAPTIVITY") = vdb::kMeshAdaptivity; // write_mesh's default [-]
     m.def("vdb_grid_names", &vdb::gridNames, py::arg("path"));
     m.def("openvdb_version", &vdb::libraryVersion);
     m.def("eigen_version", [] {

@@ -333,6 +333,17 @@ def read_level_set(path: str, grid: str = "surface", inside_only: bool = False) 
     """Read the active voxels of a FloatGrid: positions (n, 3) voxel centres [m], values (n,) signed distance [m],
     voxel_size [m], level_set (bool); ``inside_only`` keeps the negative ones."""
 
+MESH_ADAPTIVITY: float  # write_mesh's default adaptivity [-]
+
+def write_mesh(surface_path: str, ply_path: str, adaptivity: float = 0.05, grid: str = "surface",
+               labels: Sequence[str] = []) -> dict[str, Any]:
+    """Polygonise the level set ``grid`` of a surface file (OpenVDB volumeToMesh, isovalue 0, ``adaptivity`` 0 to 1
+    [-], default MESH_ADAPTIVITY) into a binary little-endian PLY at ``ply_path`` of triangles facing out of the
+    inside (counter-clockwise seen from outside): per vertex x y z [m], then vx vy vz [m/s] and mix_<label> [-],
+    sampled trilinearly from the file's ``velocity`` and ``mix_<label>`` grids: the ``labels`` given, in their
+    order (OSError if one is missing), or else every mix_ grid, sorted by name. Returns vertices, triangles,
+    properties (the names after x y z), read_s, mesh_s, sample_s and write_s (wall times [s])."""
+
 def vdb_grid_names(path: str) -> list[str]: ...
 def openvdb_version() -> str: ...
 def eigen_version() -> str: ...

@@ -4,6 +4,8 @@ The folder holds, per frame f of the scene (4-digit padding, numbers as in the s
 
     surface_####.vdb    grids surface (level set, negative inside, metres), velocity [m/s], mix_<label> [-]
     particles_####.vdb  PointDataGrid "particles": P [m], v [m/s], id, mix_<label> [-]
+    mesh_####.ply       with output.mesh: the surface as outward-facing triangles (binary PLY), per vertex x y z [m],
+                        vx vy vz [m/s], mix_<label> [-] sampled from the surface file's grids
     bake.json           format saucepan.bake/1: version, scene hash, settings, materials, per-frame records
     checkpoints/        solver states every output.checkpoint_every frames (the last two are kept)
 
@@ -43,7 +45,12 @@ PROGRESS_FORMAT = "saucepan.progress/1"
 MANIFEST = "bake.json"
 CHECKPOINTS = "checkpoints"
 _CKPT_MAGIC = b"SAUCEPAN-CHECKPOINT/1\n"
-_FRAME_FILE = re.compile(r"^(surface|particles)_(-?\d+)\.vdb$")
+#: volumeToMesh's adaptivity for mesh_####.ply [-]: the core's default (docs/surfacing.md, Polygon output)
+MESH_ADAPTIVITY = _core.MESH_ADAPTIVITY
+_FRAME_FILE = re.compile(r"^(surface|particles|mesh)_(-?\d+)\.(?:vdb|ply)$")  # frame_path's names (and near misses)
+#: Every kind of frame file, in the order a frame writes them; frame_path gives each its suffix.
+FRAME_KINDS = ("surface", "particles", "mesh")
+_SUFFIX = {"surface": ".vdb", "particles": ".vdb", "mesh": ".ply"}
 
 
 class BakeError(SaucepanError):
@@ -55,8 +62,9 @@ class BakeCancelled(BakeError):
 
 
 def frame_path(out: Path, kind: str, frame: int) -> Path:
-    """``out/surface_0001.vdb`` or ``out/particles_0001.vdb`` (negative frames keep their sign: ``_-001``)."""
-    return Path(out) / f"{kind}_{frame:04d}.vdb"
+    """``out/surface_0001.vdb``, ``out/particles_0001.vdb`` or ``out/mesh_0001.ply`` (negative frames keep their
+    sign: ``_-001``)."""
+    return Path(out) / f"{kind}_{frame:04d}{_SUFFIX[kind]}"
 
 
 @dataclass
@@ -68,9 +76,10 @@ class FrameRecord:
     particles: int
     sim_s: float         # wall time of the simulation [s]
     surfacing_s: float   # wall time of building the surface [s]
-    write_s: float       # wall time of writing both files [s]
+    write_s: float       # wall time of writing the surface and points files [s]
     wall_s: float        # everything, bookkeeping included [s]
     state_sha256: str    # hash of the particles (ids, positions, velocities) at this frame
+    mesh_s: float = 0.0  # wall time of meshing the surface and writing mesh_####.ply (0 without output.mesh) [s]
 
     def to_json(self) -> dict:
         return dict(self.__dict__)
@@ -204,7 +213,7 @@ def listed_files(out: str | Path, manifest: dict) -> list[Path]:
     out = Path(out)
     settings = manifest.get("settings") if isinstance(manifest.get("settings"), dict) else {}
     outputs = settings.get("outputs") if isinstance(settings.get("outputs"), list) else ["surface", "particles"]
-    kinds = [k for k in ("surface", "particles") if k in outputs]
+    kinds = [k for k in FRAME_KINDS if k in outputs]
     frames = set(_ints(manifest.get("frames"))) | set(_ints(manifest.get("completed")))
     frames |= set(_ints([manifest.get("writing")] if manifest.get("writing") is not None else []))
     paths = [frame_path(out, kind, f) for f in sorted(frames) for kind in kinds]
@@ -573,7 +582,9 @@ class Baker:
 
     # ---
     def _kinds(self) -> list[str]:
-        return [k for k, on in (("surface", self.scene.write_surface), ("particles", self.scene.write_points)) if on]
+        sc = self.scene
+        on = {"surface": sc.write_surface, "particles": sc.write_points, "mesh": sc.write_mesh}
+        return [k for k in FRAME_KINDS if on[k]]
 
     def _check_time_step(self, sim, seconds: float, f: int, manifest: dict, completed: dict) -> None:
         """A collapsed time step is an error naming its cause, not a silent crawl."""
@@ -631,10 +642,16 @@ class Baker:
             _core.write_points(str(frame_path(out, "particles", f)), x, v, mix, sim.ids, labels,
                                float(self.scene.data["domain"]["cell_size"]))
             write_s += time.perf_counter() - tw
+        mesh_s = 0.0
+        if sc.write_mesh:  # from the surface file just written (the schema makes output.mesh need output.surface)
+            tm = time.perf_counter()
+            _core.write_mesh(str(frame_path(out, "surface", f)), str(frame_path(out, "mesh", f)), MESH_ADAPTIVITY,
+                             labels=labels)  # mix_<label> in the materials' order, as bake.json lists them
+            mesh_s = time.perf_counter() - tm
         return FrameRecord(frame=f, time=sim.time, substeps=substeps, threads=sim.core.team_size if substeps else 0,
                            particles=int(sim.num_particles), sim_s=sim_s, surfacing_s=surf_s, write_s=write_s,
                            wall_s=time.perf_counter() - t0,
-                           state_sha256=state_digest(sim))
+                           state_sha256=state_digest(sim), mesh_s=mesh_s)
 
     def _manifest(self, digest: str, threads, sim, completed: dict) -> dict:
         sc = self.scene
@@ -654,11 +671,15 @@ class Baker:
                               "half_width": s.half_width, "keep_volume": s.keep_volume,
                               "particle_spacing": s.particle_spacing},
                 "outputs": self._kinds(),
+                "mesh": {"isovalue": 0.0, "adaptivity": MESH_ADAPTIVITY},
             },
             "materials": [{"label": m.label, "name": m.name, "color": m.color, "h": m.h, "eta": m.eta,
                            "sigma_y": m.sigma_y, "density": m.density} for m in sim.materials],
             "files": {"surface": "surface_{frame:04d}.vdb", "particles": "particles_{frame:04d}.vdb",
-                      "grids": ["surface", "velocity"] + [f"mix_{m.label}" for m in sim.materials]},
+                      "mesh": "mesh_{frame:04d}.ply",
+                      "grids": ["surface", "velocity"] + [f"mix_{m.label}" for m in sim.materials],
+                      "mesh_vertex_properties": ["x", "y", "z", "vx", "vy", "vz"] +
+                                                [f"mix_{m.label}" for m in sim.materials]},
             "status": "baking",
             "completed": sorted(completed),
             "frames": {str(k): completed[k] for k in sorted(completed)},

@@ -1,4 +1,5 @@
-"""Triangle meshes on disk, for scene files: read Wavefront OBJ and PLY (ASCII or binary), write OBJ.
+"""Triangle meshes on disk, for scene files and a bake's mesh_####.ply: read Wavefront OBJ and PLY (ASCII or binary,
+with the PLY's vertex properties by name), write OBJ.
 
 Coordinates are whatever the file holds (a scene's ``scale`` converts them to metres); polygons are fanned into
 triangles; indices are 0-based in memory. Errors name the file (and line) and what is wrong.
@@ -65,6 +66,15 @@ _PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short":
 
 def read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and triangles of a PLY file (ascii or binary, little or big endian; polygons fanned)."""
+    verts, tris, _ = read_ply_with_properties(path)
+    return verts, tris
+
+
+def read_ply_with_properties(path: Path) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Vertices (n by 3), triangles (m by 3, polygons fanned) and every scalar vertex property by name (n values
+    each, x, y, z among them, as the file's type) of a PLY file: ascii or binary, little or big endian. A bake's
+    ``mesh_####.ply`` has vx, vy, vz [m/s] and mix_<label> [-] besides x, y, z [m]."""
+    path = Path(path)
     data = path.read_bytes()
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
@@ -86,26 +96,34 @@ def read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"{path}: unknown PLY format {fmt!r}")
     order = "<" if fmt == "binary_little_endian" else ">"
     verts = np.zeros((0, 3))
-    tris: list[list[int]] = []
+    props: dict[str, np.ndarray] = {}
+    tris: list[np.ndarray] = []
     tokens = body.decode("ascii", "replace").split() if fmt == "ascii" else None
     at = 0
-    for name, count, props in elements:
+    for name, count, plist in elements:
         if name == "vertex":
-            names = [q[-1] for q in props]
-            if any(q[0] == "list" for q in props) or not {"x", "y", "z"} <= set(names):
+            names = [q[-1] for q in plist]
+            if any(q[0] == "list" for q in plist) or not {"x", "y", "z"} <= set(names):
                 raise InputError(f"{path}: vertices need scalar x, y, z properties")
             if tokens is not None:
-                vals = np.array(tokens[at:at + count * len(props)], float).reshape(count, len(props))
-                at += count * len(props)
+                vals = np.array(tokens[at:at + count * len(plist)], float).reshape(count, len(plist))
+                at += count * len(plist)
+                props = {n: vals[:, i].astype(_PLY_TYPES[q[0]]) for i, (n, q) in enumerate(zip(names, plist))}
             else:
-                dt = np.dtype([(q[-1], order + _PLY_TYPES[q[0]]) for q in props])
+                dt = np.dtype([(q[-1], order + _PLY_TYPES[q[0]]) for q in plist])
                 rec = np.frombuffer(body, dt, count, at)
                 at += count * dt.itemsize
-                vals = np.stack([rec[n].astype(float) for n in names], 1)
-            verts = vals[:, [names.index("x"), names.index("y"), names.index("z")]]
+                props = {n: rec[n].astype(rec[n].dtype.newbyteorder("=")) for n in names}
+            verts = np.stack([props[a].astype(float) for a in "xyz"], 1)
+        elif (fixed := _fixed_faces(body, at, count, plist, order) if tokens is None and name == "face"
+              else None) is not None:
+            faces, size = fixed
+            at += size
+            fan = [faces[:, [0, j, j + 1]] for j in range(1, faces.shape[1] - 1)]  # fanned, all faces at once
+            tris.append(np.stack(fan, 1).reshape(-1, 3))  # each face's triangles together, in face order
         else:
             for _ in range(count):
-                for q in props:
+                for q in plist:
                     if q[0] == "list":
                         if tokens is not None:
                             k = int(tokens[at])
@@ -117,10 +135,29 @@ def read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
                             idx = np.frombuffer(body, it, k, at + ct.itemsize).tolist()
                             at += ct.itemsize + k * it.itemsize
                         if name == "face" and q[-1] in ("vertex_indices", "vertex_index"):
-                            tris.extend([idx[0], idx[j], idx[j + 1]] for j in range(1, len(idx) - 1))
+                            tris.extend(np.array([[idx[0], idx[j], idx[j + 1]]]) for j in range(1, len(idx) - 1))
                     else:
                         at += 1 if tokens is not None else np.dtype(_PLY_TYPES[q[0]]).itemsize
-    return verts, np.array(tris, np.int64).reshape(-1, 3)
+    faces = np.concatenate(tris).astype(np.int64) if tris else np.zeros((0, 3), np.int64)
+    return verts, faces.reshape(-1, 3), props
+
+
+def _fixed_faces(body: bytes, at: int, count: int, plist: list, order: str) -> tuple[np.ndarray, int] | None:
+    """A binary face element whose only property is the vertex list and whose faces all have as many vertices as
+    the first (a triangle mesh, as OpenVDB's tools and ours write): (count by k indices, its size in bytes), read
+    at once. None for any other layout (then the faces are read one by one)."""
+    if count == 0 or len(plist) != 1 or plist[0][0] != "list" or plist[0][-1] not in ("vertex_indices",
+                                                                                       "vertex_index"):
+        return None
+    ct, it = np.dtype(order + _PLY_TYPES[plist[0][1]]), np.dtype(order + _PLY_TYPES[plist[0][2]])
+    k = int(np.frombuffer(body, ct, 1, at)[0])
+    dt = np.dtype([("n", ct), ("i", it, (k,))])
+    if k < 3 or len(body) - at < count * dt.itemsize:
+        return None
+    rec = np.frombuffer(body, dt, count, at)
+    if not (rec["n"] == k).all():
+        return None
+    return rec["i"].astype(np.int64), count * dt.itemsize
 
 
 def write_obj(path: str | Path, vertices, triangles, comments=()) -> None:

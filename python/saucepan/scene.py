@@ -12,7 +12,7 @@ On top of the simulation description of :mod:`saucepan.sim` a scene adds:
     units       "SI" (the only system; stated so that a file says what its numbers mean)
     time        fps [1/s], frame_start, frame_end (inclusive): frame f shows the state at t = (f - frame_start) / fps
     surfacing   voxel_size [m], smoothing_radius [m], half_width [voxels], keep_volume
-    output      surface, points (write those files), checkpoint_every [frames]
+    output      surface, points, mesh (write those files), checkpoint_every [frames]
     meshes      a mesh fill or collider gives ``file`` (OBJ or PLY, relative to the scene file) or embedded
                 ``vertices`` and ``triangles``; coordinates in metres (``scale`` converts, e.g. 0.01 for cm)
     motion      a collider's motion may give ``frames`` instead of ``times`` (one pose per listed frame: Blender's
@@ -64,6 +64,7 @@ class Scene:
     surfacing: Surfacing
     write_surface: bool = True
     write_points: bool = True
+    write_mesh: bool = False        # mesh_####.ply from each surface file (needs write_surface)
     checkpoint_every: int = 10      # [frames]
     raw: dict = field(default_factory=dict)  # the file as written
     mesh_digests: dict = field(default_factory=dict)  # relative path -> sha256 of the mesh file
@@ -192,10 +193,14 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
         raise InputError(f"surfacing.voxel_size: must be >= cell_size / {SURFACE_VOXELS_PER_CELL_MAX} = "
                          f"{dx / SURFACE_VOXELS_PER_CELL_MAX:g} m, got {vs:g}")
     o = check_section(check_field(raw, "", "output", SCENE["output"]), "output", OUTPUT)
+    if o["mesh"] and not o["surface"]:
+        raise InputError("output.mesh: true needs output.surface true (the mesh is drawn from each frame's surface "
+                         "file), got output.surface false")
 
     return Scene(data=data, source=source, name=name, fps=fps, frame_start=fs, frame_end=fe,
                  surfacing=Surfacing(**sf, particle_spacing=spacing), write_surface=o["surface"], write_points=o["points"],
-                 checkpoint_every=o["checkpoint_every"], raw=copy.deepcopy(raw), mesh_digests=digests)
+                 write_mesh=o["mesh"], checkpoint_every=o["checkpoint_every"], raw=copy.deepcopy(raw),
+                 mesh_digests=digests)
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -733,6 +733,9 @@ SURFACING: dict[str, Field] = {  # the context's "spacing" is the particle spaci
 OUTPUT: dict[str, Field] = {
     "surface": Field("bool", default=True, doc="write surface_####.vdb"),
     "points": Field("bool", default=True, doc="write particles_####.vdb"),
+    "mesh": Field("bool", default=False,
+                  doc="write mesh_####.ply, a triangle mesh of the surface with per-vertex velocity and mixing "
+                      "ratios (needs surface: it is drawn from the surface file; docs/surfacing.md)"),
     "checkpoint_every": Field("int", default=10, lo=1, doc="solver checkpoint interval [frames]"),
 }
 

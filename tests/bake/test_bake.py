@@ -545,6 +545,7 @@ def intact(folder, files):
 @pytest.mark.parametrize("names", [
     ["checkpoints/mine.txt", "checkpoints/frame_0007.ckpt", "surface_9999.vdb", "notes.txt"],  # the issue's case
     ["particles_0001.vdb"],
+    ["mesh_0002.ply", "mesh_0002.vdb", "surface_0002.ply"],  # a mesh file of ours, and two names of nobody's
     ["checkpoints/frame_0001.ckpt"],
 ])
 def test_overwrite_into_a_folder_without_bake_json_touches_nothing(tmp_path, names):
@@ -557,7 +558,8 @@ def test_overwrite_into_a_folder_without_bake_json_touches_nothing(tmp_path, nam
     for extra in ([], ["--overwrite"], ["--resume"]):
         r = run_cli("bake", p, "--out", out, *extra)
         assert r.returncode == 2 and "no bake.json lists" in r.stderr and "Traceback" not in r.stderr, r.stderr
-        bakelike = [n for n in names if n.endswith((".vdb", ".ckpt"))]
+        bakelike = [n for n in names if n in ("checkpoints/frame_0007.ckpt", "surface_9999.vdb", "particles_0001.vdb",
+                                              "mesh_0002.ply", "checkpoints/frame_0001.ckpt")]
         assert str(out) in r.stderr and f"holds {len(bakelike)} file(s)" in r.stderr and bakelike[0] in r.stderr
     assert intact(out, files) and sorted(x.relative_to(out) for x in out.rglob("*")) == before
 
@@ -651,3 +653,65 @@ def test_a_collapsed_time_step_is_an_error_naming_its_cause(tmp_path):
     assert m["status"] == "failed" and m["completed"] == [1]
     r = run_cli("scene", "check", p)  # what check accepts, bake runs
     assert r.returncode == 2 and "the stable time step is" in r.stderr and str(p) in r.stderr, r.stderr
+
+
+# --- output.mesh: mesh_####.ply beside the surface files ----------------------------------------------------------
+
+def mesh_volume(v, t):
+    """Enclosed volume by the divergence theorem: the sum of det[a, b, c] / 6 over the triangles [m^3]."""
+    p = v[t] - v.mean(0)
+    return np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6
+
+
+def test_mesh_output_writes_a_ply_per_frame_listed_and_kept_on_resume(tmp_path):
+    """A 50:50 drop with output.mesh: a closed, outward mesh per frame whose vertices carry mix 0.5 of each
+    material; the files are listed in bake.json, kept by --resume and deleted by clear_bake (and only they)."""
+    from saucepan.meshio import open_edges, read_ply_with_properties
+
+    d = scene(frames=4, emitters=[], output={"mesh": True, "checkpoint_every": 1})
+    p = write_scene(tmp_path, d)
+    out = tmp_path / "out"
+    r = run_cli("bake", p, "--out", out, "--frames", "1:2")
+    assert r.returncode == 0, r.stderr
+    first = {f: (out / f"mesh_{f:04d}.ply").read_bytes() for f in (1, 2)}
+    r = run_cli("bake", p, "--out", out, "--resume")
+    assert r.returncode == 0, r.stderr
+    m = read_manifest(out)
+    assert m["completed"] == [1, 2, 3, 4] and m["settings"]["outputs"] == ["surface", "particles", "mesh"]
+    assert m["settings"]["mesh"] == {"isovalue": 0.0, "adaptivity": _core.MESH_ADAPTIVITY}
+    assert m["files"]["mesh"] == "mesh_{frame:04d}.ply"
+    assert m["files"]["mesh_vertex_properties"] == ["x", "y", "z", "vx", "vy", "vz", "mix_Ho", "mix_My"]
+    assert {out / f"mesh_{f:04d}.ply" for f in range(1, 5)} <= set(listed_files(out, m))
+    for f in (1, 2):
+        assert (out / f"mesh_{f:04d}.ply").read_bytes() == first[f]  # resume kept them
+    for f in range(1, 5):
+        assert m["frames"][str(f)]["mesh_s"] > 0
+        v, t, props = read_ply_with_properties(out / f"mesh_{f:04d}.ply")
+        assert list(props) == m["files"]["mesh_vertex_properties"] and len(t) > 100
+        assert open_edges(t)[0] == 0 and mesh_volume(v, t) > 0  # closed, faces outward
+        assert np.allclose(props["mix_Ho"], 0.5, atol=1e-3) and np.allclose(props["mix_My"], 0.5, atol=1e-3)
+    v, t, props = read_ply_with_properties(out / "mesh_0001.ply")  # frame 1: the fill's sphere, at rest
+    assert mesh_volume(v, t) == pytest.approx(4 / 3 * np.pi * R ** 3, rel=0.1)
+    assert np.abs(np.stack([props["vx"], props["vy"], props["vz"]], 1)).max() < 1e-6
+    # frame 2 (0.02 s): falling (g t = 0.196 m/s; the floor has begun to stop the bottom): the vertices move with
+    # the particles
+    _, _, props2 = read_ply_with_properties(out / "mesh_0002.ply")
+    fall = _core.read_points(str(out / "particles_0002.vdb"))["velocities"][:, 2].mean()
+    assert fall < -0.1 and np.median(props2["vz"]) == pytest.approx(fall, rel=0.1)
+    assert (out / "mesh_0004.ply").unlink() is None
+    r = run_cli("bake", p, "--out", out, "--resume")  # a frame missing one of its files is baked again
+    assert r.returncode == 0, r.stderr
+    assert (out / "mesh_0004.ply").is_file()
+    (out / "notes.ply").write_text("the user's own")
+    clear_bake(out)
+    assert sorted(x.name for x in out.iterdir()) == ["notes.ply"]
+
+
+def test_mesh_output_needs_the_surface(tmp_path):
+    p = write_scene(tmp_path, scene(frames=2, output={"mesh": True, "surface": False}))
+    r = run_cli("bake", p, "--out", tmp_path / "out")
+    assert r.returncode == 2 and "output.mesh: true needs output.surface true" in r.stderr, r.stderr
+    p = write_scene(tmp_path, scene(frames=2))
+    assert run_cli("bake", p, "--out", tmp_path / "out").returncode == 0
+    assert not list((tmp_path / "out").glob("mesh_*"))  # off by default
+    assert read_manifest(tmp_path / "out")["settings"]["outputs"] == ["surface", "particles"]

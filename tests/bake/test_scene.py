@@ -56,6 +56,10 @@ def check_error(tmp_path, d, message):
     (lambda d: d.update(surfacing={"smoothing_radius": 0.02}), "surfacing.smoothing_radius: must be <= 0.01 [m]"),
     (lambda d: d.update(surfacing={"smoothing": 1}), "surfacing.smoothing: unknown field; allowed: voxel_size"),
     (lambda d: d.update(output={"checkpoint_every": 0}), "output.checkpoint_every: must be >= 1, got 0"),
+    (lambda d: d.update(output={"mesh": "yes"}), "output.mesh: must be true or false, got 'yes'"),
+    (lambda d: d.update(output={"mesh": True, "surface": False}),
+     "output.mesh: true needs output.surface true (the mesh is drawn from each frame's surface file), got "
+     "output.surface false"),
     (lambda d: d["fills"][0].update(mixture={"Zz": 1}), "fills[0].mixture.Zz: 'Zz' is neither a scene material"),
     (lambda d: d["domain"].update(cell_size=0.003), "domain.cell_size: the domain's extent along x"),
     (lambda d: d.update(colliders=[{"shape": "mesh", "file": "nowhere.obj"}]), "colliders[0].file: no such file"),

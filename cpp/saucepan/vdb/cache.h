@@ -53,6 +53,36 @@ struct NormalDeviation {
 };
 NormalDeviation normalDeviation(const std::string& path, const std::string& gridName, double radius);
 
+/// @brief The adaptivity writeSurfaceMesh uses unless told otherwise [-] (0: one vertex per voxel the surface crosses;
+///        up to 1: flat regions merged into larger polygons). docs/surfacing.md has the triangle counts and errors
+///        behind it.
+constexpr double kMeshAdaptivity = 0.05;
+
+/// @brief What writeSurfaceMesh wrote and how long each part took.
+struct MeshResult {
+    std::uint64_t vertices = 0;          ///< vertices written
+    std::uint64_t triangles = 0;         ///< triangles written (volumeToMesh's quads split in two)
+    std::vector<std::string> properties; ///< per-vertex properties after x y z, in file order
+    double readSeconds = 0;              ///< wall time of reading the surface file [s]
+    double meshSeconds = 0;              ///< wall time of tools::volumeToMesh and splitting the quads [s]
+    double sampleSeconds = 0;            ///< wall time of sampling velocity and mixture at the vertices [s]
+    double writeSeconds = 0;             ///< wall time of writing the PLY file [s]
+};
+
+/// @brief Polygonise the level set @a gridName of the surface file @a vdbPath (tools::volumeToMesh, isovalue 0,
+///        @a adaptivity in [0, 1]) and write it to @a plyPath as a binary little-endian PLY, through a temporary
+///        file renamed into place: vertices `x y z` [m] (float), then, sampled trilinearly at each vertex from the
+///        grids of the same file (over the active voxels, so a thin band's background does not leak in),
+///        `vx vy vz` [m/s] if it has a Vec3f grid `velocity`, and `mix_<label>` [-] for each label of
+///        @a mixLabels in that order (the bake's material order), or, if it is empty, for every FloatGrid
+///        `mix_<label>` of the file, sorted by name (a file keeps no order of its grids). Faces are triangles
+///        (`list uchar int vertex_indices`), counter-clockwise seen from outside, so that their normals point out
+///        of the inside (negative values). Throws IoError if a file cannot be read or written or lacks a grid it
+///        should have, DomainError if @a adaptivity is outside [0, 1].
+MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPath,
+                            double adaptivity = kMeshAdaptivity, const std::string& gridName = "surface",
+                            const std::vector<std::string>& mixLabels = {});
+
 /// @brief Write a points file: one PointDataGrid `particles` with attributes P, v [m/s], id, mix_<label>.
 /// @return the number of points written
 std::uint64_t writePoints(const std::string& path, const double* x, const double* v, const float* mix,

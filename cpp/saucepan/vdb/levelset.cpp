@@ -39,7 +39,7 @@ public:
 };
 } // namespace
 
-void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta)
+void writeFileAtomically(const std::string& path, const std::function<void(std::ostream&)>& write)
 {
     // Our own stream, not io::File's hidden one, so that a failed write (a full disk, a size limit) is seen: the
     // stream's state is checked after the last byte and after close, and only a complete file is renamed into place.
@@ -52,7 +52,7 @@ void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids,
         std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
         if (!os) fail(std::strerror(errno));
         try {
-            SeekableWriter().writeTo(os, grids, meta);
+            write(os);
         } catch (const openvdb::Exception& e) {
             fail(e.what());
         }
@@ -67,6 +67,11 @@ void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids,
         std::remove(tmp.c_str());
         throw IoError("cannot rename '" + tmp + "' to '" + path + "': " + why);
     }
+}
+
+void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta)
+{
+    writeFileAtomically(path, [&](std::ostream& os) { SeekableWriter().writeTo(os, grids, meta); });
 }
 
 } // namespace internal
