@@ -181,3 +181,132 @@ def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None
     if not rows:
         raise InputError(f"{bake_dir}: holds no finished frame with a surface file (output.surface)")
     return axis, rows
+
+
+# --- Particle arrangement: ``saucepan measure arrangement DIR`` --------------------------------------------------
+
+def nearest_distances(points: np.ndarray, queries: np.ndarray | None = None, reach: float = 1.0) -> np.ndarray:
+    """Distance [m] from each query point to the nearest of @a points (n by 3 [m]), searched within @a reach [m]
+    (inf where none lies that close). Without @a queries, each point's nearest *other* point.
+
+    A uniform grid of cells of width @a reach: each query looks at the 27 cells around its own, slot by slot, so
+    the work is vectorised over the queries (numpy) and bounded by the fullest cell."""
+    x = np.asarray(points, dtype=float).reshape(-1, 3)
+    same = queries is None
+    q = x if same else np.asarray(queries, dtype=float).reshape(-1, 3)
+    best = np.full(len(q), np.inf)
+    if not len(x) or not len(q):
+        return best
+    lo = np.minimum(x.min(0), q.min(0)) - reach
+    cx = np.floor((x - lo) / reach).astype(np.int64)
+    cq = np.floor((q - lo) / reach).astype(np.int64)
+    dims = np.maximum(cx.max(0), cq.max(0)) + 3
+    key = lambda c: (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
+    order = np.argsort(key(cx), kind="stable")
+    keys, xs = key(cx)[order], x[order]
+    for off in np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)]):
+        nk = key(cq + off)
+        start = np.searchsorted(keys, nk, "left")
+        count = np.searchsorted(keys, nk, "right") - start
+        for slot in range(int(count.max()) if len(count) else 0):
+            sel = np.nonzero(count > slot)[0]
+            j = start[sel] + slot
+            d = np.linalg.norm(xs[j] - q[sel], axis=1)
+            if same:
+                d[order[j] == sel] = np.inf  # not the point itself
+            best[sel] = np.minimum(best[sel], d)
+    best[best > reach] = np.inf
+    return best
+
+
+#: The smoothing radius of the region the gaps are sought in, in particle spacings: wide enough to close over
+#: any hole a few spacings across (the frames' own surfaces, at 1.2 spacings, show such a hole as a cavity).
+GAP_REGION_SMOOTHING = 3.0
+
+
+@dataclass(frozen=True)
+class Arrangement:
+    """How the particles of one frame lie, in particle spacings (the emission/fill spacing, cell_size / 2)."""
+
+    frame: int
+    particles: int
+    nn_median: float   # median distance to the nearest other particle [spacings]: a lattice 1.0, random 0.55
+    nn_p05: float      # 5th percentile [spacings]
+    nn_p95: float      # 95th percentile [spacings]
+    gap_max: float     # the largest distance from a point of the sauce's region to its nearest particle [spacings]
+    gap_p999: float    # its 99.9th percentile [spacings]
+    gap_over_1: float  # the fraction of the region's voxels farther than one spacing from every particle [-]
+
+
+def _box_mean(a: np.ndarray, r: int, axis: int) -> np.ndarray:
+    """The mean of @a a over 2r+1 samples along @a axis (zero beyond the ends), by cumulative sums."""
+    pad = [(0, 0)] * a.ndim
+    pad[axis] = (r + 1, r)
+    c = np.cumsum(np.pad(a, pad), axis=axis)
+    n = a.shape[axis]
+    hi = np.take(c, np.arange(2 * r + 1, 2 * r + 1 + n), axis=axis)
+    lo = np.take(c, np.arange(0, n), axis=axis)
+    return (hi - lo) / (2 * r + 1)
+
+
+def sauce_region(x: np.ndarray, spacing: float, smoothing: float = GAP_REGION_SMOOTHING
+                 ) -> np.ndarray:
+    """Centres [m] of the voxels (half a spacing wide) where the particles' volume fraction, smoothed over
+    @a smoothing spacings (three box passes, the variance of a Gaussian of that standard deviation), is at least 1/2:
+    the region a filled body occupies, holes of a few spacings included."""
+    h = spacing / 2
+    # three box passes of half width r [voxels] have the variance r (r + 1) [voxels^2]: that of the Gaussian
+    r = max(1, int(round(np.sqrt((2 * smoothing) ** 2 + 0.25) - 0.5)))
+    lo = x.min(0) - (3 * r + 2) * h
+    idx = np.floor((x - lo) / h).astype(np.int64)
+    dims = idx.max(0) + 3 * r + 3
+    if int(np.prod(dims)) > 200_000_000:
+        raise InputError(f"the particles span {dims.tolist()} voxels of {h:g} m: too large a region to search for gaps")
+    frac = np.bincount(np.ravel_multi_index(idx.T, dims), minlength=int(np.prod(dims))).reshape(dims)
+    frac = frac.astype(np.float32) * float((spacing / h) ** 3)  # each particle holds spacing^3
+    for _ in range(3):
+        for axis in range(3):
+            frac = _box_mean(frac, r, axis)
+    inside = np.argwhere(frac >= 0.5)
+    return lo + (inside + 0.5) * h
+
+
+def arrangement_of_points(x: np.ndarray, spacing: float, frame: int = 0) -> Arrangement:
+    """:class:`Arrangement` of particles at @a x (n by 3 [m]) emitted or filled at @a spacing [m].
+
+    The gaps are sought in the sauce's region (:func:`sauce_region`: smoothed over GAP_REGION_SMOOTHING spacings,
+    on voxels of half a spacing). A lattice's widest gap is half a cube's diagonal, 0.87 spacings."""
+    x = np.asarray(x, dtype=float).reshape(-1, 3)
+    nn = nearest_distances(x, reach=2.0 * spacing) / spacing
+    nn = nn[np.isfinite(nn)]
+    gaps = nearest_distances(x, sauce_region(x, spacing), reach=4.0 * spacing) / spacing
+    gaps[~np.isfinite(gaps)] = 4.0  # farther than the search: counted as 4 spacings
+    pct = (lambda a, p: float(np.percentile(a, p)) if len(a) else float("nan"))
+    return Arrangement(frame, len(x), pct(nn, 50), pct(nn, 5), pct(nn, 95),
+                       float(gaps.max()) if len(gaps) else float("nan"), pct(gaps, 99.9),
+                       float((gaps > 1.0).mean()) if len(gaps) else float("nan"))
+
+
+def arrangement(bake_dir: str | Path, frames: Sequence[int] | None = None) -> list[Arrangement]:
+    """:class:`Arrangement` of each finished frame of a bake that has a particle file (``output.points``)."""
+    bake_dir = Path(bake_dir)
+    m = _manifest(bake_dir)
+    settings = m.get("settings") or {}
+    spacing = (settings.get("surfacing") or {}).get("particle_spacing")
+    if not spacing:
+        spacing = float(settings.get("cell_size", 0.0)) / 2
+    if not (spacing > 0):
+        raise InputError(f"{bake_dir / MANIFEST}: names no particle spacing (settings.surfacing.particle_spacing)")
+    done = sorted(int(f) for f in m.get("completed", []))
+    if frames is not None:
+        wanted = set(int(f) for f in frames)
+        done = [f for f in done if f in wanted]
+    rows = []
+    for f in done:
+        p = frame_path(bake_dir, "particles", f)
+        if p.exists() and _core.read_points(str(p))["positions"].shape[0] > 1:
+            rows.append(arrangement_of_points(_core.read_points(str(p))["positions"], float(spacing), f))
+    if not rows:
+        raise InputError(f"{bake_dir}: holds no finished frame with a particle file of two or more particles "
+                         "(output.points)")
+    return rows
