@@ -302,6 +302,43 @@ def cmd_preview(args) -> int:
     return 0
 
 
+def _whole(text, flag: str, lo: int, hi: int, what: str) -> int:
+    """A whole number from the command line, from ``lo`` to ``hi``; the error names the flag and the value."""
+    try:
+        n = int(str(text).strip())
+    except ValueError:
+        n = None
+    if n is None or not lo <= n <= hi:
+        raise InputError(f"{flag}: must be a whole number of {what} from {lo} to {hi}, got {text!r}")
+    return n
+
+
+def _render_summary(r, samples: int, resolution) -> str:
+    per = sum(r.frame_seconds) / len(r.frame_seconds) if r.frame_seconds else float("nan")
+    return (f"rendered {len(r.frames)} frame(s) with Blender {r.version} (Cycles on the CPU, {resolution[0]}x"
+            f"{resolution[1]} px, {samples} samples, denoiser: {r.denoiser}) in {_duration(r.seconds)}, "
+            f"{per:.1f} s a frame")
+
+
+def cmd_render(args) -> int:
+    from .render import MAX_SAMPLES, parse_frame_list, parse_resolution, render_bake
+
+    frames = parse_frame_list(args.frames) if args.frames is not None else None
+    samples = _whole(args.samples, "--samples", 1, MAX_SAMPLES, "samples per pixel")
+    threads = _whole(args.threads, "--threads", 1, 4096, "threads") if args.threads is not None else None
+    resolution = parse_resolution(args.resolution)
+    r = render_bake(args.bake, frames=frames, out=args.out, blender=args.blender, samples=samples,
+                    resolution=resolution, transparent=args.transparent, threads=threads,
+                    log=lambda text: print(text, file=sys.stderr, flush=True))
+    print(_render_summary(r, samples, resolution))
+    if r.sheet is not None:
+        print(f"frames: {r.images[0].parent.resolve()}/frame_####.png")
+        print(f"contact sheet: {r.sheet.resolve()}")
+    else:
+        print(f"wrote {r.images[0]}")
+    return 0
+
+
 def cmd_measure_front(args) -> int:
     from .measure import measure_front, parse_vector
 
@@ -337,7 +374,7 @@ def cmd_scene_check(args) -> int:
 
 
 def cmd_main(args) -> int:
-    """The main job: bake the default scene (preview resolution) and draw its contact sheet."""
+    """The main job: bake the default scene (preview resolution), draw its contact sheet and render it."""
     from .bake import Baker, read_manifest
     from .presets import builtin_dir
     from .preview import contact_sheet
@@ -363,6 +400,33 @@ def cmd_main(args) -> int:
     sheet = contact_sheet(out, out / "contact_sheet.png")
     print(f"cache: {out.resolve()}")
     print(f"contact sheet: {sheet.resolve()}")
+    return _main_render(out, args.blender, printer)
+
+
+MAIN_RENDER = {"samples": 32, "resolution": (640, 480), "count": 6}  # saucepan main's render: about 2 minutes
+
+
+def _main_render(out: Path, blender: str | None, printer) -> int:
+    """The main job's last step: render the bake (saucepan render's default frames). Without a Blender the bake
+    still stands: say why there is no render and succeed; a Blender that fails is an error."""
+    from .blender import find_blender
+    from .render import render_bake
+
+    try:
+        find_blender(blender)
+    except InputError as e:
+        print(f"render: not rendered, the bake above is complete: {e}. Install Blender 3.4+ (Debian: apt-get "
+              f"install blender), then: saucepan render {out}")
+        return 0
+    printer.log(f"rendering {out} with Blender (Cycles, CPU)")
+    try:
+        r = render_bake(out, out=out / "render", blender=blender, samples=MAIN_RENDER["samples"],
+                        resolution=MAIN_RENDER["resolution"], count=MAIN_RENDER["count"], log=printer.log)
+    except InputError as e:
+        print(f"saucepan: error: render: {e}; the bake above is complete", file=sys.stderr)
+        return 1
+    print(_render_summary(r, MAIN_RENDER["samples"], MAIN_RENDER["resolution"]))
+    print(f"render: {r.sheet.resolve()}")
     return 0
 
 
@@ -473,6 +537,23 @@ def build_parser() -> argparse.ArgumentParser:
                          "file descriptor or file, for programs (the Blender add-on reads them)")
     bk.set_defaults(func=cmd_bake)
 
+    rn = sub.add_parser("render", help="render a bake's surface in Blender with Cycles on the CPU, headless: one PNG "
+                                       "per frame and a contact sheet (docs/render.md)")
+    rn.add_argument("bake", help="a bake folder (bake.json, surface_####.vdb)")
+    rn.add_argument("--frames", metavar="LIST", help="frames to render: A, A:B (inclusive) or several separated by "
+                                                   "commas, e.g. 1,50,100:110 (default: 6 evenly spread, the last "
+                                                   "included)")
+    rn.add_argument("--out", metavar="DIR|PNG", help="a folder for frame_####.png and contact_sheet.png (default: "
+                                                     "DIR/render), or a .png for a single frame")
+    rn.add_argument("--blender", help="the Blender program, 3.4 or newer, or a Python with Blender as the bpy module "
+                                      "(default: $BLENDER, or blender on PATH)")
+    rn.add_argument("--samples", default="32", help="Cycles samples per pixel (default 32)")
+    rn.add_argument("--resolution", metavar="WxH", default="640x480", help="image size in pixels (default 640x480)")
+    rn.add_argument("--transparent", action="store_true",
+                    help="transparent background (RGBA: the alpha is the sauce; the ground and plates are held out)")
+    rn.add_argument("--threads", help="CPU threads for Cycles (default: all cores)")
+    rn.set_defaults(func=cmd_render)
+
     pv = sub.add_parser("preview", help="draw a contact sheet of a bake (particles coloured by mixture, side view)")
     pv.add_argument("bake", help="a bake folder")
     pv.add_argument("--out", required=True, help="output .png")
@@ -508,9 +589,11 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--out", required=True, help="output .zip")
     be.set_defaults(func=cmd_blender_extension)
 
-    mj = sub.add_parser("main", help=f"the main job: bake {DEFAULT_SCENE} and draw its contact sheet")
+    mj = sub.add_parser("main", help=f"the main job: bake {DEFAULT_SCENE}, draw its contact sheet and render it")
     mj.add_argument("--out", default="out/main", help="output folder (default out/main)")
     mj.add_argument("--threads", type=int, help="OpenMP threads (default: all cores)")
+    mj.add_argument("--blender", help="the Blender that renders the bake at the end (default: $BLENDER, or blender on "
+                                      "PATH; without one the job bakes and says why it did not render)")
     mj.set_defaults(func=cmd_main)
     return p
 
