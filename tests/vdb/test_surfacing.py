@@ -63,7 +63,7 @@ def test_a_sheet_one_spacing_thick_still_shows(tmp_path):
     r = surface(tmp_path / "sheet.vdb", x)
     assert r["active_voxels"] > 0
     assert inside_columns(tmp_path / "sheet.vdb", (0.007, 0.013), (0.007, 0.013)) == 1.0
-    # ... a little thicker than the particles' volume says (measured 2.1 times it, from the Gaussian's width); the
+    # ... a little thicker than the particles' volume says (measured 1.37 times it, from the Gaussian's width); the
     # level that keeps a thick body's volume encloses none of it
     assert r["enclosed_volume"] == 0.0
     assert 1.0 < enclosed(tmp_path / "sheet.vdb") / r["particle_volume"] < 2.5
@@ -77,7 +77,7 @@ def test_a_sheet_overhanging_a_block_still_shows(tmp_path):
     sheet = lattice([0.015, 0.005, 0.009 - H], [0.025, 0.015, 0.009])
     r = surface(tmp_path / "overhang.vdb", np.vstack([block, sheet]))
     assert inside_columns(tmp_path / "overhang.vdb", (0.0152, 0.023), (0.007, 0.013)) == 1.0
-    assert 1.0 < enclosed(tmp_path / "overhang.vdb") / r["particle_volume"] < 1.3  # measured 1.22
+    assert 1.0 < enclosed(tmp_path / "overhang.vdb") / r["particle_volume"] < 1.3  # measured 1.15
 
 
 @pytest.fixture(scope="module")

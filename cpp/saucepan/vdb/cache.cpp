@@ -201,18 +201,27 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
     r.level = level;
     // Thin parts (a sheet or strand a particle or two thick) never reach the bulk's level once smoothed: there the
     // level is a fixed fraction of the largest smoothed fraction nearby (within two smoothing radii), so that they
-    // show, at about their own thickness. That local level is then eroded (its smallest value within one
-    // smoothing radius), so that a sheet joining a thick body keeps its low level up to the body's own surface:
+    // show, at about their own thickness. That local level is then eroded (its smallest value within two
+    // smoothing radii), so that a sheet joining a thick body keeps its low level up to the body's own surface:
     // without it, a sheet one spacing thick overhanging a block was cut off by a 2 mm crack along the block's
     // edge (12% of its columns empty; docs/surfacing.md).
     const int peakReach = std::max(1, static_cast<int>(std::ceil(2 * s.smoothingRadius / h - 1e-9)));
-    const int erodeReach = std::max(1, static_cast<int>(std::ceil(s.smoothingRadius / h - 1e-9)));
+    const int erodeReach = std::max(1, static_cast<int>(std::ceil(2 * s.smoothingRadius / h - 1e-9)));
     constexpr float kThinLevel = 0.8f;    // of the nearby peak [-]
+    constexpr float kPassOn = 0.25f;      // of the local level: where the fog is below it, no thin part [-]
     constexpr float kLowestLevel = 0.05f; // below it (a lone particle's peak is ~0.04), nothing shows [-]
     auto localLevel = boxMaximum(*fog, peakReach);
     localLevel->tree().root().setBackground(level, /*updateChildNodes=*/true);
-    for (auto it = localLevel->beginValueOn(); it; ++it)
-        it.setValue(std::max(kLowestLevel, std::min(level, kThinLevel * *it)));
+    {
+        auto fa = fog->getConstAccessor();
+        for (auto it = localLevel->beginValueOn(); it; ++it) {
+            const float l = std::max(kLowestLevel, std::min(level, kThinLevel * *it));
+            // only a thin part and its near outside (fog above a quarter of its level) pass their low level on:
+            // elsewhere the bulk's level stays, so that the low levels of the faint fringe far outside a thick
+            // body do not creep onto its faces (they moved a flat face out by 0.2 spacings)
+            it.setValue(fa.getValue(it.getCoord()) >= kPassOn * l ? l : level);
+        }
+    }
     localLevel = boxMaximum(*localLevel, erodeReach, /*smallest=*/true);
     openvdb::tools::Filter<FloatGrid>(*localLevel).mean(1, std::max(passes, 1));
     std::uint64_t insideCount = 0;
