@@ -359,6 +359,31 @@ def cmd_measure_front(args) -> int:
     return 0
 
 
+def cmd_measure_arrangement(args) -> int:
+    from dataclasses import asdict
+
+    from .bake import parse_frames
+    from .measure import arrangement
+
+    frames = None
+    if args.frames:
+        a, b = parse_frames(args.frames)
+        frames = range(a, b + 1)
+    rows = arrangement(args.bake, frames)
+    if args.json:
+        _print_json({"bake": str(args.bake), "unit": "particle spacings (cell_size / 2)",
+                     "frames": [asdict(r) for r in rows]})
+        return 0
+    print("distances in particle spacings (cell_size / 2): a lattice has nearest neighbours at 1.0 and its widest "
+          "gap at 0.87; uniform random points have a median nearest neighbour of 0.55")
+    print(f"{'frame':>6} {'particles':>10} {'NN median':>10} {'NN p5':>6} {'NN p95':>6} {'gap max':>8} "
+          f"{'gap p99.9':>9} {'region > 1':>10}")
+    for r in rows:
+        print(f"{r.frame:6d} {r.particles:10,d} {r.nn_median:10.2f} {r.nn_p05:6.2f} {r.nn_p95:6.2f} "
+              f"{r.gap_max:8.2f} {r.gap_p999:9.2f} {100 * r.gap_over_1:9.2f}%")
+    return 0
+
+
 def cmd_scene_check(args) -> int:
     from .scene import check_scene, load_scene
 
@@ -572,6 +597,12 @@ def build_parser() -> argparse.ArgumentParser:
                                                        "emitter)")
     mf.add_argument("--json", action="store_true", help="print JSON (SI: front_m in metres)")
     mf.set_defaults(func=cmd_measure_front)
+    ma = mes.add_parser("arrangement", help="per frame, how the particles lie: nearest-neighbour distances and the "
+                                            "largest gaps in the sauce, in particle spacings")
+    ma.add_argument("bake", help="a bake folder (with particles_####.vdb)")
+    ma.add_argument("--frames", metavar="A:B", help="only these frames (inclusive)")
+    ma.add_argument("--json", action="store_true", help="print JSON")
+    ma.set_defaults(func=cmd_measure_arrangement)
 
     sc = sub.add_parser("scene", help="scene files")
     scs = sc.add_subparsers(dest="scene_command", required=True, parser_class=_Parser)

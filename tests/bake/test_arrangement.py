@@ -51,3 +51,32 @@ def test_arrangement_finds_a_hole_in_a_block():
     # the farthest lies within a quarter diagonal of it
     assert 2.6 - 0.45 < got.gap_max <= np.sqrt(2.5 ** 2 + 0.5) + 1e-9
     assert got.gap_over_1 > 0.0 and got.nn_median == pytest.approx(1.0)
+
+
+def test_measure_arrangement_of_a_bake(tmp_path):
+    """A real bake through the command line: the JSON and the Python function agree, fresh emission lies close to
+    the emission lattice, and bad input is one line with exit 2."""
+    import json
+
+    from saucepan.measure import arrangement
+    from tests.bake.test_measure import plate_scene
+    from tests.helpers import run_cli
+
+    p, _ = plate_scene(tmp_path, frames=6)
+    out = tmp_path / "bake"
+    assert run_cli("bake", p, "--out", out, "--threads", "1").returncode == 0
+    rows = arrangement(out)
+    assert [r.frame for r in rows] == [2, 3, 4, 5, 6]  # frame 1 (t = 0) holds no particle yet
+    assert all(r.particles > 1 for r in rows)
+    assert 0.6 < rows[-1].nn_median <= 1.05  # a few steps after emission, near the emission lattice's 1.0
+    r = run_cli("measure", "arrangement", out, "--json", "--frames", "5:6")
+    assert r.returncode == 0, r.stderr
+    j = json.loads(r.stdout)
+    assert [x["frame"] for x in j["frames"]] == [5, 6]
+    assert j["frames"][1]["nn_median"] == pytest.approx(rows[-1].nn_median)
+    r = run_cli("measure", "arrangement", out)
+    assert r.returncode == 0 and r.stdout.strip().splitlines()[-1].split()[0] == "6"
+    for args, words in ((("measure", "arrangement", tmp_path / "none"), "no such bake folder"),
+                        (("measure", "arrangement", out, "--frames", "x"), "--frames: must be")):
+        r = run_cli(*args)
+        assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
