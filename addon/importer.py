@@ -167,6 +167,7 @@ def import_cache(context, domain, out):
     mod.grid_name = "surface"
     mod.threshold = 0.0  # the level set's zero crossing
     mod.resolution_mode = "GRID"
+    mod.use_smooth_shade = True  # flat-shaded, the voxel-sized facets show as a fine grain
     gn = surf.modifiers.new("Saucepan mixture colour", "NODES")
     gn.node_group = _colour_nodes(pts)
     surf.data.materials.append(_material(f"{domain.name} sauce"))
@@ -200,7 +201,9 @@ def _band_colour_points(surface_path):
         if d["positions"].shape != s["positions"].shape or not np.array_equal(d["positions"], s["positions"]):
             return None  # not written on the surface's band (an older file): the particles give the colour
         mix[:, j] = d["values"][keep]
-    return s["positions"][keep], np.clip(mix, 0.0, None), labels
+    mix = np.clip(mix, 0.0, None)
+    some = mix.sum(1) > 1e-3  # voxels with no sauce nearby carry no mixture: their neighbours colour the surface
+    return s["positions"][keep][some], mix[some], labels
 
 
 def load_particles(pts, frame):

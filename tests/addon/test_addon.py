@@ -72,7 +72,7 @@ def check_results(out, env_cli=None):
     # the cache, the Volume sequence and the surface mesh
     assert check["files"] == [f"{k}_{f:04d}.vdb" for k in ("particles", "surface") for f in (1, 2, 3)]
     assert check["volume_is_sequence"] and check["volume_frame_duration"] == 3
-    assert check["modifier"] == "VOLUME_TO_MESH" and check["threshold"] == 0.0
+    assert check["modifier"] == "VOLUME_TO_MESH" and check["threshold"] == 0.0 and check["smooth_shade"]
     assert check["verts_frame3"] > 100
     # the colour follows the mixture: the mean of honey's and mayo's display colours (linear RGB), not grey
     lin = lambda h: [(int(h[i:i + 2], 16) / 255 / 12.92) if int(h[i:i + 2], 16) / 255 <= 0.04045 else
@@ -84,7 +84,9 @@ def check_results(out, env_cli=None):
     # ... taken from the surface file's smoothed mix grids at the band voxels within a voxel of the zero crossing,
     # not from the particles (whose nearest one would paint blotches where the mixture varies)
     band = _core.read_level_set(str(cache / "surface_0003.vdb"))
-    assert check["colour_points_frame3"] == int((np.abs(band["values"]) <= band["voxel_size"]).sum())
+    near = np.abs(band["values"]) <= band["voxel_size"]
+    weight = sum(_core.read_level_set(str(cache / "surface_0003.vdb"), f"mix_{k}")["values"] for k in ("Ho", "My"))
+    assert check["colour_points_frame3"] == int((near & (weight > 1e-3)).sum()) > 0.9 * int(near.sum())
     assert check["colour_points_frame3"] != len(_core.read_points(str(cache / "particles_0003.vdb"))["positions"])
     # the render: the sauce in the middle, not the background
     import matplotlib.image as mpimg

@@ -215,7 +215,8 @@ def check():
     out = {"panels": panels, "files": files, "verts_frame3": nverts, "color_frame3": color,
            "colour_points_frame3": colour_points, "volume_is_sequence": vol.data.is_sequence,
             "volume_frame_duration": vol.data.frame_duration, "modifier": surf.modifiers[0].type,
-            "threshold": surf.modifiers[0].threshold, "render": scene.render.filepath,
+            "threshold": surf.modifiers[0].threshold,
+            "smooth_shade": surf.modifiers[0].use_smooth_shade, "render": scene.render.filepath,
             "cancel_rc": rc, "cancel_error": job.error, "cancel_status": m["status"], "cancel_completed": m["completed"],
             "cancel_frames_valid": valid, "cancel_events": [e["event"] for e in job.events],
             "cancel_done": job.done, "cancel_total": job.total}
