@@ -151,12 +151,13 @@ def load_library(extra_dirs: Iterable[str | os.PathLike] = (), builtin: bool = T
 
 
 def builtin_conflicts(m: Material, library: Library) -> list[Material]:
-    """The built-in presets that @a m would shadow: the same label, or a label or alias among m's aliases."""
+    """The built-in presets that @a m would shadow or be mistaken for: the same label, or a label or alias among m's
+    aliases, in any case (names resolve case-insensitively: 'HONEY' and 'ho' read as honey's)."""
     root = (builtin_dir() / "sauces").resolve()
-    keys = {m.label, *m.aliases}
+    keys = {k.lower() for k in (m.label, *m.aliases)}
     hits = []
     for b in library:
-        if b.path and Path(b.path).resolve().parent == root and ({b.label, *b.aliases} & keys):
+        if b.path and Path(b.path).resolve().parent == root and ({k.lower() for k in (b.label, *b.aliases)} & keys):
             hits.append(b)
     return hits
 

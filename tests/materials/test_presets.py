@@ -178,6 +178,38 @@ def test_save_preset_refuses_a_built_in_label_unless_replace(tmp_path):
     assert r.returncode == 0 and "shadows the built-in preset" in r.stderr, r.stderr
 
 
+@pytest.mark.parametrize("label, built_in", [("honey", "Ho"), ("HONEY", "Ho"), ("ho", "Ho"), ("Honey", "Ho"),
+                                             ("my", "My"), ("MAYO", "My")])
+def test_save_preset_refuses_a_built_in_alias_or_label_in_any_case(tmp_path, label, built_in):
+    """Labels and names resolve case-insensitively, so 'HONEY' or 'ho' would be mistaken for honey's: refused too,
+    with the built-in named, and nothing written."""
+    p = tmp_path / "c.csv"
+    p.write_text("shear rate [1/s],shear stress [Pa]\n1,3\n2,4\n4,6\n8,9\n16,14\n")
+    presets = tmp_path / "presets"
+    r = run_cli("--presets", presets, "fit", p, "--save-preset", label)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"--save-preset {label}: '{label}' is the built-in preset '{built_in}'" in r.stderr, r.stderr
+    assert not presets.exists() or not list(presets.iterdir())
+    r = run_cli("--presets", presets, "fit", p, "--save-preset", label, "--replace")
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_shadowing_user_preset_keeps_scene_check_working(tmp_path):
+    """presets, blend and scene check all still work with a user preset labelled like a built-in (one warning)."""
+    presets = tmp_path / "presets"
+    presets.mkdir()
+    _write(presets, "Ho.json", _valid("Ho") | {"h": 0.9})
+    scene = tmp_path / "s.json"
+    scene.write_text(json.dumps({
+        "format": "saucepan.scene/1", "time": {"fps": 50, "frame_start": 1, "frame_end": 2},
+        "domain": {"min": [0, 0, 0], "max": [0.02, 0.02, 0.02], "cell_size": 0.002},
+        "fills": [{"shape": "box", "min": [0.004, 0.004, 0], "max": [0.016, 0.016, 0.01], "mixture": {"Ho": 1}}]}))
+    for args in (["presets", "list"], ["blend", "Ho=1", "My=1"], ["scene", "check", scene]):
+        r = run_cli("--presets", presets, *args)
+        assert r.returncode == 0, (args, r.stderr)
+        assert r.stderr.count("saucepan: warning:") == 1 and str(presets / "Ho.json") in r.stderr, r.stderr
+
+
 def test_binary_and_deeply_nested_preset_files_are_one_line_errors(tmp_path):
     (tmp_path / "bin.json").write_bytes(bytes(range(256)) * 4)
     with pytest.raises(InputError, match=r"bin\.json: not a preset file: not UTF-8 text"):
