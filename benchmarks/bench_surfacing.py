@@ -16,10 +16,12 @@ import argparse
 import os
 import statistics
 import tempfile
+from pathlib import Path
 
 import numpy as np
 
 from saucepan import _core
+from saucepan.meshio import read_ply_with_properties
 
 
 def synthetic(n: int, spacing: float, seed: int = 1) -> np.ndarray:
@@ -72,11 +74,19 @@ def main(argv=None) -> int:
             print(f"run {i + 1}: build {r['surfacing_s']:.3f} s, write {r['write_s']:.3f} s, "
                   f"{r['active_voxels']} active voxels, level {r['level']:.3f}")
         m = _core.normal_deviation(path, "surface", 4 * s)
+        # the enclosed volume a second way: the closed mesh of the zero crossing (volumeToMesh, adaptivity 0),
+        # by the divergence theorem, sum over triangles of a . (b x c) / 6
+        ply = os.path.join(tmp, "mesh.ply")
+        _core.write_mesh(path, ply, 0.0, labels=labels)
+        verts, tris, _ = read_ply_with_properties(Path(ply))
+        a, bb, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+        mesh_volume = float(np.einsum("ij,ij->i", a, np.cross(bb, c)).sum() / 6)
     b, w = statistics.median(build), statistics.median(write)
     print(f"{len(x)} particles, {_core.openmp_max_threads()} threads: median build {b:.3f} s + write {w:.3f} s = "
           f"{b + w:.3f} s per frame, {len(x) / (b + w):,.0f} particles/s")
     print(f"normals: median {m['median']:.1f}, 90th percentile {m['p90']:.1f} degrees (within {4 * s * 1e3:g} mm); "
-          f"volume {m['volume'] / (len(x) * s ** 3):.3f} of the particles'")
+          f"volume {m['volume'] / (len(x) * s ** 3):.3f} of the particles' (OpenVDB levelSetVolume), "
+          f"{mesh_volume / (len(x) * s ** 3):.3f} (its mesh)")
     return 0
 
 
