@@ -36,9 +36,9 @@ import numpy as np
 
 from . import __version__, _core
 from .errors import USER_ERRORS, InputError, SaucepanError
-from .presets import Library
+from .presets import Library, load_library
 from .scene import Scene, load_scene
-from .schema import MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, time_step_message
+from .schema import MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, MAX_THREADS, check_simulation, time_step_message
 
 BAKE_FORMAT = "saucepan.bake/1"
 PROGRESS_FORMAT = "saucepan.progress/1"
@@ -321,6 +321,87 @@ def state_digest(sim) -> str:
 
 # --- the bake -------------------------------------------------------------------------------------------------
 
+def grid_bytes(cells: tuple[int, int, int], constituents: int) -> int:
+    """The solver grid's bytes (``_core.Simulation.grid_bytes``): (nx+3)(ny+3)(nz+3) nodes, each with a mass, a
+    volume and a velocity in doubles and a mixing ratio per constituent in floats (one constituent: mass and
+    velocity only)."""
+    nodes = (cells[0] + 3) * (cells[1] + 3) * (cells[2] + 3)
+    return nodes * (32 if constituents == 1 else 40 + 4 * constituents)
+
+
+def particle_bytes(constituents: int) -> int:
+    """Bytes per particle (``_core.Simulation.bytes_per_particle``): 352 + 12 per constituent."""
+    return 352 + 12 * constituents
+
+
+@dataclass
+class MemoryEstimate:
+    """What a bake holds at its peak [bytes]: the grid, and the particles twice (their arrays and a checkpoint's
+    copy of the state)."""
+
+    cells: int
+    grid: int
+    particles: int        # the most particles the fills and emitters can make
+    particle_bytes: int
+
+    @property
+    def total(self) -> int:
+        return self.grid + 2 * self.particles * self.particle_bytes
+
+
+def estimate_memory(c, seconds: float) -> MemoryEstimate:
+    """The peak memory of a checked simulation (:class:`saucepan.schema.CheckedSimulation`) run for @a seconds:
+    8 particles per cell in each fill's bounding box (clipped to the domain), and each emitter's flow
+    (speed x pi r^2 over its active time) at 8 particles per cell volume."""
+    d = c.domain
+    lo, hi, dx = np.asarray(d["min"], float), np.asarray(d["max"], float), float(d["cell_size"])
+    n = tuple(int(round((hi[a] - lo[a]) / dx)) for a in range(3))
+    per_m3 = 8.0 / dx ** 3
+    count = 0.0
+    for f in c.fills:
+        kind, args = f.shape
+        if kind == "box":
+            bmin, bmax = np.asarray(args[0], float), np.asarray(args[1], float)
+        elif kind == "sphere":
+            bmin, bmax = np.asarray(args[0], float) - args[1], np.asarray(args[0], float) + args[1]
+        elif kind == "cylinder":
+            a, b = np.asarray(args[0], float), np.asarray(args[1], float)
+            bmin, bmax = np.minimum(a, b) - args[2], np.maximum(a, b) + args[2]
+        else:  # mesh
+            v = np.asarray(args[0], float)
+            bmin, bmax = v.min(axis=0), v.max(axis=0)
+        ext = np.clip(np.minimum(bmax, hi) - np.maximum(bmin, lo), 0, None)
+        count += float(np.prod(ext)) * per_m3
+    for e in c.emitters:
+        a = e.args
+        active = max(0.0, min(float(a["stop"]), seconds) - float(a["start"]))
+        count += float(a["speed"]) * np.pi * float(a["radius"]) ** 2 * active * per_m3
+    m = len(c.materials)
+    return MemoryEstimate(cells=n[0] * n[1] * n[2], grid=grid_bytes(n, m), particles=int(count),
+                          particle_bytes=particle_bytes(m))
+
+
+def available_memory() -> int | None:
+    """The memory this process may still take [bytes]: /proc/meminfo's MemAvailable, or less if a cgroup (v2)
+    limits it; None where neither can be read."""
+    avail = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                avail = int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit.isdigit():
+            used = int(Path("/sys/fs/cgroup/memory.current").read_text().strip())
+            left = max(0, int(limit) - used)
+            avail = left if avail is None else min(avail, left)
+    except (OSError, ValueError):
+        pass
+    return avail
+
+
 def parse_frames(text: str) -> tuple[int, int]:
     """``A:B`` (inclusive) or ``A`` as a frame range."""
     m = re.fullmatch(r"\s*(-?\d+)\s*(?::\s*(-?\d+)\s*)?", text or "")
@@ -361,7 +442,8 @@ class Baker:
     def __init__(self, scene: Scene | str | Path, out: str | Path | None = None, frames: tuple[int, int] | None = None,
                  resume: bool = False, overwrite: bool = False, threads: int | None = None,
                  library: Library | None = None, progress: Callable[[Progress], None] | None = None,
-                 log: Callable[[str], None] | None = None, events: Callable[[dict], None] | None = None):
+                 log: Callable[[str], None] | None = None, events: Callable[[dict], None] | None = None,
+                 force: bool = False):
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
         self.out = Path(out) if out is not None else default_out(self.scene.source)
         self.frames = frames
@@ -372,10 +454,12 @@ class Baker:
         self.progress = progress
         self.log = log or (lambda s: None)
         self.events = events
+        self.force = force  # skip the memory estimate's check
         self._cancel = threading.Event()
         self._sim = None
-        if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
-            raise InputError(f"--threads: must be a whole number >= 1, got {threads!r}")
+        if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
+                                    or not 1 <= threads <= MAX_THREADS):
+            raise InputError(f"--threads: must be a whole number from 1 to {MAX_THREADS}, got {threads!r}")
 
     def cancel(self) -> None:
         self._cancel.set()
@@ -448,13 +532,14 @@ class Baker:
             raise InputError(f"--frames: a bake spans at most {MAX_FRAMES} frames from the scene's first frame "
                              f"({sc.frame_start}), so the last frame is at most {sc.frame_start + MAX_FRAMES - 1}, "
                              f"got {last}")
-        old = self._prepare_folder(digest)
-        out = self.out
-
-        try:
+        try:  # the whole scene is checked and built before the folder is touched (as scene check builds it)
+            checked = check_simulation(sc.data, self.library or load_library())
+            self._check_memory(estimate_memory(checked, sc.time_of(last)))
             sim = sc.simulation(self.library)
         except InputError as e:  # named as scene check names it
             raise InputError(f"{sc.source}: {e}" if sc.source != "<scene>" else str(e)) from None
+        old = self._prepare_folder(digest)
+        out = self.out
         threads = self.threads or sim.threads
         if threads:
             sim.core.threads = threads  # the core applies it on the worker thread that advances (see _advance)
@@ -581,6 +666,19 @@ class Baker:
         return result
 
     # ---
+    def _check_memory(self, est: MemoryEstimate) -> None:
+        """Refuse a bake that cannot fit in the memory left (before the grid is allocated), unless ``force``."""
+        avail = available_memory()
+        if self.force or avail is None or est.total <= avail:
+            return
+        gb = 1e9
+        raise InputError(
+            f"domain.cell_size: the bake would need about {est.total / gb:.3g} GB at its peak, more than the "
+            f"{avail / gb:.3g} GB this machine has available (MemAvailable): the grid of {est.cells:,} cells takes "
+            f"{est.grid / gb:.3g} GB and up to {est.particles:,} particles from the fills and emitters "
+            f"{2 * est.particles * est.particle_bytes / gb:.3g} GB (docs/scenes.md, Memory). Use a larger cell size, a "
+            "smaller domain or fewer particles, or pass --force to bake anyway")
+
     def _kinds(self) -> list[str]:
         sc = self.scene
         on = {"surface": sc.write_surface, "particles": sc.write_points, "mesh": sc.write_mesh}

@@ -270,7 +270,7 @@ def cmd_bake(args) -> int:
                 check_output_file(args.preview, "--preview", (".png",))  # before the bake, not after it
             baker = Baker(args.scene, args.out, frames=frames, resume=args.resume, overwrite=args.overwrite,
                           threads=args.threads, library=_library(args), progress=printer, log=printer.log,
-                          events=events)
+                          events=events, force=args.force)
         except USER_ERRORS as e:  # the bake never started: the JSON reader hears why too
             if events:
                 events({"event": "error", "message": str(e), "cancelled": False})
@@ -556,6 +556,8 @@ def build_parser() -> argparse.ArgumentParser:
     bk.add_argument("--resume", action="store_true", help="continue a stopped bake from its newest checkpoint")
     bk.add_argument("--overwrite", action="store_true", help="replace a bake (of this or another scene) in --out")
     bk.add_argument("--threads", type=int, help="OpenMP threads (default: the scene's solver.threads, or all cores)")
+    bk.add_argument("--force", action="store_true",
+                    help="bake even if the estimated peak memory exceeds the memory available")
     bk.add_argument("--preview", metavar="PNG", help="also draw a contact sheet of the bake to this file")
     bk.add_argument("--progress-json", metavar="FD|PATH",
                     help="also write the bake's events as JSON Lines (start, frame, finished, error) to this open "

@@ -36,7 +36,8 @@ from .errors import InputError
 from .meshio import MESH_FILE_SUFFIXES, open_edges, read_mesh
 from .presets import Library
 from .schema import (MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, OUTPUT, SCENE, SCENE_FORMAT, SIMULATION,
-                     SMOOTHING_RADIUS_MAX_SPACINGS, SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_domain, check_field, check_known, check_number,
+                     SMOOTHING_RADIUS_MAX_SPACINGS, SMOOTHING_RADIUS_MAX_VOXELS,
+                     SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_domain, check_field, check_known, check_number,
                      check_section, read_json_file, time_step_message)
 
 
@@ -189,9 +190,12 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
         raise InputError(f"surfacing.smoothing_radius: must be 0.5 to {SMOOTHING_RADIUS_MAX_SPACINGS:g} particle "
                          f"spacings (cell_size / 2), {0.5 * spacing:g} to {SMOOTHING_RADIUS_MAX_SPACINGS * spacing:g} "
                          f"m, got {sr:g}")
-    if dx and vs < dx / SURFACE_VOXELS_PER_CELL_MAX:
-        raise InputError(f"surfacing.voxel_size: must be >= cell_size / {SURFACE_VOXELS_PER_CELL_MAX} = "
-                         f"{dx / SURFACE_VOXELS_PER_CELL_MAX:g} m, got {vs:g}")
+    if dx and not dx / SURFACE_VOXELS_PER_CELL_MAX <= vs <= dx:
+        raise InputError(f"surfacing.voxel_size: must be from cell_size / {SURFACE_VOXELS_PER_CELL_MAX} = "
+                         f"{dx / SURFACE_VOXELS_PER_CELL_MAX:g} to cell_size = {dx:g} [m], got {vs:g}")
+    if sr > SMOOTHING_RADIUS_MAX_VOXELS * vs:
+        raise InputError(f"surfacing.smoothing_radius: must be at most {SMOOTHING_RADIUS_MAX_VOXELS:g} voxels "
+                         f"(surfacing.voxel_size = {vs:g} m), so <= {SMOOTHING_RADIUS_MAX_VOXELS * vs:g} [m], got {sr:g}")
     o = check_section(check_field(raw, "", "output", SCENE["output"]), "output", OUTPUT)
     if o["mesh"] and not o["surface"]:
         raise InputError("output.mesh: true needs output.surface true (the mesh is drawn from each frame's surface "

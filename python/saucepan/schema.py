@@ -37,10 +37,12 @@ if TYPE_CHECKING:
 #: The most constituents one scene may hold: the core's limit (cpp/saucepan/limits.h), whose fixed-size arrays hold
 #: each particle's mixing ratios.
 MAX_CONSTITUENTS: int = _core.MAX_CONSTITUENTS
-#: The finest surface voxel is cell_size / this: a guard against a voxel_size typo exhausting memory.
-SURFACE_VOXELS_PER_CELL_MAX = 64
-#: The most grid cells a domain may have (512^3). The solver's grid arrays take about 35 bytes a cell, so this is
-#: about 4.7 GB; a typo in cell_size (a millimetre for a metre) otherwise exhausts the machine's memory.
+#: The finest surface voxel is cell_size / this: a guard against a voxel_size typo exhausting memory (at
+#: cell_size / 64 a 1,440-particle drop filled the machine's memory).
+SURFACE_VOXELS_PER_CELL_MAX = 16
+#: The most grid cells a domain may have (512^3). The solver's grid takes 40 + 4 bytes per constituent a node
+#: (saucepan.bake.grid_bytes), so this is about 6.4 GB with two; a typo in cell_size (a millimetre for a metre)
+#: otherwise exhausts the machine's memory.
 MAX_GRID_CELLS = 512 ** 3
 #: The most frames one bake may span from the scene's first frame (33 minutes at 50 fps). A bake keeps a record
 #: per frame, and a typo in a frame range (1:99999999999) otherwise fills the machine's memory.
@@ -58,6 +60,34 @@ def time_step_message(dt: float, seconds: float, max_speed: float) -> str:
             "dx set it. Lower the stiffness (solver.moduli_scale, or a material's kappa and mu), or use a larger "
             "domain.cell_size")
 
+
+#: The largest coordinate of any point of a scene [m] (domain corners, shapes, emitters, keyframe positions): a
+#: kilometre each way, far beyond any kitchen; larger values are typos that lose the grid's precision.
+MAX_COORDINATE = 1000.0
+#: The largest speed a scene may give anything [m/s] (velocities, solver.max_speed, emitter speeds).
+MAX_SPEED = 1000.0
+#: The strongest gravity [m/s^2] (100 g).
+MAX_GRAVITY = 1000.0
+#: The most OpenMP threads a scene or --threads may ask for (a million crashed the solver).
+MAX_THREADS = 1024
+#: Frame numbers are Blender's: from -1,048,574 to 1,048,574.
+MAX_FRAME_NUMBER = 1_048_574
+#: The finest grid cell [m] (0.1 mm; the paper's finest is 0.5 mm).
+MIN_CELL_SIZE = 1e-4
+#: The finest voxel of a surface file or a mesh's distance field [m]: OpenVDB refuses transforms much finer
+#: ("Non-zero scale values required" below about 1e-5 m), and it did so in the middle of a bake.
+MIN_VOXEL_SIZE = 2e-5
+#: Mesh signed distance fields: voxel_size from cell_size / this to cell_size (1e-7 m raised an OpenVDB error).
+MESH_VOXELS_PER_CELL_MAX = 16
+#: The Gaussian smoothing of the surfacing spans at most this many voxels (its cost grows with the cube).
+SMOOTHING_RADIUS_MAX_VOXELS = 16.0
+
+#: A material's largest Herschel-Bulkley power h [-], consistency eta [Pa s^h], yield stress [Pa] and moduli [Pa]
+#: (the paper's sauces: h 0.4-1, eta up to 31 Pa s^h, sigma_y up to 71 Pa, kappa 1e6 and mu 1e5 Pa).
+MAX_H = 10.0
+MAX_ETA = 1e6
+MAX_SIGMA_Y = 1e6
+MAX_MODULUS = 1e12
 
 #: The widest narrow band a surface file may have [voxels] (OpenVDB's default is 3).
 SURFACE_HALF_WIDTH_MAX = 32.0
@@ -88,7 +118,8 @@ class Field:
     kind: "number", "int" (a whole number), "vec3" (a list of 3 numbers), "string", "bool", "list", "list[string]"
     or "any" (nested data that the section's own code checks).
     lo, hi: the allowed range of a number (hi closed; lo closed, or open with lo_open). In a scene, lo may name an
-    earlier field of the same section whose value is the bound (an emitter's stop is >= its start).
+    earlier field of the same section whose value is the bound (an emitter's stop is >= its start). For a vec3, hi
+    bounds each component from -hi to hi.
     unit: the SI unit that messages show ("" for none).
     default: the value when the field is absent, checked like a given one; REQUIRED: absent is an error. In a scene
     a callable default takes the values read so far and the section's context (e.g. the cell size), and a default
@@ -150,12 +181,16 @@ def _type_ok(kind: str, v: Any) -> bool:
     raise AssertionError(f"unknown field kind {kind!r}")
 
 
+def _num(x: float) -> str:
+    return str(x) if isinstance(x, int) else f"{x:g}"
+
+
 def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
     if lo is not None and hi is not None:
-        return f"> {lo:g} and <= {hi:g}" if lo_open else f"from {lo:g} to {hi:g}"
+        return f"> {_num(lo)} and <= {_num(hi)}" if lo_open else f"from {_num(lo)} to {_num(hi)}"
     if lo is not None:
-        return f"{'>' if lo_open else '>='} {lo:g}"
-    return f"<= {hi:g}"
+        return f"{'>' if lo_open else '>='} {_num(lo)}"
+    return f"<= {_num(hi)}"
 
 
 def describe(f: Field, lo: float | None = None) -> str:
@@ -180,6 +215,8 @@ def _accepts(f: Field, v: Any, lo: float | None) -> bool:
             return False
         if f.hi is not None and v > f.hi:
             return False
+    if f.kind == "vec3" and f.hi is not None and any(abs(x) > f.hi for x in v):
+        return False
     return True
 
 
@@ -204,23 +241,36 @@ def check_number(v: Any, path: str, lo: float | None = None, hi: float | None = 
     return float(v)
 
 
-def check_int(v: Any, path: str, lo: int | None = None) -> int:
+def check_int(v: Any, path: str, lo: int | None = None, hi: int | None = None) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise InputError(f"{path}: must be a whole number, got {v!r}")
     if lo is not None and v < lo:
         raise InputError(f"{path}: must be >= {lo}, got {v!r}")
+    if hi is not None and v > hi:
+        raise InputError(f"{path}: must be <= {hi}, got {v!r}")
     return v
 
 
-def check_vec3(v: Any, path: str, unit: str = "") -> tuple[float, float, float]:
+def check_vec3(v: Any, path: str, unit: str = "", bound: float | None = None) -> tuple[float, float, float]:
+    """A list of 3 finite numbers, each from -@a bound to @a bound if given."""
     if not isinstance(v, (list, tuple)) or len(v) != 3:
         raise InputError(f"{path}: must be a list of 3 numbers{f' [{unit}]' if unit else ''}, got {v!r}")
-    return tuple(check_number(x, f"{path}[{i}]", unit=unit) for i, x in enumerate(v))  # type: ignore[return-value]
+    out = tuple(check_number(x, f"{path}[{i}]", unit=unit) for i, x in enumerate(v))
+    if bound is not None:
+        for i, x in enumerate(out):
+            if abs(x) > bound:
+                raise InputError(f"{path}[{i}]: must be from {-bound:g} to {bound:g}{f' [{unit}]' if unit else ''}, "
+                                 f"got {v[i]!r}")
+    return out  # type: ignore[return-value]
+
+
+#: A direction, normal or quaternion shorter than this is taken as zero (the core normalises it).
+MIN_LENGTH = 1e-9
 
 
 def check_nonzero(v: Sequence[float], path: str) -> Sequence[float]:
-    if not any(v):
-        raise InputError(f"{path}: must not be zero")
+    if not math.hypot(*v) >= MIN_LENGTH:
+        raise InputError(f"{path}: must not be zero (a length of at least {MIN_LENGTH:g}), got {list(v)!r}")
     return v
 
 
@@ -287,9 +337,9 @@ def check_value(f: Field, v: Any, path: str, lo: float | None = None) -> Any:
     if f.kind == "number":
         v = check_number(v, path, lo, f.hi, f.lo_open, f.unit)
     elif f.kind == "int":
-        v = check_int(v, path, lo)
+        v = check_int(v, path, lo, f.hi)
     elif f.kind == "vec3":
-        v = check_vec3(v, path, f.unit)
+        v = check_vec3(v, path, f.unit, f.hi)
     elif f.choices:
         v = check_choice(v, path, f.choices)
     elif not _type_ok(f.kind, v):
@@ -350,84 +400,88 @@ SIMULATION: dict[str, Field] = {
 }
 
 DOMAIN: dict[str, Field] = {
-    "min": Field("vec3", unit="m", doc="lower corner"),
-    "max": Field("vec3", unit="m", doc="upper corner"),
-    "cell_size": Field("number", lo=0, lo_open=True, unit="m", doc="grid cell width dx; the extent must be whole "
+    "min": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="lower corner"),
+    "max": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="upper corner"),
+    "cell_size": Field("number", lo=MIN_CELL_SIZE, hi=1.0, unit="m", doc="grid cell width dx; the extent must be whole "
                                                                      "cells"),
     "walls": Field("any", default={}, doc="default, x-, x+, y-, y+, z-, z+: a boundary name or a WALL object"),
-    "gravity": Field("vec3", default=(0.0, 0.0, -9.81), unit="m/s^2", doc="gravity"),
+    "gravity": Field("vec3", default=(0.0, 0.0, -9.81), hi=MAX_GRAVITY, unit="m/s^2", doc="gravity"),
 }
 
 WALL: dict[str, Field] = {
     "boundary": Field("string", default="separate", choices=BOUNDARIES, doc="what the wall does to the sauce"),
-    "friction": Field("number", default=0.0, lo=0, doc="Coulomb friction coefficient [-]"),
-    "velocity": Field("vec3", default=(0.0, 0.0, 0.0), unit="m/s", doc="wall velocity"),
+    "friction": Field("number", default=0.0, lo=0, hi=10, doc="Coulomb friction coefficient [-]"),
+    "velocity": Field("vec3", default=(0.0, 0.0, 0.0), hi=MAX_SPEED, unit="m/s", doc="wall velocity"),
 }
 
 MATERIAL: dict[str, Field] = {  # an inline material of a scene (a preset file is PRESET_SCHEMA)
     "label": Field("string", check=bool, allowed="a non-empty string", one_message=True,
                    doc="the label mixtures name"),
     "name": Field("any", default=lambda got: got["label"], doc="display name (default the label)"),
-    "h": Field("number", lo=0, lo_open=True, unit="-", doc="flow index h"),
-    "eta": Field("number", lo=0, lo_open=True, unit="Pa s^h", doc="consistency eta"),
-    "sigma_y": Field("number", lo=0, unit="Pa", doc="yield stress"),
+    "h": Field("number", lo=0, hi=MAX_H, lo_open=True, unit="-", doc="flow index h"),
+    "eta": Field("number", lo=0, hi=MAX_ETA, lo_open=True, unit="Pa s^h", doc="consistency eta"),
+    "sigma_y": Field("number", lo=0, hi=MAX_SIGMA_Y, unit="Pa", doc="yield stress"),
     "density": Field("number", lo=100, hi=5000, unit="kg/m^3", doc="density (as in a preset file)"),
-    "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, lo_open=True, unit="Pa", doc="bulk modulus"),
-    "mu": Field("number", default=DEFAULT_MU, lo=0, lo_open=True, unit="Pa", doc="shear modulus"),
+    "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa", doc="bulk modulus"),
+    "mu": Field("number", default=DEFAULT_MU, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa", doc="shear modulus"),
     "color": Field("any", default="#c8c8c8", doc="display colour #RRGGBB"),
 }
 
 SOLVER: dict[str, Field] = {
     "cfl": Field("number", default=0.5, lo=0, hi=1, lo_open=True, doc="CFL safety factor [-]"),
-    "dt_max": Field("number", default=1e-3, lo=0, lo_open=True, unit="s", doc="largest substep"),
+    "dt_max": Field("number", default=1e-3, lo=0, hi=1.0, lo_open=True, unit="s", doc="largest substep"),
     "particle_half_width": Field("number", default=0.25, lo=0, hi=0.5, lo_open=True, unit="cells",
                                  doc="uGIMP half width"),
-    "moduli_scale": Field("number", default=1.0, lo=0, lo_open=True, doc="factor on every bulk and shear modulus [-]"),
-    "max_speed": Field("number", default=100.0, lo=0, lo_open=True, unit="m/s",
+    "moduli_scale": Field("number", default=1.0, lo=0, hi=100.0, lo_open=True, doc="factor on every bulk and shear modulus [-]"),
+    "max_speed": Field("number", default=100.0, lo=0, hi=MAX_SPEED, lo_open=True, unit="m/s",
                        doc="speeds above this count as an instability"),
-    "seed": Field("int", default=1, lo=0, one_message=True, doc="seed of the particles' jitter"),
-    "threads": Field("int", default=None, lo=1, one_message=True, doc="OpenMP threads (default: all cores)"),
+    "seed": Field("int", default=1, lo=0, hi=2 ** 32 - 1, one_message=True, doc="seed of the particles' jitter"),
+    "threads": Field("int", default=None, lo=1, hi=MAX_THREADS, one_message=True, doc="OpenMP threads (default: all cores)"),
 }
 
 #: The fields of each shape, in the order the core's SDF constructors take them.
 SHAPES: dict[str, dict[str, Field]] = {
-    "plane": {"point": Field("vec3", unit="m", doc="a point of the plane"),
-              "normal": Field("vec3", doc="the plane's normal, pointing out of the solid [-]")},
-    "box": {"min": Field("vec3", unit="m", doc="lower corner"), "max": Field("vec3", unit="m", doc="upper corner")},
-    "sphere": {"center": Field("vec3", unit="m", doc="centre"),
-               "radius": Field("number", lo=0, lo_open=True, unit="m", doc="radius")},
-    "cylinder": {"a": Field("vec3", unit="m", doc="axis start"), "b": Field("vec3", unit="m", doc="axis end"),
-                 "radius": Field("number", lo=0, lo_open=True, unit="m", doc="radius")},
+    "plane": {"point": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="a point of the plane"),
+              "normal": Field("vec3", hi=1e6, doc="the plane's normal, pointing out of the solid [-]")},
+    "box": {"min": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="lower corner"),
+            "max": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="upper corner")},
+    "sphere": {"center": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="centre"),
+               "radius": Field("number", lo=0, hi=MAX_COORDINATE, lo_open=True, unit="m", doc="radius")},
+    "cylinder": {"a": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="axis start"),
+                 "b": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="axis end"),
+                 "radius": Field("number", lo=0, hi=MAX_COORDINATE, lo_open=True, unit="m", doc="radius")},
     "mesh": {"vertices": Field("any", doc="vertices, n by 3 [m]"),
              "triangles": Field("any", doc="triangles, m by 3 (0-based vertex indices)"),
-             "voxel_size": Field("number", default=lambda got: got["cell_size"] / 2, lo=0, lo_open=True, unit="m",
-                                 doc="voxel size of the mesh's signed distance field (default cell_size / 2)")},
+             "voxel_size": Field("number", default=lambda got: got["cell_size"] / 2, lo=MIN_VOXEL_SIZE, hi=1.0,
+                                 unit="m", doc="voxel size of the mesh's signed distance field (default cell_size / "
+                                               "2), from cell_size / 16 to cell_size")},
 }
 FILL_SHAPES = ("box", "sphere", "cylinder", "mesh")
 COLLIDER_SHAPES = ("plane",) + FILL_SHAPES
 
 FILL: dict[str, Field] = {  # besides the shape's fields
     "mixture": Field("any", doc="mass weights per constituent label (normalised), e.g. {\"Ho\": 50, \"My\": 50}"),
-    "velocity": Field("vec3", default=(0.0, 0.0, 0.0), unit="m/s", doc="initial velocity"),
+    "velocity": Field("vec3", default=(0.0, 0.0, 0.0), hi=MAX_SPEED, unit="m/s", doc="initial velocity"),
     "jitter": Field("number", default=0.5, lo=0, hi=1,
                     doc="random offset of the seeded particles, fraction of their spacing [-]"),
 }
 
 EMITTER: dict[str, Field] = {
-    "center": Field("vec3", unit="m", doc="nozzle centre"),
-    "direction": Field("vec3", default=(0.0, 0.0, -1.0), doc="flow direction [-]"),
-    "radius": Field("number", lo=0, lo_open=True, unit="m", doc="nozzle radius"),
-    "speed": Field("number", lo=0, lo_open=True, unit="m/s", doc="outflow speed (give speed or flow_rate)"),
-    "flow_rate": Field("number", lo=0, lo_open=True, unit="m^3/s", doc="instead of speed: volume flow"),
-    "start": Field("number", default=0.0, lo=0, unit="s", doc="start time"),
-    "stop": Field("number", default=1e30, lo="start", unit="s", doc="stop time (default never)"),
+    "center": Field("vec3", hi=MAX_COORDINATE, unit="m", doc="nozzle centre"),
+    "direction": Field("vec3", default=(0.0, 0.0, -1.0), hi=1e6, doc="flow direction [-]"),
+    "radius": Field("number", lo=0, hi=MAX_COORDINATE, lo_open=True, unit="m", doc="nozzle radius"),
+    "speed": Field("number", lo=0, hi=MAX_SPEED, lo_open=True, unit="m/s",
+                   doc="outflow speed (give speed or flow_rate)"),
+    "flow_rate": Field("number", lo=0, hi=1e3, lo_open=True, unit="m^3/s", doc="instead of speed: volume flow"),
+    "start": Field("number", default=0.0, lo=0, hi=1e30, unit="s", doc="start time"),
+    "stop": Field("number", default=1e30, lo="start", hi=1e30, unit="s", doc="stop time (default never)"),
     "mixture": FILL["mixture"],
 }
 
 COLLIDER: dict[str, Field] = {  # besides the shape's fields
     "boundary": Field("string", default="slip", choices=COLLIDER_BOUNDARIES,
                       doc="sticky: no slip; slip: normal velocity removed; separate: slip that lets go"),
-    "friction": Field("number", default=0.0, lo=0, doc="Coulomb friction coefficient [-]"),
+    "friction": Field("number", default=0.0, lo=0, hi=10, doc="Coulomb friction coefficient [-]"),
     "motion": Field("any", default={"times": [0.0], "positions": [[0, 0, 0]], "rotations": [[1, 0, 0, 0]]},
                     doc="rigid keyframes, linear in position and slerped in rotation (default: at rest)"),
 }
@@ -483,7 +537,7 @@ def check_domain(dom: Any) -> tuple[dict[str, Any], list[tuple]]:
     n = [round((hi[a] - lo[a]) / dx) for a in range(3)]
     if n[0] * n[1] * n[2] > MAX_GRID_CELLS:
         raise InputError(f"domain.cell_size: {dx:g} m makes {n[0]} x {n[1]} x {n[2]} = {n[0] * n[1] * n[2]:.3g} cells; "
-                         f"at most {MAX_GRID_CELLS:.3g} (512^3, about 4.7 GB of grid) are allowed: use a larger "
+                         f"at most {MAX_GRID_CELLS:.3g} (512^3, about 6.4 GB of grid) are allowed: use a larger "
                          "cell size or a smaller domain")
     wd = check_object(v.pop("walls"), "domain.walls", "an object of wall: boundary")
     check_known(wd, "domain.walls", ("default",) + WALLS)
@@ -583,6 +637,10 @@ def check_shape(d: dict, path: str, shapes: Sequence[str], item: Mapping[str, Fi
             raise InputError(f"{field_path(path, 'b')}: must differ from a")
     elif kind == "mesh":
         v["vertices"], v["triangles"] = check_mesh(v["vertices"], v["triangles"], path)
+        vs, lo = v["voxel_size"], cell_size / MESH_VOXELS_PER_CELL_MAX
+        if not lo <= vs <= cell_size:
+            raise InputError(f"{field_path(path, 'voxel_size')}: must be from cell_size / {MESH_VOXELS_PER_CELL_MAX} = "
+                             f"{lo:g} to cell_size = {cell_size:g} [m], got {vs:g}")
     return kind, tuple(v.values())
 
 
@@ -594,6 +652,9 @@ def check_mesh(vertices: Any, triangles: Any, path: str) -> tuple[np.ndarray, np
         verts = np.zeros(0)
     if verts.ndim != 2 or verts.shape[1] != 3 or not np.all(np.isfinite(verts)):
         raise InputError(f"{field_path(path, 'vertices')}: must be a list of [x, y, z] [m]")
+    if verts.size and np.abs(verts).max() > MAX_COORDINATE:
+        raise InputError(f"{field_path(path, 'vertices')}: every coordinate must be from {-MAX_COORDINATE:g} to "
+                         f"{MAX_COORDINATE:g} [m], got {float(np.abs(verts).max()):g}")
     try:
         tris = np.asarray(triangles)
     except (TypeError, ValueError):
@@ -640,7 +701,7 @@ def check_motion(mo: Any, path: str) -> dict[str, list]:
         raise InputError(f"{path}.positions: must hold one [x, y, z] [m] per time ({len(times)})")
     if not isinstance(rotations, list) or len(rotations) != len(times):
         raise InputError(f"{path}.rotations: must hold one quaternion [w, x, y, z] per time ({len(times)})")
-    pos = [check_vec3(p, f"{path}.positions[{j}]", "m") for j, p in enumerate(positions)]
+    pos = [check_vec3(p, f"{path}.positions[{j}]", "m", MAX_COORDINATE) for j, p in enumerate(positions)]
     rots = []
     for j, q in enumerate(rotations):
         if not isinstance(q, (list, tuple)) or len(q) != 4:
@@ -710,15 +771,16 @@ SCENE: dict[str, Field] = {  # every top-level field of a scene file, in the doc
 }
 
 TIME: dict[str, Field] = {
-    "fps": Field("number", default=50.0, lo=0, lo_open=True, unit="1/s", doc="frames per second"),
-    "frame_start": Field("int", default=1, doc="first frame: the state at t = 0"),
-    "frame_end": Field("int", default=lambda got: got["frame_start"] + 49, lo="frame_start",
+    "fps": Field("number", default=50.0, lo=0, hi=1000.0, lo_open=True, unit="1/s", doc="frames per second"),
+    "frame_start": Field("int", default=1, lo=-MAX_FRAME_NUMBER, hi=MAX_FRAME_NUMBER,
+                         doc="first frame: the state at t = 0"),
+    "frame_end": Field("int", default=lambda got: got["frame_start"] + 49, lo="frame_start", hi=MAX_FRAME_NUMBER,
                        doc="last frame, inclusive (default frame_start + 49)"),
 }
 
 SURFACING: dict[str, Field] = {  # the context's "spacing" is the particle spacing [m], cell_size / 2
-    "voxel_size": Field("number", default=lambda got: got["spacing"] / 2, lo=0, lo_open=True, unit="m",
-                        doc="surface voxel size (default cell_size / 4)"),
+    "voxel_size": Field("number", default=lambda got: got["spacing"] / 2, lo=MIN_VOXEL_SIZE, hi=1.0, unit="m",
+                        doc="surface voxel size (default cell_size / 4), from cell_size / 16 to cell_size"),
     "smoothing_radius": Field("number", default=lambda got: 1.2 * got["spacing"], lo=0,
                               hi=SMOOTHING_RADIUS_MAX, unit="m",
                               doc="standard deviation of the Gaussian that smooths the particles' volume fraction "
@@ -736,7 +798,7 @@ OUTPUT: dict[str, Field] = {
     "mesh": Field("bool", default=False,
                   doc="write mesh_####.ply, a triangle mesh of the surface with per-vertex velocity and mixing "
                       "ratios (needs surface: it is drawn from the surface file; docs/surfacing.md)"),
-    "checkpoint_every": Field("int", default=10, lo=1, doc="solver checkpoint interval [frames]"),
+    "checkpoint_every": Field("int", default=10, lo=1, hi=MAX_FRAMES, doc="solver checkpoint interval [frames]"),
 }
 
 
@@ -769,12 +831,14 @@ PRESET_SCHEMA: dict[str, Field] = {
     "name": Field("string", check=lambda s: bool(s.strip()), allowed="a non-empty string", doc="display name"),
     "aliases": Field("list[string]", default=[], check=is_alias_list,
                      allowed="a list of lower-case names (letters, digits, -)", doc="artist names that resolve here"),
-    "h": Field("number", lo=0, lo_open=True, unit="-", doc="Herschel-Bulkley power"),
-    "eta": Field("number", lo=0, lo_open=True, unit="Pa s^h", doc="consistency"),
-    "sigma_y": Field("number", lo=0, unit="Pa", doc="yield stress"),
+    "h": Field("number", lo=0, hi=MAX_H, lo_open=True, unit="-", doc="Herschel-Bulkley power"),
+    "eta": Field("number", lo=0, hi=MAX_ETA, lo_open=True, unit="Pa s^h", doc="consistency"),
+    "sigma_y": Field("number", lo=0, hi=MAX_SIGMA_Y, unit="Pa", doc="yield stress"),
     "density": Field("number", lo=100, hi=5000, unit="kg/m^3", doc="mass density"),
-    "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, lo_open=True, unit="Pa", doc="bulk modulus (section 4.6)"),
-    "mu": Field("number", default=DEFAULT_MU, lo=0, lo_open=True, unit="Pa", doc="shear modulus (section 4.6)"),
+    "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa",
+                   doc="bulk modulus (section 4.6)"),
+    "mu": Field("number", default=DEFAULT_MU, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa",
+                doc="shear modulus (section 4.6)"),
     "color": Field("string", check=is_color, allowed='an sRGB colour "#RRGGBB"', doc="display colour"),
     "specimen": Field("string", default="", doc="what was measured"),
     "brand": Field("string", default="", doc="brand of the specimen"),
@@ -811,3 +875,30 @@ def validate(data: Any, schema: Mapping[str, Field], where: str, path: str = "")
             raise InputError(f"{prefix}{full}: must be {describe(f)}, got {data[name]!r}")
         out[name] = data[name]
     return out
+
+
+# --- the documented ranges ------------------------------------------------------------------------------------
+
+def scene_ranges() -> list[tuple[str, str]]:
+    """Every numeric field of a scene file and its range in words, as docs/scenes.md lists them (a test holds the
+    document to this): the specs are the one source of the limits."""
+    shape_fields = {}
+    for kind in COLLIDER_SHAPES:
+        for k, f in SHAPES[kind].items():
+            shape_fields.setdefault(k, f)
+    groups = [("time", TIME), ("domain", DOMAIN), ("domain.walls.*", WALL), ("materials[]", MATERIAL),
+              ("solver", SOLVER), ("fills[], colliders[]", shape_fields), ("fills[]", FILL), ("emitters[]", EMITTER),
+              ("colliders[]", COLLIDER), ("surfacing", SURFACING), ("output", OUTPUT)]
+    rows = []
+    for prefix, spec in groups:
+        for name, f in spec.items():
+            if f.kind not in ("number", "int", "vec3"):
+                continue
+            if f.kind == "vec3":
+                text = f"each component from {_num(-f.hi)} to {_num(f.hi)}"
+            elif isinstance(f.lo, str):
+                text = f"from {f.lo} to {_num(f.hi)}"
+            else:
+                text = _range_text(f.lo, f.hi, f.lo_open)
+            rows.append((f"{prefix}.{name}", text + (f" [{f.unit}]" if f.unit else "")))
+    return rows

@@ -632,9 +632,12 @@ def test_a_huge_frame_range_is_refused_before_anything_is_held(tmp_path):
     assert "--frames: a bake spans at most 100000 frames from the scene's first frame (1)" in r.stderr
     assert "got 99999999999" in r.stderr and not (tmp_path / "out").exists()
     d = scene(frames=3)
-    d["time"]["frame_end"] = 10 ** 9
+    d["time"]["frame_end"] = 200_000  # a valid frame number, but 200,000 frames
     r = run_cli("scene", "check", write_scene(tmp_path, d))
     assert r.returncode == 2 and "time.frame_end: at most 100000 frames from frame_start = 1" in r.stderr
+    d["time"]["frame_end"] = 10 ** 9  # beyond any frame number (Blender's)
+    r = run_cli("scene", "check", write_scene(tmp_path, d))
+    assert r.returncode == 2 and "time.frame_end: must be <= 1048574, got 1000000000" in r.stderr
 
 
 def test_a_collapsed_time_step_is_an_error_naming_its_cause(tmp_path):

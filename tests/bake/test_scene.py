@@ -79,9 +79,12 @@ def check_error(tmp_path, d, message):
     (lambda d: d.update(emitters=[{"center": [0.5, 0.5, 0.5], "radius": 0.002, "speed": 0.1,
                                    "mixture": {"Ho": 1}}]),
      "emitters[0].center: must lie inside the domain, from [0.0, 0.0, 0.0] to [0.02, 0.02, 0.02] [m]"),
-    (lambda d: d.update(emitters=[{"center": [0.01, 0.01, 0.015], "radius": 0.002, "speed": 1e6,
+    (lambda d: d.update(emitters=[{"center": [0.01, 0.01, 0.015], "radius": 0.002, "speed": 500,
                                    "mixture": {"Ho": 1}}]),
      "emitters[0].speed: must be <= solver.max_speed = 100 [m/s]"),
+    (lambda d: d.update(emitters=[{"center": [0.01, 0.01, 0.015], "radius": 0.002, "speed": 1e6,
+                                   "mixture": {"Ho": 1}}]),
+     "emitters[0].speed: must be <= 1000 [m/s], got 1000000.0"),
 ])
 def test_schema_errors_name_the_field_and_what_is_allowed(tmp_path, change, message):
     d = base()
@@ -266,10 +269,14 @@ def test_documented_schema_agrees_with_the_validators_field_specs():
                 assert prop["type"] == _JSON_TYPES[f.kind], where
             if f.kind == "vec3":
                 assert prop["minItems"] == prop["maxItems"] == 3, where
+                assert f.hi is not None, f"{name}: every coordinate has an upper bound"
+                assert (prop["items"].get("minimum"), prop["items"].get("maximum")) == (-f.hi, f.hi), where
+            if f.kind in ("number", "int"):
+                assert f.hi is not None, f"{name}: every number has an upper bound"
+                assert prop.get("maximum") == f.hi, where
             if f.kind in ("number", "int") and not isinstance(f.lo, str):  # every number's range is documented
                 lo = prop.get("minimum", prop.get("exclusiveMinimum"))
                 assert (lo, "exclusiveMinimum" in prop) == (f.lo, f.lo_open and f.lo is not None), where
-                assert prop.get("maximum") == f.hi, where
             text = _documented_default(prop.get("description", ""))
             if text is None:
                 continue
@@ -279,6 +286,16 @@ def test_documented_schema_agrees_with_the_validators_field_specs():
                 value = {"never": 1e30, "slip": "slip"}.get(text) or json.loads(text)
                 assert json.loads(json.dumps(f.default)) == value, where
     assert p["materials"]["maxItems"] == schema.MAX_CONSTITUENTS
+
+
+def test_scenes_md_lists_every_numeric_fields_range():
+    """docs/scenes.md's table of ranges is the validator's (every number and vector has both bounds)."""
+    text = (ROOT / "docs" / "scenes.md").read_text()
+    rows = schema.scene_ranges()
+    assert len(rows) > 40
+    for field, allowed in rows:
+        assert f"| `{field}` | {allowed} |" in text, (field, allowed)
+        assert "to" in allowed or "<=" in allowed, field  # an upper bound
 
 
 def _used_fields(node, schema, root, path="scene"):

@@ -96,9 +96,11 @@ def test_user_presets_from_option_and_environment(tmp_path, monkeypatch):
 
 
 BAD = [
-    ({"h": -1}, "h: must be a number > 0 [-], got -1"),
-    ({"eta": "thick"}, "eta: must be a number > 0 [Pa s^h], got 'thick'"),
-    ({"sigma_y": -2.0}, "sigma_y: must be a number >= 0 [Pa], got -2.0"),
+    ({"h": -1}, "h: must be a number > 0 and <= 10 [-], got -1"),
+    ({"eta": "thick"}, "eta: must be a number > 0 and <= 1e+06 [Pa s^h], got 'thick'"),
+    ({"sigma_y": -2.0}, "sigma_y: must be a number from 0 to 1e+06 [Pa], got -2.0"),
+    ({"eta": 1e300}, "eta: must be a number > 0 and <= 1e+06 [Pa s^h], got 1e+300"),
+    ({"kappa": 1e300}, "kappa: must be a number > 0 and <= 1e+12 [Pa], got 1e+300"),
     ({"density": 1e5}, "density: must be a number from 100 to 5000 [kg/m^3], got 100000.0"),
     ({"color": "brown"}, "color: must be an sRGB colour \"#RRGGBB\", got 'brown'"),
     ({"label": "2x"}, "label: must be a label of letters"),
@@ -131,7 +133,7 @@ def test_bad_user_preset_is_one_line_on_the_command_line(tmp_path):
     r = run_cli("--presets", tmp_path, "presets", "list")
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
-    assert "bad.json: h: must be a number > 0 [-], got 0" in r.stderr
+    assert "bad.json: h: must be a number > 0 and <= 10 [-], got 0" in r.stderr
 
 
 def test_user_presets_with_the_same_label_or_alias_are_refused(tmp_path):

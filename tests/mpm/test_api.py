@@ -135,7 +135,7 @@ def test_linear_mode_blends_parameters_linearly():
 
 
 BAD = [
-    ({"domain": {**DOMAIN, "cell_size": -1}}, "domain.cell_size: must be > 0 [m], got -1"),
+    ({"domain": {**DOMAIN, "cell_size": -1}}, "domain.cell_size: must be >= 0.0001 [m], got -1"),
     ({"domain": {**DOMAIN, "cell_size": 0.003}}, "must be a whole number of cells of 0.003 m"),
     ({"domain": {**DOMAIN, "walls": {"x-": "bouncy"}}}, "domain.walls.x-.boundary: must be one of sticky"),
     ({"domain": {**DOMAIN, "walls": {"x-": "periodic"}}}, "both x walls must be periodic"),
@@ -153,7 +153,7 @@ BAD = [
                      "motion": {"times": [0, 0], "positions": [[0, 0, 0]] * 2}}]},
      "colliders[0].motion.times[1]: must exceed the previous time"),
     ({"solver": {"cfl": 2}}, "solver.cfl: must be <= 1, got 2"),
-    ({"solver": {"threads": 0}}, "solver.threads: must be a whole number >= 1"),
+    ({"solver": {"threads": 0}}, "solver.threads: must be a whole number from 1 to 1024, got 0"),
     ({"fills": [{"shape": "box", "min": [1, 1, 1], "max": [2, 2, 2], "mixture": {"Ho": 1}}]},
      "fills[0]: the volume holds no particle inside the domain"),
 ]

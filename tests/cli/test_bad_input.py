@@ -1,0 +1,297 @@
+"""Issue 11, "Bad input never hurts": every case of the reporter's sweep that was a traceback, a hang, a full memory,
+an accepted mistake or an unclear message, as the command line meets it. Each must exit with status 2 and print
+exactly one line, ``saucepan: error: ...``, naming the file (where there is one), the field, the value and what is
+allowed. Scene cases run through both ``scene check`` and ``bake``: what check accepts, bake runs, and what check
+refuses, bake refuses with the same words before it writes anything."""
+
+import copy
+import json
+
+import pytest
+
+from tests.helpers import run_cli
+
+BASE = {
+    "format": "saucepan.scene/1", "units": "SI", "time": {"fps": 50, "frame_start": 1, "frame_end": 2},
+    "domain": {"min": [0, 0, 0], "max": [0.02, 0.02, 0.02], "cell_size": 0.002},
+    "fills": [{"shape": "box", "min": [0.004, 0.004, 0], "max": [0.016, 0.016, 0.01], "mixture": {"Ho": 1, "My": 1}}],
+}
+OPEN_BOX = (  # a unit cube without its top: 4 edges with one triangle each
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+    "f 1 3 2\nf 1 4 3\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n")
+TETRA = {"vertices": [[0.005, 0.005, 0.002], [0.012, 0.005, 0.002], [0.005, 0.012, 0.002], [0.005, 0.005, 0.009]],
+         "triangles": [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]}
+
+
+def edit(f):
+    d = copy.deepcopy(BASE)
+    f(d)
+    return d
+
+
+def inline(label, **values):
+    """A scene whose one fill is inline material @a label with @a values (rheometer space, SI)."""
+    m = {"label": label, "h": 1, "eta": 1, "sigma_y": 0, "density": 1000} | values
+    return edit(lambda d: d.update(materials=[m], fills=[dict(d["fills"][0], mixture={label: 1})]))
+
+
+# (id, scene, the words the one line must hold). "{file}" is the scene file's path.
+SCENES = [
+    # item 2: a hang and a stall
+    ("half_width 1e9", edit(lambda d: d.update(surfacing={"half_width": 1e9})),
+     ["{file}: surfacing.half_width: must be <= 32 [voxels], got 1000000000"]),
+    ("density 1e-9", inline("Air", density=1e-9),
+     ["{file}: materials[0].density: must be >= 100 [kg/m^3], got 1e-09"]),
+    # item 5: tracebacks
+    ("10^12 cells", edit(lambda d: d["domain"].update(max=[10, 10, 10], cell_size=0.001)),
+     ["{file}: domain.cell_size: 0.001 m makes 10000 x 10000 x 10000 = 1e+12 cells; at most 1.34e+08"]),
+    ("10^9 cells", edit(lambda d: d["domain"].update(max=[1, 1, 1], cell_size=0.001)),
+     ["{file}: domain.cell_size:", "= 1e+09 cells; at most 1.34e+08"]),
+    # check passed these; the bake then died in OpenVDB ("ArithmeticError: Non-zero scale values required", a
+    # RuntimeError) after writing a frame file: surface voxels under about 1e-5 m
+    ("a 40 um cell: an OpenVDB RuntimeError at bake time", edit(lambda d: d.update(
+        domain={"min": [0, 0, 0], "max": [0.0004] * 3, "cell_size": 0.00004},
+        fills=[{"shape": "box", "min": [0.0001] * 3, "max": [0.0003] * 3, "mixture": {"Ho": 1}}])),
+     ["{file}: domain.cell_size: must be >= 0.0001 [m], got 4e-05"]),
+    ("surface voxels of 10 um: the same RuntimeError", edit(lambda d: d.update(
+        domain={"min": [0, 0, 0], "max": [0.002] * 3, "cell_size": 0.0001},
+        fills=[{"shape": "box", "min": [0.0005] * 3, "max": [0.0015] * 3, "mixture": {"Ho": 1}}],
+        surfacing={"voxel_size": 1e-5, "smoothing_radius": 6e-5})),
+     ["{file}: surfacing.voxel_size: must be >= 2e-05 [m], got 1e-05"]),
+    ("mesh voxels 1e-7: the same RuntimeError in scene check", edit(lambda d: d.update(
+        colliders=[dict(TETRA, shape="mesh", voxel_size=1e-7)])),
+     ["{file}: colliders[0].voxel_size: must be >= 2e-05 [m], got 1e-07"]),
+    # item 6: accepted, should not be
+    ("emitter outside the domain", edit(lambda d: d.update(emitters=[
+        {"center": [0.5, 0.5, 0.5], "radius": 0.002, "speed": 0.1, "mixture": {"Ho": 1}}])),
+     ["{file}: emitters[0].center: must lie inside the domain, from [0.0, 0.0, 0.0] to [0.02, 0.02, 0.02] [m], got "
+      "[0.5, 0.5, 0.5]"]),
+    ("open collider mesh", edit(lambda d: d.update(colliders=[{"shape": "mesh", "file": "open.obj",
+                                                               "scale": 0.01}])),
+     ["{file}: colliders[0].file:", "open.obj is not a closed surface: 4 of its 17 edges do not join exactly two "
+      "triangles"]),
+    # item 7: unclear
+    ("open fill mesh", edit(lambda d: d.update(fills=[{"shape": "mesh", "file": "open.obj", "scale": 0.01,
+                                                       "mixture": {"Ho": 1}}])),
+     ["{file}: fills[0].file:", "is not a closed surface"]),
+    ("infinite cell size", edit(lambda d: d["domain"].update(cell_size="INF")),
+     ["{file}: domain.cell_size: must be a finite number [m], got inf"]),
+    ("unstable emitter speed", edit(lambda d: d.update(emitters=[
+        {"center": [0.01, 0.01, 0.015], "radius": 0.002, "speed": 500, "mixture": {"Ho": 1}}])),
+     ["{file}: emitters[0].speed: must be <= solver.max_speed = 100 [m/s]", "got 500"]),
+    ("emitter speed 1e6", edit(lambda d: d.update(emitters=[
+        {"center": [0.01, 0.01, 0.015], "radius": 0.002, "speed": 1e6, "mixture": {"Ho": 1}}])),
+     ["{file}: emitters[0].speed: must be <= 1000 [m/s], got 1000000.0"]),
+    # found on the way: numbers without an upper bound that crashed, hung or raised deep inside
+    ("seed 1e30: a TypeError", edit(lambda d: d.update(solver={"seed": 10 ** 30})),
+     ["{file}: solver.seed: must be a whole number from 0 to 4294967295, got 1000000000000000000000000000000"]),
+    ("a million threads: a segfault", edit(lambda d: d.update(solver={"threads": 10 ** 6})),
+     ["{file}: solver.threads: must be a whole number from 1 to 1024, got 1000000"]),
+    ("surface voxels of cell/64: the machine's memory", edit(lambda d: d.update(surfacing={"voxel_size": 0.002 / 64})),
+     ["{file}: surfacing.voxel_size: must be from cell_size / 16 = 0.000125 to cell_size = 0.002 [m], got 3.125e-05"]),
+    ("surface voxel 1e200", edit(lambda d: d.update(surfacing={"voxel_size": 1e200})),
+     ["{file}: surfacing.voxel_size: must be <= 1 [m], got 1e+200"]),
+    ("smoothing over 16 voxels", edit(lambda d: d.update(surfacing={"voxel_size": 0.000125,
+                                                                    "smoothing_radius": 0.004})),
+     ["{file}: surfacing.smoothing_radius: must be at most 16 voxels (surfacing.voxel_size = 0.000125 m), so <= "
+      "0.002 [m], got 0.004"]),
+    ("fps 1e300", edit(lambda d: d["time"].update(fps=1e300)), ["{file}: time.fps: must be <= 1000 [1/s], got 1e+300"]),
+    ("frame 10^15", edit(lambda d: d["time"].update(frame_start=10 ** 15, frame_end=10 ** 15 + 1)),
+     ["{file}: time.frame_start: must be <= 1048574, got 1000000000000000"]),
+    ("gravity 1e300", edit(lambda d: d["domain"].update(gravity=[0, 0, -1e300])),
+     ["{file}: domain.gravity[2]: must be from -1000 to 1000 [m/s^2], got -1e+300"]),
+    ("fill velocity 1e300", edit(lambda d: d["fills"][0].update(velocity=[0, 0, 1e300])),
+     ["{file}: fills[0].velocity[2]: must be from -1000 to 1000 [m/s], got 1e+300"]),
+    ("sphere radius 1e300", edit(lambda d: d.update(colliders=[{"shape": "sphere", "center": [0.01, 0.01, 0],
+                                                                "radius": 1e300}])),
+     ["{file}: colliders[0].radius: must be <= 1000 [m], got 1e+300"]),
+    ("plane normal 1e-300: the core's own message", edit(lambda d: d.update(colliders=[
+        {"shape": "plane", "point": [0, 0, 0], "normal": [0, 0, 1e-300]}])),
+     ["{file}: colliders[0].normal: must not be zero (a length of at least 1e-09), got [0.0, 0.0, 1e-300]"]),
+    ("quaternion 1e-300", edit(lambda d: d.update(colliders=[
+        {"shape": "sphere", "center": [0.01, 0.01, 0], "radius": 0.003, "motion": {"times": [0],
+                                                                                  "rotations": [[1e-300, 0, 0, 0]]}}])),
+     ["{file}: colliders[0].motion.rotations[0]: must not be zero"]),
+    ("eta 1e300", inline("X", eta=1e300), ["{file}: materials[0].eta: must be <= 1e+06 [Pa s^h], got 1e+300"]),
+    ("kappa 1e300", inline("X", kappa=1e300), ["{file}: materials[0].kappa: must be <= 1e+12 [Pa], got 1e+300"]),
+    ("checkpoint_every 1e30", edit(lambda d: d.update(output={"checkpoint_every": 10 ** 30})),
+     ["{file}: output.checkpoint_every: must be <= 100000, got"]),
+]
+
+
+def one_error_line(r):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("saucepan: error: "), lines[0]
+    return lines[0]
+
+
+def words_in(line, words, **names):
+    for w in words:
+        assert w.format(**names) in line, (w, line)
+
+
+@pytest.fixture()
+def here(tmp_path, monkeypatch):
+    (tmp_path / "open.obj").write_text(OPEN_BOX)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))  # a crash log, if any, stays here
+    return tmp_path
+
+
+@pytest.mark.parametrize("case", SCENES, ids=[c[0] for c in SCENES])
+@pytest.mark.parametrize("command", ["scene check", "bake"])
+def test_a_bad_scene_is_one_line_from_check_and_bake(here, case, command):
+    _, d, words = case
+    p = here / "scene.json"
+    p.write_text(json.dumps(d).replace('"INF"', "1e400"))  # 1e400 parses as inf
+    out = here / "out"
+    args = ["scene", "check", p] if command == "scene check" else ["bake", p, "--out", out]
+    words_in(one_error_line(run_cli(*args, env={"XDG_CACHE_HOME": str(here / "cache")})), words, file=p)
+    assert not out.exists()  # refused before anything is written
+    assert not (here / "cache").exists()  # no crash log: not a bug of ours
+
+
+def test_the_base_scene_is_valid(here):
+    p = here / "scene.json"
+    p.write_text(json.dumps(BASE))
+    assert run_cli("scene", "check", p).returncode == 0
+
+
+# (id, arguments, the words the one line must hold); the files they name are made by `files`
+COMMANDS = [
+    # item 1: memory
+    ("bake --frames 1:99999999999", ["bake", "ok.json", "--out", "out", "--frames", "1:99999999999"],
+     ["--frames: a bake spans at most 100000 frames from the scene's first frame (1)", "got 99999999999"]),
+    ("bake --threads 1000000", ["bake", "ok.json", "--out", "out", "--threads", "1000000"],
+     ["--threads: must be a whole number from 1 to 1024, got 1000000"]),
+    # item 3: deleted user files (the issue's folder: refused, nothing touched; test_bake checks the files)
+    ("bake --overwrite into a folder of user files", ["bake", "ok.json", "--out", "users", "--overwrite"],
+     ["--out users: holds 2 file(s) named like a bake's", "checkpoints/frame_0007.ckpt", "surface_9999.vdb",
+      "no bake.json lists"]),
+    # item 4: a user preset labelled like a built-in
+    ("fit --save-preset Ho", ["--presets", "mine", "fit", "curve.csv", "--save-preset", "Ho"],
+     ["--save-preset Ho: 'Ho' is the built-in preset 'Ho' (honey,", "pass --replace"]),
+    ("fit --save-preset honey", ["--presets", "mine", "fit", "curve.csv", "--save-preset", "honey"],
+     ["--save-preset honey: 'honey' is the built-in preset 'Ho'"]),
+    # item 5: tracebacks
+    ("fit a binary file", ["fit", "binary.csv"], ["binary.csv: not a flow-curve table: it holds binary data"]),
+    ("presets: a binary preset file", ["--presets", "binpresets", "presets", "list"],
+     ["binpresets/bin.json: not a preset file: not UTF-8 text"]),
+    ("blend with a binary preset file", ["--presets", "binpresets", "blend", "Ho=1"],
+     ["binpresets/bin.json: not a preset file: not UTF-8 text"]),
+    ("scene check 10,000 levels deep", ["scene", "check", "deep.json"],
+     ["deep.json: not a scene file: its JSON is nested too deeply"]),
+    ("bake 10,000 levels deep", ["bake", "deep.json", "--out", "out"],
+     ["deep.json: not a scene file: its JSON is nested too deeply"]),
+    # item 6: accepted, should not be
+    ("blend Ho=1 honey=1", ["blend", "Ho=1", "honey=1"], ["blend: Ho and honey are the same preset 'Ho' (honey)"]),
+    ("blend 9 constituents", ["blend"] + [f"{m}=1" for m in ("Ho", "My", "To", "Oy", "Ms", "Bb", "Wo", "Ke", "Ho_b")],
+     ["blend: at most 8 constituents (as in a scene), got 9"]),
+    ("models: general:q=-5,p=1e300", ["blend", "Ho=1", "My=1", "--model", "general:q=-5,p=1e300,f=0.116-3.2h+2.7h^2"],
+     ["--model general:q=-5,p=1e300,f=0.116-3.2h+2.7h^2: gives sigma_y = inf for this mixture"]),
+    ("models: an unknown model", ["blend", "Ho=1", "--model", "magic"], ["--model magic: unknown model; allowed:"]),
+    ("fit a constant stress", ["fit", "constant.csv"],
+     ["constant.csv: the stress hardly grows with the shear rate (5 to 5 Pa over 1 to 8 1/s)"]),
+    ("blender extension --out a missing folder", ["blender", "extension", "--out", "no/such/x.zip"],
+     ["--out no/such/x.zip: the folder no/such does not exist"]),
+    ("preview --out a folder", ["preview", "baked", "--out", "sheets"],
+     ["--out sheets: is a folder; give a file path ending in .png"]),
+    # item 7: unclear
+    ("bake --preview a missing folder", ["bake", "ok.json", "--out", "out", "--preview", "no/such/x.png"],
+     ["--preview no/such/x.png: the folder no/such does not exist"]),
+    ("bake --preview not a png", ["bake", "ok.json", "--out", "out", "--preview", "x.jpg"],
+     ["--preview x.jpg: must be a .png file"]),
+    ("bake names the scene file", ["bake", "bad.json", "--out", "out"],
+     ["bad.json: surfacing.half_width: must be <= 32 [voxels]"]),
+]
+
+
+@pytest.fixture()
+def files(here):
+    (here / "ok.json").write_text(json.dumps(BASE))
+    (here / "bad.json").write_text(json.dumps(edit(lambda d: d.update(surfacing={"half_width": 1e9}))))
+    (here / "deep.json").write_text('{"a":' * 10000 + "1" + "}" * 10000)
+    (here / "binary.csv").write_bytes(bytes(range(256)) * 8)
+    (here / "constant.csv").write_text("shear rate [1/s],shear stress [Pa]\n1,5\n2,5\n4,5\n8,5\n")
+    (here / "curve.csv").write_text("shear rate [1/s],shear stress [Pa]\n1,3\n2,4\n4,6\n8,9\n16,14\n")
+    (here / "binpresets").mkdir()
+    (here / "binpresets" / "bin.json").write_bytes(bytes(range(256)) * 4)
+    (here / "sheets").mkdir()
+    (here / "baked").mkdir()
+    for name in ("checkpoints/mine.txt", "checkpoints/frame_0007.ckpt", "surface_9999.vdb", "notes.txt"):
+        (here / "users" / name).parent.mkdir(parents=True, exist_ok=True)
+        (here / "users" / name).write_text(f"the user's own {name}")
+    return here
+
+
+@pytest.mark.parametrize("case", COMMANDS, ids=[c[0] for c in COMMANDS])
+def test_bad_command_line_input_is_one_line(files, case):
+    _, args, words = case
+    r = run_cli(*args, cwd=files, env={"XDG_CACHE_HOME": str(files / "cache"),
+                                       "XDG_CONFIG_HOME": str(files / "config")})
+    words_in(one_error_line(r), words)
+    assert not (files / "out").exists() and not (files / "mine").exists() and not (files / "x.zip").exists()
+    assert not (files / "cache").exists()
+    users = sorted(str(q.relative_to(files / "users")) for q in (files / "users").rglob("*") if q.is_file())
+    assert users == ["checkpoints/frame_0007.ckpt", "checkpoints/mine.txt", "notes.txt", "surface_9999.vdb"]
+
+
+# --- bounded before it starts: the memory estimate ------------------------------------------------------------
+
+@pytest.mark.parametrize("labels", [["Ho"], ["Ho", "My"], ["Ho", "My", "To", "Oy", "Ms", "Bb", "Wo", "Ke"]])
+def test_the_memory_formulas_are_the_cores(labels):
+    from saucepan.bake import grid_bytes, particle_bytes
+    from saucepan.sim import Simulation
+
+    for n, dx in ((10, 0.002), (7, 0.003)):
+        d = {"domain": {"min": [0, 0, 0], "max": [n * dx, 2 * n * dx, n * dx], "cell_size": dx},
+             "fills": [{"shape": "box", "min": [0, 0, 0], "max": [2 * dx] * 3, "mixture": {m: 1 for m in labels}}]}
+        core = Simulation(d).core
+        assert grid_bytes((n, 2 * n, n), len(labels)) == core.grid_bytes
+        assert particle_bytes(len(labels)) == core.bytes_per_particle
+
+
+def test_the_particle_estimate_counts_fills_and_emitters():
+    from saucepan.bake import estimate_memory
+    from saucepan.presets import load_library
+    from saucepan.schema import check_simulation
+    from saucepan.sim import Simulation
+
+    d = edit(lambda d: d.update(emitters=[{"center": [0.01, 0.01, 0.018], "radius": 0.002, "speed": 0.2,
+                                           "stop": 0.05, "mixture": {"Ho": 1}}]))
+    sim = {k: d[k] for k in ("domain", "fills", "emitters")}
+    est = estimate_memory(check_simulation(sim, load_library()), 1.0)
+    fill = Simulation(sim).num_particles
+    emitted = 0.2 * 3.141592653589793 * 0.002 ** 2 * 0.05 * 8 / 0.002 ** 3  # speed x area x 0.05 s x 8 per cell
+    assert est.particles == pytest.approx(fill + emitted, rel=0.01)
+    assert est.total == est.grid + 2 * est.particles * est.particle_bytes
+
+
+def test_a_bake_beyond_the_available_memory_is_refused_unless_forced(tmp_path, monkeypatch, capsys):
+    from saucepan import bake, cli
+
+    p = tmp_path / "scene.json"
+    p.write_text(json.dumps(edit(lambda d: d["time"].update(frame_end=1))))
+    monkeypatch.setattr(bake, "available_memory", lambda: 500_000)  # 0.5 MB left
+    out = tmp_path / "out"
+    assert cli.main(["bake", str(p), "--out", str(out)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"saucepan: error: {p}: domain.cell_size: the bake would need about 0.00119 GB at its "
+                           "peak, more than the 0.0005 GB this machine has available (MemAvailable)"), line
+    assert "the grid of 1,000 cells takes 0.000105 GB" in line and "pass --force" in line
+    assert not out.exists()
+    assert cli.main(["bake", str(p), "--out", str(out), "--force"]) == 0
+    assert (out / "surface_0001.vdb").exists()
+
+
+def test_available_memory_reads_proc_meminfo():
+    from saucepan.bake import available_memory
+
+    from pathlib import Path
+
+    text = Path("/proc/meminfo").read_text()
+    kb = int(next(line for line in text.splitlines() if line.startswith("MemAvailable:")).split()[1])
+    got = available_memory()
+    assert got is not None and 0 < got <= kb * 1024 * 1.5  # MemAvailable (or a cgroup's lower limit), moving
