@@ -564,6 +564,27 @@ def test_overwrite_into_a_folder_without_bake_json_touches_nothing(tmp_path, nam
     assert intact(out, files) and sorted(x.relative_to(out) for x in out.rglob("*")) == before
 
 
+def test_the_issues_user_files_beside_a_bake_json_survive_overwrite_and_free_bake(tmp_path):
+    """The issue's folder, this time holding a bake of ours too: --overwrite (with this scene or another) refuses
+    before touching anything, and clear_bake (the add-on's Free Bake) deletes the listed files only."""
+    a = write_scene(tmp_path, scene(frames=2), "a.json")
+    b = write_scene(tmp_path, scene(frames=2, blending="linear"), "b.json")
+    out = tmp_path / "out"
+    assert run_cli("bake", a, "--out", out).returncode == 0
+    files = seed(out, ["checkpoints/mine.txt", "checkpoints/frame_0007.ckpt", "surface_9999.vdb", "notes.txt"])
+    before = sorted(str(x.relative_to(out)) for x in out.rglob("*"))
+    for p in (a, b):
+        r = run_cli("bake", p, "--out", out, "--overwrite")
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "holds 2 file(s) named like a bake's" in r.stderr and "no bake.json lists" in r.stderr, r.stderr
+        assert sorted(str(x.relative_to(out)) for x in out.rglob("*")) == before and intact(out, files)
+    ours = listed_files(out, read_manifest(out))
+    deleted = clear_bake(out)
+    assert set(ours) <= set(deleted) and intact(out, files)
+    left = sorted(str(x.relative_to(out)) for x in out.rglob("*") if x.is_file())
+    assert left == sorted(files), left
+
+
 def test_a_folder_of_user_files_keeps_every_one_through_bake_overwrite_and_clear(tmp_path):
     """Bake into a folder that holds the user's files, --overwrite it with another scene, resume it, clear it
     (the add-on's Free Bake): the user's files are all still there, byte for byte, and ours are gone at the end."""
