@@ -14,7 +14,7 @@ its last frame prints:
   farther than a spacing from every particle.
 
 Default scenes: one per geometry (the mixtures change the flow, not what the surfacing meets). The bakes stay in
---out (default /tmp/saucepan-survey) and --resume continues them.
+--out (default out/survey, beside out/main) and --resume continues them.
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def survey(name: str, resolution: str, seconds: float, out: Path, resume: bool) 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", default="/tmp/saucepan-survey")
+    ap.add_argument("--out", default="out/survey")
     ap.add_argument("--scenes", nargs="*", default=list(SCENES))
     ap.add_argument("--resolutions", nargs="*", default=["preview", "paper"])
     ap.add_argument("--seconds", type=float, default=None, help="scene time to bake [s] (default: per scene)")
