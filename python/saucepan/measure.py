@@ -128,6 +128,15 @@ def _manifest(bake_dir: Path) -> dict:
     return m
 
 
+def _finished_frames(manifest: dict, frames: Sequence[int] | None) -> list[int]:
+    """The bake's finished frames (bake.json's ``completed``), in order, only those in @a frames if given."""
+    done = sorted(int(f) for f in manifest.get("completed", []))
+    if frames is not None:
+        wanted = set(int(f) for f in frames)
+        done = [f for f in done if f in wanted]
+    return done
+
+
 def front_of_file(path: str | Path, direction: Sequence[float], origin: Sequence[float]) -> float:
     """The front [m] of one surface file along the unit @a direction from @a origin [m]; nan if nothing is inside."""
     d = _core.read_level_set(str(path), "surface", inside_only=True)
@@ -167,10 +176,7 @@ def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None
     fps = float(settings.get("fps", 50.0))
     fs = int(settings.get("frame_start", 1))
     records = m.get("frames") or {}
-    done = sorted(int(f) for f in m.get("completed", []))
-    if frames is not None:
-        wanted = set(int(f) for f in frames)
-        done = [f for f in done if f in wanted]
+    done = _finished_frames(m, frames)
     rows = []
     for f in done:
         p = frame_path(bake_dir, "surface", f)
@@ -297,15 +303,15 @@ def arrangement(bake_dir: str | Path, frames: Sequence[int] | None = None) -> li
         spacing = float(settings.get("cell_size", 0.0)) / 2
     if not (spacing > 0):
         raise InputError(f"{bake_dir / MANIFEST}: names no particle spacing (settings.surfacing.particle_spacing)")
-    done = sorted(int(f) for f in m.get("completed", []))
-    if frames is not None:
-        wanted = set(int(f) for f in frames)
-        done = [f for f in done if f in wanted]
+    done = _finished_frames(m, frames)
     rows = []
     for f in done:
         p = frame_path(bake_dir, "particles", f)
-        if p.exists() and _core.read_points(str(p))["positions"].shape[0] > 1:
-            rows.append(arrangement_of_points(_core.read_points(str(p))["positions"], float(spacing), f))
+        if not p.exists():
+            continue
+        x = _core.read_points(str(p))["positions"]  # read once: a paper frame holds ~140k particles
+        if len(x) > 1:
+            rows.append(arrangement_of_points(x, float(spacing), f))
     if not rows:
         raise InputError(f"{bake_dir}: holds no finished frame with a particle file of two or more particles "
                          "(output.points)")
