@@ -62,12 +62,15 @@ def _start(op, context, resume):
 
 
 def status_text(job):
-    """The status bar during a bake: the frame, the count and the bake's own estimate of the time left."""
+    """The status bar during a bake: the frame, the count, the bake's own estimate of the time left (from its recent
+    frames' rate), its substeps per second and particles."""
     text = f"Saucepan: frame {job.frame} ({job.done}/{job.total})"
     if job.eta_s is not None:
         text += f", ETA {int(round(job.eta_s))} s"
     if job.substeps_per_s:
         text += f", {job.substeps_per_s:,.0f} substeps/s"
+    if job.particles:
+        text += f", {job.particles:,} particles"
     return text + "; Esc cancels"
 
 

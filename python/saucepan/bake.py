@@ -97,17 +97,46 @@ class Progress:
     elapsed_s: float
     frames_done: int
     frames_total: int
+    eta_s: float = float("nan")  # estimated time left [s], from the recent frames' rate (Eta); NaN before the first
 
     @property
     def substeps_per_s(self) -> float:
         r = self.record
         return r.substeps / r.sim_s if r and r.sim_s > 0 else 0.0
 
-    @property
-    def eta_s(self) -> float:
-        if self.frames_done <= 0:
+
+class Eta:
+    """The time left of a bake, from the rate of its recent frames.
+
+    A frame's cost changes as the bake goes (an emitter adds particles, the sauce speeds up or settles), so the
+    mean since the start lags: with frames that cost twice as much from half-way on, it says 2/3 of the truth at
+    3/4. The rate here is that of the last ``window`` frames written, a tenth of the bake's frames (at least 3, at
+    most 20): recent enough to follow a change within a tenth of the bake, long enough to smooth one slow frame
+    (a checkpoint, a mesh). ``add`` takes the elapsed wall time [s] each time a frame is written."""
+
+    def __init__(self, total: int):
+        self.total = total
+        self.window = max(3, min(20, total // 10))
+        self._times: list[float] = [0.0]  # elapsed wall time [s] at the start and after each written frame
+
+    def add(self, elapsed_s: float) -> float:
+        """Record one more written frame at @a elapsed_s [s]; returns the estimated time left [s]."""
+        self._times.append(elapsed_s)
+        return self.left()
+
+    def skip(self, elapsed_s: float) -> float:
+        """A frame only simulated (before --frames' first, or re-simulated on resume): its time is no frame's."""
+        if len(self._times) == 1:  # such frames come before the first written one
+            self._times[0] = elapsed_s
+        return self.left()
+
+    def left(self) -> float:
+        done = len(self._times) - 1
+        if done <= 0:
             return float("nan")
-        return self.elapsed_s / self.frames_done * (self.frames_total - self.frames_done)
+        k = min(self.window, done)
+        per_frame = (self._times[-1] - self._times[-1 - k]) / k  # [s per frame]
+        return per_frame * max(0, self.total - done)
 
 
 @dataclass
@@ -592,6 +621,7 @@ class Baker:
             raise BakeError(self._failed(manifest, _io_message(e, out / MANIFEST), completed)) from None
 
         done = 0
+        eta = Eta(len(todo))
         last_state: tuple[int, bytes] | None = None
         previous_handlers = self._install_signals()
         try:
@@ -631,7 +661,9 @@ class Baker:
                         self._save_manifest(manifest)
                 except OSError as e:
                     raise BakeError(self._failed(manifest, _io_message(e, out), completed)) from None
-                p = Progress(f, first, last, rec, write, time.perf_counter() - t_begin, done, len(todo))
+                elapsed = time.perf_counter() - t_begin
+                left = eta.add(elapsed) if write else eta.skip(elapsed)
+                p = Progress(f, first, last, rec, write, elapsed, done, len(todo), left)
                 if self.progress:
                     self.progress(p)
                 self._emit("frame", frame=f, index=done, total=len(todo), written=write,

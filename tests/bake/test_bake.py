@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from saucepan import _core
-from saucepan.bake import MANIFEST, Baker, BakeError, clear_bake, listed_files, read_manifest
+from saucepan.bake import MANIFEST, Baker, BakeError, Eta, clear_bake, listed_files, read_manifest
 from saucepan.errors import InputError
 from saucepan.scene import SCENE_FORMAT, load_scene, parse_scene
 
@@ -443,8 +443,31 @@ def check_events_agree_with_the_manifest(events, out, frames):
         assert e["substeps"] == rec["substeps"] and e["particles"] == rec["particles"]
         assert e["time"] == pytest.approx(rec["time"]) and e["seconds"] == pytest.approx(rec["wall_s"])
         assert e["substeps_per_s"] == pytest.approx(rec["substeps"] / rec["sim_s"])
-        assert e["eta_s"] >= 0
+    # the ETA is the recent frames' rate (Eta) over the same clock as elapsed_s; nothing is left after the last
+    eta = Eta(len(frames))
+    assert [e["eta_s"] for e in per_frame] == [eta.add(e["elapsed_s"]) for e in per_frame]
+    assert per_frame[-1]["eta_s"] == 0
     assert fin["frames"] == frames and fin["status"] == m["status"] == "done" and fin["skipped"] == []
+
+
+@pytest.mark.parametrize("total", [8, 40, 101, 400])
+def test_eta_follows_a_bake_whose_frames_cost_twice_as_much_from_half_way(total):
+    cost = [1.0 if i < total // 2 else 2.0 for i in range(total)]  # wall seconds of each frame
+    eta, elapsed = Eta(total), np.cumsum(cost)
+    at = 3 * total // 4  # frames done
+    for t in elapsed[:at]:
+        left = eta.add(float(t))
+    truth = elapsed[-1] - elapsed[at - 1]
+    assert left == pytest.approx(truth, rel=0.25)
+    assert abs(elapsed[at - 1] / at * (total - at) / truth - 1) > 0.25  # the mean since the start would not be
+    assert eta.add(float(elapsed[at])) == pytest.approx(truth - cost[at], rel=0.25)
+
+
+def test_eta_leaves_out_frames_only_simulated_and_is_unknown_before_the_first():
+    eta = Eta(10)
+    assert np.isnan(eta.left())
+    eta.skip(30.0)  # 30 s re-simulating frames of a resumed bake, written before
+    assert eta.add(31.0) == pytest.approx(9 * 1.0) and eta.add(32.0) == pytest.approx(8 * 1.0)
 
 
 def test_progress_json_to_a_file_agrees_with_bake_json(tmp_path):
