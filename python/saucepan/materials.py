@@ -33,6 +33,8 @@ class Material:
     kappa: float = DEFAULT_KAPPA
     mu: float = DEFAULT_MU
     color: str = "#c8c8c8"
+    group: str = ""  # the add-on's preset picker: "sweet", "savoury", "condiments" or "" (other)
+    look: str = ""   # the add-on's default material: "clear", "creamy", "glossy" or "" (glossy)
     aliases: tuple[str, ...] = ()
     specimen: str = ""
     brand: str = ""

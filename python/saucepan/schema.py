@@ -197,7 +197,7 @@ def describe(f: Field, lo: float | None = None) -> str:
     """What a field allows, in words (``lo`` replaces a bound that names another field)."""
     lo = f.lo if lo is None else lo
     if f.choices:
-        text = "one of " + ", ".join(f.choices)
+        text = "one of " + ", ".join(c if c != "" else '""' for c in f.choices)  # "" shown, not left blank
     elif f.allowed:
         text = f.allowed
     elif f.kind in ("number", "int") and (lo is not None or f.hi is not None):
@@ -824,6 +824,11 @@ def is_color(s: str) -> bool:
 
 
 #: The one schema every preset file is validated against.
+#: The groups of the Blender add-on's preset picker ("" for a preset of no group, listed under Other).
+PRESET_GROUPS = ("", "sweet", "savoury", "condiments")
+#: The kinds of default material the add-on gives a sauce (docs/addon.md, "Materials"); "" is glossy.
+PRESET_LOOKS = ("", "clear", "creamy", "glossy")
+
 PRESET_SCHEMA: dict[str, Field] = {
     "schema": Field("string", choices=(PRESET_FORMAT,), doc="format version"),
     "label": Field("string", check=is_label, allowed="a label of letters, digits and _ starting with a letter",
@@ -840,6 +845,11 @@ PRESET_SCHEMA: dict[str, Field] = {
     "mu": Field("number", default=DEFAULT_MU, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa",
                 doc="shear modulus (section 4.6)"),
     "color": Field("string", check=is_color, allowed='an sRGB colour "#RRGGBB"', doc="display colour"),
+    "group": Field("string", default="", choices=PRESET_GROUPS,
+                   doc="where the add-on's preset picker lists it (\"\": under Other)"),
+    "look": Field("string", default="", choices=PRESET_LOOKS,
+                  doc="the add-on's default material: clear (translucent), creamy (opaque, subsurface) or glossy "
+                      "(opaque); \"\" is glossy"),
     "specimen": Field("string", default="", doc="what was measured"),
     "brand": Field("string", default="", doc="brand of the specimen"),
     "temperature_c": Field("number", default=None, lo=-50, hi=150, unit="degC", doc="temperature of the measurement"),

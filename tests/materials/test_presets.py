@@ -106,7 +106,7 @@ BAD = [
     ({"label": "2x"}, "label: must be a label of letters"),
     ({"schema": "v9"}, "schema: must be one of saucepan.preset/1, got 'v9'"),
     ({"viscosity": 3}, "viscosity: unknown field; allowed fields:"),
-    ({"geometry": "plate"}, "geometry: must be one of , cone, parallel, got 'plate'"),
+    ({"geometry": "plate"}, "geometry: must be one of \"\", cone, parallel, got 'plate'"),
 ]
 
 
@@ -237,3 +237,29 @@ def test_schema_document_names_every_field():
     doc = (ROOT / "docs" / "presets.md").read_text()
     for name in PRESET_SCHEMA:
         assert f"| `{name}` |" in doc, name
+
+
+def test_every_built_in_preset_has_a_picker_group_and_a_look(library):
+    groups = {m.label: m.group for m in library}
+    looks = {m.label: m.look for m in library}
+    assert set(groups.values()) == {"sweet", "savoury", "condiments"}  # no built-in lands under Other
+    assert (groups["Ho"], groups["Ch"], groups["Oy"], groups["Ke"], groups["My"]) == \
+        ("sweet", "sweet", "savoury", "condiments", "condiments")
+    # the add-on's materials: honey and syrup see-through, mayonnaise creamy (subsurface), ketchup glossy
+    assert (looks["Ho"], looks["Os"], looks["My"], looks["Ke"]) == ("clear", "clear", "creamy", "glossy")
+    assert set(looks.values()) == {"clear", "creamy", "glossy"}
+    doc = (ROOT / "docs" / "presets.md").read_text()
+    for m in library:  # docs/presets.md lists every built-in's group and look
+        assert f"({m.label}" in doc or f", {m.label}" in doc, m.label
+
+
+def test_group_and_look_are_checked_and_optional(tmp_path):
+    p = _write(tmp_path, "Gr.json", _valid())
+    m = load_preset_file(p)
+    assert (m.group, m.look) == ("", "")  # a preset of yours without them: listed under Other, glossy
+    p = _write(tmp_path, "Gr.json", {**_valid(), "group": "dessert"})
+    with pytest.raises(InputError, match=r'Gr.json: group: must be one of "", sweet, savoury, condiments, got .dessert.$'):
+        load_preset_file(p)
+    p = _write(tmp_path, "Gr.json", {**_valid(), "look": "shiny"})
+    with pytest.raises(InputError, match=r'Gr.json: look: must be one of "", clear, creamy, glossy, got .shiny.$'):
+        load_preset_file(p)
