@@ -41,13 +41,14 @@ def ui_message(text):
 
 
 class BakeJob:
-    def __init__(self, python, scene_path, out, resume=False, threads=None):
+    def __init__(self, python, scene_path, out, resume=False, threads=None, python_path=None):
         self.cmd = [python, "-m", "saucepan", "bake", scene_path, "--out", out]
         if resume:
             self.cmd.append("--resume")
         if threads:
             self.cmd += ["--threads", str(threads)]
         self.out = out
+        self.python_path = python_path  # the bake's PYTHONPATH (the extension's wheels), or None for none
         self.lines = []          # the bake's human-readable output, for a failure that sends no event
         self.events = []         # every event received, in order
         self.error = ""          # in the panel's words
@@ -65,7 +66,9 @@ class BakeJob:
 
     def start(self):
         env = dict(os.environ)
-        env.pop("PYTHONPATH", None)  # Blender's paths are not the bake's
+        env.pop("PYTHONPATH", None)  # Blender's paths are not the bake's ...
+        if self.python_path:
+            env["PYTHONPATH"] = self.python_path  # ... but the extension's wheels are
         env.setdefault("OPENBLAS_NUM_THREADS", "1")
         use_pipe = os.name == "posix"
         rfd = wfd = None

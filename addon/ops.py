@@ -53,7 +53,8 @@ def _start(op, context, resume):
     if domain.name in JOBS and JOBS[domain.name].running:
         op.report({"ERROR"}, f"{domain.name}: a bake is running; cancel it first")
         return None, None
-    job = BakeJob(paths.python_executable(_prefs(context)), scene_path, export.cache_dir(domain), resume=resume)
+    python, python_path = paths.bake_interpreter(_prefs(context))
+    job = BakeJob(python, scene_path, export.cache_dir(domain), resume=resume, python_path=python_path)
     JOBS[domain.name] = job.start()
     if job.error:
         op.report({"ERROR"}, job.error)

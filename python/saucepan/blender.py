@@ -1,10 +1,14 @@
 """Installing the Blender add-on (``addon/``) into a Blender, and packaging it as a Blender 4.2+ extension.
 
-This module never imports ``bpy``; it runs Blender as a program. The add-on is installed as the package
-``saucepan_blender`` (a legacy add-on with ``bl_info`` for Blender 3.4+, also loadable as an extension in 4.2+),
-together with ``saucepan_paths.json``. That file tells the add-on which Python has ``saucepan`` installed: the
-add-on appends that site-packages folder to Blender's ``sys.path`` (after Blender's own, so Blender's numpy stays
-first) and runs bakes as ``<python> -m saucepan bake`` in a separate process.
+This module never imports ``bpy``; it runs Blender as a program. Two ways in:
+
+- ``install`` (Blender 3.4+, the legacy path): the add-on is copied as the package ``saucepan_blender`` with
+  ``saucepan_paths.json``, which tells it which Python has ``saucepan`` installed: the add-on appends that
+  site-packages folder to Blender's ``sys.path`` (after Blender's own, so Blender's numpy stays first) and runs
+  bakes as ``<python> -m saucepan bake`` in a separate process.
+- ``build_extension`` (Blender 4.2+): a zip that carries its own wheels (saucepan with ``_core`` and its shared
+  libraries, and what Blender lacks). Blender installs them; the add-on runs bakes in a subprocess of Blender's
+  own Python. Nothing is built on the artist's machine.
 """
 
 from __future__ import annotations
@@ -109,16 +113,127 @@ def install(blender: str | None = None) -> dict:
     return {"blender": exe, "addon": str(target), "saucepan_version_in_blender": version}
 
 
-def build_extension(out: str | Path) -> Path:
-    """A Blender 4.2+ extension package (zip with blender_manifest.toml at its root)."""
-    out = check_output_file(out, "--out", (".zip",))
-    src = addon_source()
+# What the extension's wheels must fit: Blender 4.2 to 4.5 run CPython 3.11 and ship numpy 1.26 (and not
+# matplotlib). The wheels it carries are cp311, built against a numpy below 2, and numpy itself is not carried.
+BLENDER_VERSIONS = ("4.2.0", "5.0.0")  # blender_version_min, blender_version_max (exclusive)
+BLENDER_PYTHON = ("3.11", "cp311")
+BLENDER_HAS = ("numpy",)                 # packages Blender ships: never carried
+BLENDER_NUMPY = "numpy>=1.24,<2"         # the dependencies carried are resolved against the numpy Blender has
+EXTENSION_PLATFORM = "linux-x64"         # Blender's name for it; the wheels are manylinux x86_64
+WHEEL_PLATFORMS = ("manylinux_2_17_x86_64", "manylinux2014_x86_64", "manylinux_2_28_x86_64")  # for the PyPI ones
+
+
+def extension_name(version: str | None = None) -> str:
+    import saucepan
+
+    return f"saucepan-{version or saucepan.__version__}-linux_x86_64.zip"
+
+
+def source_tree() -> Path | None:
+    """The repository this saucepan was installed from (editable), or None for an installed wheel."""
+    root = Path(__file__).resolve().parent.parent.parent
+    return root if (root / "pyproject.toml").is_file() and (root / "cpp").is_dir() else None
+
+
+def _run(cmd: list[str], what: str, env: dict | None = None) -> None:
+    e = dict(os.environ)
+    e["PATH"] = str(Path(sys.executable).parent) + os.pathsep + e.get("PATH", "")  # auditwheel finds patchelf
+    e.update(env or {})
+    r = subprocess.run(cmd, capture_output=True, text=True, env=e)
+    if r.returncode != 0:
+        tail = (r.stderr or r.stdout).strip().splitlines()[-4:]
+        raise InputError(f"{what} failed: {' / '.join(tail)}")
+
+
+def build_wheels(dest: str | Path, log=lambda text: None) -> list[Path]:
+    """Build into @a dest (a folder, created) the wheels the extension carries:
+
+    - saucepan's own, from its source tree (the same CMake build folder as the editable install, so nothing is
+      compiled twice), repaired by auditwheel: the shared libraries ``_core`` links (OpenVDB, TBB, Boost,
+      Blosc, libgomp, ...) are copied into ``saucepan.libs/`` and found through the module's RPATH, so the wheel
+      needs nothing of the machine it was built on beyond glibc;
+    - what Blender lacks from PyPI, as binary wheels for CPython 3.11 on manylinux x86_64: matplotlib and its
+      dependencies, resolved against numpy 1.x (which Blender has, and which is left out).
+    Returns the wheels' paths, sorted."""
+    src = source_tree()
+    if src is None:
+        raise InputError("--wheels: this saucepan is an installed wheel, not a source tree, so it cannot build its "
+                         "own wheel here; give --wheels DIR with the wheels (see docs/addon.md)")
+    dest = Path(dest)
     try:
-        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-            for p in sorted(src.rglob("*")):
-                if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc" and p.name != "README.md":
-                    z.write(p, p.relative_to(src).as_posix())
-            z.writestr(PATHS_FILE, json.dumps(paths_info(), indent=1) + "\n")
+        dest.mkdir(parents=True, exist_ok=True)
+        for old in dest.glob("*.whl"):
+            old.unlink()
     except OSError as e:
-        raise InputError(f"--out {out}: cannot write ({e.strerror or e})") from None
+        raise InputError(f"--wheels {dest}: cannot write ({e.strerror or e})") from None
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="saucepan-wheel-") as tmp:
+        log("building saucepan's wheel (reuses the C++ build folder)")
+        _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-build-isolation", "--no-deps", "-w", tmp, str(src)],
+             "building saucepan's wheel", env={"CMAKE_BUILD_PARALLEL_LEVEL": os.environ.get(
+                 "CMAKE_BUILD_PARALLEL_LEVEL", str(os.cpu_count() or 1))})
+        built = sorted(Path(tmp).glob("saucepan-*.whl"))
+        log("bundling its shared libraries (auditwheel repair)")
+        _run([sys.executable, "-m", "auditwheel", "repair", "-w", str(dest), str(built[-1])],
+             "auditwheel repair (pip install auditwheel patchelf)")
+    log("fetching what Blender lacks: matplotlib and its dependencies, for CPython 3.11 (pip download)")
+    plats = [a for plat in WHEEL_PLATFORMS for a in ("--platform", plat)]
+    _run([sys.executable, "-m", "pip", "download", "-q", "--only-binary=:all:", "--dest", str(dest),
+          "--python-version", BLENDER_PYTHON[0], "--implementation", "cp", "--abi", BLENDER_PYTHON[1], *plats,
+          "matplotlib>=3.6", BLENDER_NUMPY], "pip download of matplotlib's wheels")
+    for w in dest.glob("*.whl"):
+        if w.name.split("-")[0].lower() in BLENDER_HAS:
+            w.unlink()
+    return sorted(dest.glob("*.whl"))
+
+
+def extension_manifest(wheels: list[str]) -> str:
+    """The add-on's blender_manifest.toml with the versions, the platform and the wheels it carries."""
+    text = (addon_source() / "blender_manifest.toml").read_text(encoding="utf-8")
+    lines = text.splitlines()
+    cut = next(i for i, ln in enumerate(lines) if ln.startswith("["))  # top-level keys go before the tables
+    keep = [ln for ln in lines[:cut] if not ln.startswith(("blender_version_m", "platforms", "wheels"))]
+    while keep and not keep[-1].strip():
+        keep.pop()
+    extra = [f'blender_version_min = "{BLENDER_VERSIONS[0]}"',
+             f'blender_version_max = "{BLENDER_VERSIONS[1]}"  # its wheels are for CPython 3.11',
+             f'platforms = ["{EXTENSION_PLATFORM}"]',
+             "wheels = [", *[f'  "./wheels/{w}",' for w in wheels], "]", ""]
+    return "\n".join(keep + extra + lines[cut:]) + "\n"
+
+
+def build_extension(out: str | Path, wheels: str | Path | None = None, log=lambda text: None) -> Path:
+    """A Blender 4.2+ extension package: a zip with blender_manifest.toml at its root, the add-on, and in
+    ``wheels/`` everything it imports that Blender lacks (saucepan with ``_core`` and its shared libraries,
+    matplotlib and its dependencies). It installs with no build and needs no other Python: bakes run in a
+    subprocess of Blender's own Python. @a wheels is a folder of those wheels (build_wheels); without it they are
+    built into a temporary folder from this saucepan's source tree."""
+    out = check_output_file(out, "--out", (".zip",))
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="saucepan-wheels-") as tmp:
+        if wheels is None:
+            found = build_wheels(tmp, log)
+        else:
+            wdir = Path(wheels)
+            if not wdir.is_dir():
+                raise InputError(f"--wheels {wdir}: no such folder")
+            found = sorted(wdir.glob("*.whl"))
+        ours = [w for w in found if w.name.startswith("saucepan-")]
+        if len(ours) != 1 or "manylinux" not in ours[0].name:
+            raise InputError(f"--wheels {wheels}: must hold exactly one repaired saucepan wheel "
+                             f"(saucepan-*-manylinux_*.whl), found {[w.name for w in ours] or 'none'}")
+        src = addon_source()
+        try:
+            with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+                for p in sorted(src.rglob("*")):
+                    if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc" and p.name not in (
+                            "README.md", "blender_manifest.toml", PATHS_FILE):
+                        z.write(p, p.relative_to(src).as_posix())
+                z.writestr("blender_manifest.toml", extension_manifest([w.name for w in found]))
+                for w in found:
+                    z.write(w, f"wheels/{w.name}", compress_type=zipfile.ZIP_STORED)  # a wheel is a zip already
+        except OSError as e:
+            raise InputError(f"--out {out}: cannot write ({e.strerror or e})") from None
     return out

@@ -484,7 +484,8 @@ def cmd_blender_install(args) -> int:
 def cmd_blender_extension(args) -> int:
     from .blender import build_extension
 
-    print(f"wrote {build_extension(args.out)} (Blender 4.2+: Preferences > Get Extensions > Install from Disk)")
+    out = build_extension(args.out, args.wheels, log=lambda text: print(f"saucepan: {text}", file=sys.stderr))
+    print(f"wrote {out} (Blender 4.2+: Preferences > Get Extensions > Install from Disk)")
     return 0
 
 
@@ -618,8 +619,10 @@ def build_parser() -> argparse.ArgumentParser:
     bi = bls.add_parser("install", help="install and enable the add-on for a Blender (honours BLENDER_USER_SCRIPTS)")
     bi.add_argument("--blender", help="the Blender program (default: blender on PATH, or $BLENDER)")
     bi.set_defaults(func=cmd_blender_install)
-    be = bls.add_parser("extension", help="build the Blender 4.2+ extension package (.zip)")
-    be.add_argument("--out", required=True, help="output .zip")
+    be = bls.add_parser("extension", help="build the Blender 4.2+ extension package (.zip), with its own wheels")
+    be.add_argument("--out", required=True, help="output .zip, e.g. dist/saucepan-0.1.0-linux_x86_64.zip")
+    be.add_argument("--wheels", metavar="DIR", help="a folder of the wheels to carry (default: build them from this "
+                                                    "saucepan's source tree, and fetch matplotlib's from PyPI)")
     be.set_defaults(func=cmd_blender_extension)
 
     mj = sub.add_parser("main", help=f"the main job: bake {DEFAULT_SCENE}, draw its contact sheet and render it")

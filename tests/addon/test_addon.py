@@ -153,56 +153,79 @@ def test_debian_blender_34_bakes_imports_renders_and_cancels(tmp_path):
     check_results(out)
 
 
-@pytest.mark.slow
-def test_bpy_45_module_bakes_imports_renders_and_cancels(tmp_path):
-    assert BPY_PYTHON.is_file(), "./run test sets up .venv-bpy with the bpy module"
-    from saucepan.blender import copy_addon
+@pytest.fixture(scope="module")
+def extension(tmp_path_factory):
+    """The extension zip an artist downloads, built as ./run builds it into dist/."""
+    from saucepan.blender import extension_name
 
-    copy_addon(tmp_path / "scripts" / "addons" / "saucepan_blender")
+    out = tmp_path_factory.mktemp("dist") / extension_name()
+    r = run_cli("blender", "extension", "--out", out)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.mark.slow
+def test_extension_installs_bakes_imports_renders_and_cancels_in_blender_45_with_no_saucepan(tmp_path, extension):
+    """Blender 4.5 (the bpy module in .venv-bpy, which has no saucepan and no build tools): the zip installs with
+    Blender's own installer, and the whole add-on scene runs from what it carries, bakes included (a subprocess of
+    Blender's Python, with the wheels Blender installed)."""
+    assert BPY_PYTHON.is_file(), "./run test sets up .venv-bpy with the bpy module"
+    env = dict(blender_env(tmp_path), BLENDER_USER_RESOURCES=str(tmp_path / "resources"))
+    env.pop("SAUCEPAN_PYTHON", None)
+    r = subprocess.run([str(BPY_PYTHON), "-c", "import saucepan"], capture_output=True, text=True, env=env)
+    assert r.returncode != 0 and "No module named 'saucepan'" in r.stderr  # nothing of ours before the zip
+    code = f"""
+import bpy, sys
+assert bpy.ops.extensions.package_install_files(filepath={str(extension)!r}, repo="user_default",
+                                               enable_on_install=True) == {{"FINISHED"}}
+import saucepan, saucepan._core, matplotlib
+print("SAUCEPAN=" + saucepan.__file__)
+print("CORE=" + saucepan._core.__file__)
+"""
+    r = run([BPY_PYTHON, "-c", code], env)
+    where = {k: v for k, v in (ln.split("=", 1) for ln in r.stdout.splitlines() if ln.startswith(("SAUCEPAN=", "CORE=")))}
+    ext_site = tmp_path / "resources" / "extensions" / ".local" / "lib" / "python3.11" / "site-packages"
+    assert Path(where["SAUCEPAN"]).is_relative_to(ext_site) and Path(where["CORE"]).is_relative_to(ext_site)
+    # _core finds OpenVDB and the rest in the wheel's own saucepan.libs, not on the machine
+    libs = subprocess.run(["ldd", where["CORE"]], capture_output=True, text=True).stdout
+    assert "libopenvdb" in libs and all("saucepan.libs" in ln for ln in libs.splitlines() if "openvdb" in ln
+                                        or "libtbb" in ln or "blosc" in ln or "boost" in ln)
     out = tmp_path / "work"
     out.mkdir()
-    env = blender_env(tmp_path)
-    r = run([BPY_PYTHON, SCRIPT, "--", "all", out], env)
+    run([BPY_PYTHON, SCRIPT, "--", "all", out], dict(env, SAUCEPAN_ADDON="bl_ext.user_default.saucepan_blender"))
     assert json.loads((out / "build.json").read_text())["blender"].startswith("4.5")
     check_results(out)
 
 
-@pytest.mark.slow
-def test_extension_installs_in_blender_45(tmp_path):
-    assert run_cli("blender", "extension", "--out", tmp_path / "saucepan.zip").returncode == 0
-    code = f"""
-import bpy, sys
-assert bpy.ops.extensions.package_install_files(filepath={str(tmp_path / 'saucepan.zip')!r}, repo="user_default",
-                                               enable_on_install=True) == {{"FINISHED"}}
-mod = sys.modules["bl_ext.user_default.saucepan_blender"]
-assert hasattr(bpy.ops.saucepan, "bake") and "saucepan" in bpy.types.Object.bl_rna.properties
-o = bpy.data.objects.new("s", bpy.data.meshes.new("s"))
-o.saucepan.type = "SAUCE"
-c = o.saucepan.constituents.add(); c.label = "Ho"; c.weight = 1
-c = o.saucepan.constituents.add(); c.label = "My"; c.weight = 1
-print("H=%r" % mod.mixture.readout(o)["h"])
-"""
-    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(tmp_path / "s"), BLENDER_USER_CONFIG=str(tmp_path / "c"),
-               BLENDER_USER_RESOURCES=str(tmp_path / "r"))
-    r = run([BPY_PYTHON, "-c", code], env)
-    h = float(next(x for x in r.stdout.splitlines() if x.startswith("H="))[2:])
-    assert h == pytest.approx(blend_json()["h"], rel=1e-12)
-
-
-def test_extension_package_and_manifest(tmp_path):
-    r = run_cli("blender", "extension", "--out", tmp_path / "saucepan.zip")
-    assert r.returncode == 0, r.stderr
-    with zipfile.ZipFile(tmp_path / "saucepan.zip") as z:
+def test_extension_carries_its_wheels_and_declares_them(extension, tmp_path):
+    with zipfile.ZipFile(extension) as z:
         names = set(z.namelist())
         manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
-        paths = json.loads(z.read("saucepan_paths.json"))
-    assert {"__init__.py", "blender_manifest.toml", "ops.py", "ui.py", "export.py", "importer.py", "job.py",
-            "saucepan_paths.json"} <= names
+    assert {"__init__.py", "blender_manifest.toml", "ops.py", "ui.py", "export.py", "importer.py", "job.py"} <= names
+    assert "saucepan_paths.json" not in names  # nothing points at the machine it was built on
     assert manifest["id"] == "saucepan_blender" and manifest["type"] == "add-on"
     assert manifest["blender_version_min"] == "4.2.0" and manifest["schema_version"] == "1.0.0"
-    assert Path(paths["python"]).is_file()
+    assert manifest["platforms"] == ["linux-x64"]
+    wheels = {w.removeprefix("./") for w in manifest["wheels"]}
+    assert wheels == {n for n in names if n.startswith("wheels/")}  # every wheel declared is there, and no other
+    dists = {Path(w).name.split("-")[0].lower() for w in wheels}
+    assert {"saucepan", "matplotlib", "contourpy", "kiwisolver", "pillow", "fonttools"} <= dists
+    assert "numpy" not in dists  # Blender's own numpy is used
+    (ours,) = [w for w in wheels if Path(w).name.startswith("saucepan-")]
+    assert "cp311-cp311-manylinux_" in ours  # Blender 4.2-4.5's CPython, repaired by auditwheel
+    with zipfile.ZipFile(extension) as z:
+        z.extract(ours, tmp_path)
+    with zipfile.ZipFile(tmp_path / ours) as w:
+        inner = w.namelist()
+    assert any(n.startswith("saucepan.libs/libopenvdb") for n in inner)
+    assert any(n.startswith("saucepan/_core.") for n in inner) and "saucepan/data/addon/ops.py" in inner
     r = run_cli("blender", "extension", "--out", tmp_path / "x.tar")
     assert r.returncode == 2 and "must be a .zip" in r.stderr
+    r = run_cli("blender", "extension", "--out", tmp_path / "y.zip", "--wheels", tmp_path / "nowhere")
+    assert r.returncode == 2 and "--wheels" in r.stderr and "no such folder" in r.stderr
+    (tmp_path / "empty").mkdir()
+    r = run_cli("blender", "extension", "--out", tmp_path / "y.zip", "--wheels", tmp_path / "empty")
+    assert r.returncode == 2 and "exactly one repaired saucepan wheel" in r.stderr and not (tmp_path / "y.zip").exists()
 
 
 def test_addon_is_relative_and_thin():

@@ -201,7 +201,8 @@ def check():
     dom.saucepan.cache_dir = "//cache_cancel/"
     scene.frame_end = 200
     scene_path = addon.export.write_scene(bpy.context, dom)
-    job = addon.job.BakeJob(addon.paths.python_executable(), scene_path, addon.export.cache_dir(dom)).start()
+    python, python_path = addon.paths.bake_interpreter()
+    job = addon.job.BakeJob(python, scene_path, addon.export.cache_dir(dom), python_path=python_path).start()
     t0 = time.time()
     while job.done < 3 and job.running and time.time() - t0 < 120:
         time.sleep(0.05)
