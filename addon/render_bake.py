@@ -16,6 +16,8 @@ colliders as plates. The job file (JSON, metres) holds:
     sun          direction [-] (from the scene towards the sun), strength [W/m^2], angle [rad]
     world        grey [-], strength [-]            ground     z, size, center [m] of the floor, its grey [-]
     plates       polygons [[[x, y, z], ...], ...] [m] (the scene's plane colliders, clipped to the domain), grey
+    colliders    solids: [{name, vertices [m] and triangles in the collider's own frame, poses: per frame
+                 [[x, y, z] [m], [w, x, y, z]], smooth}], grey (the scene's boxes, spheres, cylinders, meshes)
 
 It prints ``SAUCEPAN_INFO {json}`` once (Blender's version, the denoiser), ``SAUCEPAN_FRAME {json}`` per rendered
 frame, and on a failure ``SAUCEPAN_ERROR message`` and exits with status 1.
@@ -93,6 +95,24 @@ def _backdrop(scene, job):
     plate = _diffuse("Saucepan plate", plates["grey"], 0.5) if plates["polygons"] else None
     for i, poly in enumerate(plates["polygons"]):
         _mesh_object(scene, f"Saucepan plate {i + 1}", poly, [tuple(range(len(poly)))], plate, holdout)
+    cols = job.get("colliders") or {"solids": []}
+    solid = _diffuse("Saucepan collider", cols["grey"], 0.4) if cols["solids"] else None
+    objs = []
+    for c in cols["solids"]:
+        obj = _mesh_object(scene, c["name"], c["vertices"], c["triangles"], solid, holdout)
+        for poly in obj.data.polygons:
+            poly.use_smooth = bool(c.get("smooth"))
+        obj.rotation_mode = "QUATERNION"
+        objs.append((obj, c["poses"]))
+    return objs
+
+
+def _pose(solids, i):
+    """Put each solid collider where the solver had it at the job's @a i th frame."""
+    for obj, poses in solids:
+        (x, y, z), q = poses[i]
+        obj.location = (x, y, z)
+        obj.rotation_quaternion = q
 
 
 def _camera(scene, cam):
@@ -180,14 +200,15 @@ def main():
     for mod in surf.modifiers:  # the facets of the voxel-sized triangles would show as a fine grain in flat shading
         if mod.type == "VOLUME_TO_MESH" and hasattr(mod, "use_smooth_shade"):
             mod.use_smooth_shade = True
-    _backdrop(scene, job)
+    solids = _backdrop(scene, job)
     _camera(scene, job["camera"])
     _lights(scene, job)
     denoiser = _cycles(scene, job)
     print("SAUCEPAN_INFO " + json.dumps({"blender": bpy.app.version_string, "denoiser": denoiser}), flush=True)
-    for f, path in zip(frames, job["outputs"]):
+    for i, (f, path) in enumerate(zip(frames, job["outputs"])):
         t0 = time.perf_counter()
         scene.frame_set(f)  # the Volume sequence follows; the add-on's frame handler loads the frame's colours
+        _pose(solids, i)
         scene.render.filepath = path
         bpy.ops.render.render(write_still=True)
         if not os.path.isfile(path):

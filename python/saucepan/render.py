@@ -10,9 +10,11 @@ is copied, with its saucepan_paths.json, into a temporary BLENDER_USER_SCRIPTS, 
 The shot: a perspective camera (50 mm lens on a 36 mm sensor) looking 25 degrees down at the sauce from a 3/4 view
 (25 degrees round from the front). It frames the union of the rendered frames' surfaces (their inside voxels, read
 with ``_core.read_level_set``), so that every frame is seen from the same place. A sun from above the camera's
-left, a soft grey world, a neutral ground at the domain's floor, and the scene's plane colliders as light plates
-clipped to the domain (from the scene file bake.json names, if it is still there and unchanged). docs/render.md
-has the numbers.
+left, a soft grey world, a neutral ground at the domain's floor, the scene's plane colliders as light plates
+clipped to the domain, and its solid colliders (boxes, spheres, cylinders, meshes: a cup, a spoon, a steak) in a
+light grey, each posed at every frame as the solver had it (all from the scene file bake.json names, if it is still
+there and unchanged). The shot then frames the colliders' part of the domain too. When a collider walls the sauce in,
+as a cup does, the camera looks 60 degrees down, over the rim. docs/render.md has the numbers.
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ MIN_SIDE, MAX_SIDE = 16, 8192   # [px]
 LENS_MM, SENSOR_MM = 50.0, 36.0
 ELEVATION_DEG = 25.0            # the camera looks this far down [degrees]
 AZIMUTH_DEG = 25.0              # ... from this far round the front (-y) towards +x or -x [degrees]
-GROUND_GREY, PLATE_GREY = 0.3, 0.7  # their albedos [-]
+ENCLOSED_ELEVATION_DEG = 60.0  # ... or this far, when a collider walls the sauce in (a cup) [degrees]
+GROUND_GREY, PLATE_GREY, COLLIDER_GREY = 0.3, 0.7, 0.8  # their albedos [-]
 SUN_STRENGTH = 2.5              # [W/m^2]
 WORLD_GREY, WORLD_STRENGTH = 0.5, 0.6
 FILL = 0.85                     # the sauce's box fills this fraction of the frame's width or height
@@ -160,20 +163,135 @@ def sauce_bounds(bake_dir: Path, frames: Sequence[int]) -> tuple[np.ndarray, np.
     return (lo, hi) if np.all(np.isfinite(lo)) else None
 
 
-def _scene_planes(m: dict) -> list[dict]:
-    """The plane colliders of the scene the bake was made from, if its file is there and still the one baked."""
+def _baked_scene(m: dict):
+    """The scene the bake was made from, if its file is there and still the one baked (else None)."""
     from .scene import load_scene
 
     path = (m.get("scene") or {}).get("path")
     if not isinstance(path, str) or not Path(path).is_file():
-        return []
+        return None
     try:
         sc = load_scene(path)
         if sc.digest() != m["scene"].get("sha256"):
-            return []
+            return None
     except (InputError, OSError, ValueError, KeyError):
-        return []
-    return [c for c in sc.data.get("colliders", []) if c.get("shape") == "plane" and "motion" not in c]
+        return None
+    return sc
+
+
+def _scene_planes(sc) -> list[dict]:
+    """The scene's plane colliders at rest: drawn as plates clipped to the domain."""
+    return [c for c in (sc.data.get("colliders", []) if sc else []) if c.get("shape") == "plane" and "motion" not in c]
+
+
+def solid_mesh(c: dict, segments: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """A collider's solid as a triangle mesh in its own frame: vertices (n by 3) [m], triangles (m by 3). Boxes,
+    spheres (a UV sphere), capped cylinders and meshes; what the solver's signed distance is the inside of."""
+    kind = c["shape"]
+    if kind == "mesh":
+        return np.asarray(c["vertices"], float).reshape(-1, 3), np.asarray(c["triangles"], int).reshape(-1, 3)
+    if kind == "box":
+        lo, hi = np.asarray(c["min"], float), np.asarray(c["max"], float)
+        v = np.array([[(lo, hi)[(i >> k) & 1][k] for k in range(3)] for i in range(8)])
+        quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+        return v, np.array([t for a, b, cc, d in quads for t in ((a, b, cc), (a, cc, d))])
+    u = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    ring = np.stack([np.cos(u), np.sin(u)], 1)
+    if kind == "sphere":
+        rows = segments // 2
+        th = np.linspace(0, np.pi, rows + 1)[1:-1]  # the rings between the poles
+        r, ctr = float(c["radius"]), np.asarray(c["center"], float)
+        v = [ctr + r * np.array([0, 0, 1.0]), ctr - r * np.array([0, 0, 1.0])]
+        v += [ctr + r * np.array([np.sin(t) * x, np.sin(t) * y, np.cos(t)]) for t in th for x, y in ring]
+        k, tris = segments, []
+        idx = lambda i, j: 2 + i * k + j % k
+        tris += [(0, idx(0, j), idx(0, j + 1)) for j in range(k)]
+        tris += [(1, idx(len(th) - 1, j + 1), idx(len(th) - 1, j)) for j in range(k)]
+        for i in range(len(th) - 1):
+            for j in range(k):
+                tris += [(idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)), (idx(i, j), idx(i + 1, j + 1), idx(i, j + 1))]
+        return np.array(v), np.array(tris)
+    if kind == "cylinder":
+        a, b, r = np.asarray(c["a"], float), np.asarray(c["b"], float), float(c["radius"])
+        axis = (b - a) / np.linalg.norm(b - a)
+        e1 = np.cross(axis, [1.0, 0, 0] if abs(axis[0]) < 0.9 else [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(axis, e1)
+        circle = r * (ring[:, :1] * e1 + ring[:, 1:] * e2)
+        k = segments
+        v = np.vstack([a + circle, b + circle, [a, b]])
+        tris = []
+        for j in range(k):
+            jn = (j + 1) % k
+            tris += [(j, jn, k + jn), (j, k + jn, k + j), (2 * k, jn, j), (2 * k + 1, k + j, k + jn)]
+        return v, np.array(tris)
+    raise ValueError(f"no solid for a collider of shape {kind!r}")
+
+
+def pose_at(motion: dict, t: float) -> tuple[list[float], list[float]]:
+    """A rigid motion's pose at time @a t [s]: position [m] and unit quaternion [w, x, y, z], as the solver
+    interpolates its keyframes (linear in position, slerp along the shorter arc, held outside the keys)."""
+    times = np.asarray(motion["times"], float)
+    pos = np.asarray(motion.get("positions", [[0.0, 0.0, 0.0]] * len(times)), float)  # the scene's defaults
+    rot = np.asarray(motion.get("rotations", [[1.0, 0.0, 0.0, 0.0]] * len(times)), float)
+    rot = rot / np.linalg.norm(rot, axis=1, keepdims=True)
+    if len(times) == 1 or t <= times[0]:
+        return pos[0].tolist(), rot[0].tolist()
+    if t >= times[-1]:
+        return pos[-1].tolist(), rot[-1].tolist()
+    i = min(int(np.searchsorted(times, t, side="right")) - 1, len(times) - 2)
+    s = (t - times[i]) / (times[i + 1] - times[i])
+    q0, q1 = rot[i], rot[i + 1]
+    d = float(q0 @ q1)
+    if d < 0:
+        q1, d = -q1, -d
+    if d > 1 - 1e-12:
+        q = (1 - s) * q0 + s * q1
+    else:
+        w = math.acos(d)
+        q = (math.sin((1 - s) * w) * q0 + math.sin(s * w) * q1) / math.sin(w)
+    return ((1 - s) * pos[i] + s * pos[i + 1]).tolist(), (q / np.linalg.norm(q)).tolist()
+
+
+def _rotate(q, v: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return v @ R.T
+
+
+def scene_solids(sc, frames: Sequence[int]) -> list[dict]:
+    """The scene's solid colliders (everything but planes at rest) for the render: each one's mesh in its own frame
+    [m] and its pose at each of @a frames (position [m], quaternion [w, x, y, z]), so that a moving spoon is drawn
+    where the solver had it."""
+    out = []
+    motion0 = {"times": [0.0], "positions": [[0, 0, 0]], "rotations": [[1, 0, 0, 0]]}
+    for i, c in enumerate(sc.data.get("colliders", []) if sc else []):
+        if c.get("shape") == "plane":
+            continue  # a plane is the plates' (a moving plane is not drawn: it has no extent to show)
+        v, t = solid_mesh(c)
+        poses = [list(pose_at(c.get("motion") or motion0, sc.time_of(f))) for f in frames]
+        out.append({"name": f"Saucepan collider {i + 1} ({c['shape']})", "vertices": v.tolist(),
+                    "triangles": t.tolist(), "poses": poses, "smooth": c["shape"] in ("sphere", "cylinder")})
+    return out
+
+
+def solid_bounds(solids: Sequence[dict]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box [m] the solids fill over all their poses."""
+    pts = [_rotate(q, np.asarray(s["vertices"], float)) + np.asarray(p, float)
+           for s in solids for p, q in s["poses"]]
+    if not pts:
+        return None
+    allp = np.vstack(pts)
+    return allp.min(0), allp.max(0)
+
+
+def _encloses(solid: dict, lo, hi) -> bool:
+    """Whether a solid walls the sauce in from the side (a cup): its box, over its poses, holds the sauce's box
+    across and rises at least to the sauce's top."""
+    b = solid_bounds([solid])
+    return b is not None and bool(np.all(b[0][:2] <= lo[:2]) and np.all(b[1][:2] >= hi[:2]) and b[1][2] >= hi[2])
 
 
 def clip_plane_to_box(point, normal, lo, hi) -> list[list[float]]:
@@ -206,10 +324,11 @@ def clip_plane_to_box(point, normal, lo, hi) -> list[list[float]]:
     return pts[np.argsort(ang)].tolist()
 
 
-def _view_direction(planes: Sequence[dict]) -> np.ndarray:
-    """From the sauce towards the camera: 25 degrees up, 25 degrees round from the front (-y); of the four such
-    views, the one that sees the plates' tops best (the first one, front right, without plates)."""
-    el, az = math.radians(ELEVATION_DEG), math.radians(AZIMUTH_DEG)
+def _view_direction(planes: Sequence[dict], elevation_deg: float = ELEVATION_DEG) -> np.ndarray:
+    """From the sauce towards the camera: 25 degrees up (or @a elevation_deg), 25 degrees round from the front
+    (-y); of the four such views, the one that sees the plates' tops best (the first one, front right, without
+    plates)."""
+    el, az = math.radians(elevation_deg), math.radians(AZIMUTH_DEG)
     views = [np.array([sx * math.sin(az) * math.cos(el), sy * math.cos(az) * math.cos(el), math.sin(el)])
              for sy in (-1, 1) for sx in (1, -1)]
     if not planes:
@@ -252,10 +371,18 @@ def plan(bake_dir: Path, m: dict, frames: Sequence[int], resolution: tuple[int, 
                              "domain to frame instead")
         box = (np.asarray(dlo, float), np.asarray(dhi, float))
     lo, hi = box
-    planes = _scene_planes(m)
+    sc = _baked_scene(m)
+    planes = _scene_planes(sc)
     plates = [poly for p in planes if dlo and dhi for poly in [clip_plane_to_box(p["point"], p["normal"], dlo, dhi)]
               if poly]
-    d = _view_direction(planes)
+    solids = scene_solids(sc, frames)
+    enclosed = any(_encloses(s, lo, hi) for s in solids)  # in a cup: look down into it, over its rim
+    d = _view_direction(planes, ENCLOSED_ELEVATION_DEG if enclosed else ELEVATION_DEG)
+    sb = solid_bounds(solids)
+    if sb is not None and dlo and dhi:  # frame the sauce and what it lies on or in (the colliders, in the domain)
+        slo, shi = np.maximum(sb[0], dlo), np.minimum(sb[1], dhi)
+        if np.all(slo < shi):
+            lo, hi = np.minimum(lo, slo), np.maximum(hi, shi)
     cam = frame_camera(lo, hi, d, resolution[0] / resolution[1])
     size = float(np.linalg.norm(hi - lo))
     # the sun: above the camera's left shoulder, 55 degrees up
@@ -268,7 +395,8 @@ def plan(bake_dir: Path, m: dict, frames: Sequence[int], resolution: tuple[int, 
             "world": {"grey": WORLD_GREY, "strength": WORLD_STRENGTH},
             "ground": {"z": min(ground_z, float(lo[2])), "size": 200 * max(size, 1e-3), "center": centre,
                        "grey": GROUND_GREY},
-            "plates": {"polygons": plates, "grey": PLATE_GREY}, "resolution": list(resolution),
+            "plates": {"polygons": plates, "grey": PLATE_GREY},
+            "colliders": {"solids": solids, "grey": COLLIDER_GREY}, "resolution": list(resolution),
             "transparent": bool(transparent), "view_transform": "Standard"}
 
 

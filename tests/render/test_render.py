@@ -336,3 +336,121 @@ def test_the_camera_frames_the_box_and_the_plate_fits_the_domain():
     assert np.abs((poly - p0) @ np.array(n)).max() < 1e-9
     assert (poly >= -1e-12).all() and (poly <= np.array([0.041, 0.036, 0.047]) + 1e-12).all()
     assert clip_plane_to_box([0, 0, 1.0], [0, 0, 1.0], [0, 0, 0], [1, 1, 0.5]) == []  # above the box
+
+
+# ------------------------------------------------------------------------------------------- the colliders drawn
+
+def moving_colliders_scene(frames=6):
+    """A drop beside three moving, turning solids: each render pose must be where the solver has the collider."""
+    half = 0.5 ** 0.5
+    turn = {"times": [0.0, 0.1], "positions": [[0.0, 0.0, 0.0], [0.004, -0.002, 0.001]],
+            "rotations": [[1, 0, 0, 0], [half, 0.0, 0.0, half]]}  # 90 degrees about z in 0.1 s
+    return {"format": "saucepan.scene/1", "name": "render test colliders", "units": "SI",
+            "time": {"fps": 50, "frame_start": 1, "frame_end": frames},
+            "domain": {"min": [0, 0, 0], "max": [0.04, 0.04, 0.03], "cell_size": 0.002},
+            "solver": {"moduli_scale": 0.1},
+            "fills": [{"shape": "sphere", "center": [0.03, 0.03, 0.01], "radius": 0.004, "mixture": {"Ho": 1}}],
+            "colliders": [
+                {"shape": "box", "min": [0.006, 0.006, 0.0], "max": [0.016, 0.012, 0.008], "motion": turn},
+                {"shape": "sphere", "center": [0.01, 0.028, 0.008], "radius": 0.004, "motion": turn},
+                {"shape": "cylinder", "a": [0.028, 0.01, 0.0], "b": [0.028, 0.01, 0.012], "radius": 0.003,
+                 "motion": turn},
+                {"shape": "plane", "point": [0, 0, 0.001], "normal": [0, 0, 1]}]}
+
+
+def test_the_render_poses_each_solid_collider_where_the_solver_has_it(tmp_path):
+    from saucepan.render import scene_solids, solid_mesh
+    from saucepan.scene import load_scene
+
+    sc = load_scene(write_scene(tmp_path, moving_colliders_scene()))
+    frames = [1, 3, 4, 6]  # t = 0, 0.04, 0.06 and 0.1 s: at rest, turning, turning, at the end
+    solids = scene_solids(sc, frames)
+    assert [s["name"] for s in solids] == ["Saucepan collider 1 (box)", "Saucepan collider 2 (sphere)",
+                                           "Saucepan collider 3 (cylinder)"]  # the plane is a plate, not a solid
+    sim = sc.simulation()
+    for i, f in enumerate(frames):
+        sim.core.advance(sc.time_of(f) - sim.core.time)
+        for k, s in enumerate(solids):
+            p, (w, x, y, z) = s["poses"][i]
+            R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                          [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                          [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+            v = np.asarray(s["vertices"]) @ R.T + np.asarray(p)
+            phi = sim.core.collider_distances(v)[:, k]
+            # every drawn vertex lies on the solver's surface (the sphere's and cylinder's facets are chords)
+            assert np.abs(phi).max() < 1e-9, (f, s["name"], np.abs(phi).max())
+            centre = v.mean(0)
+            assert sim.core.collider_distances(centre[None])[0, k] < -0.002  # and its middle is inside
+    # the box is 12 triangles wound outwards: its signed volume is its volume
+    v, t = solid_mesh({"shape": "box", "min": [0, 0, 0], "max": [1, 2, 3]})
+    vol = np.einsum("ij,ij->i", v[t[:, 0]], np.cross(v[t[:, 1]], v[t[:, 2]])).sum() / 6
+    assert len(t) == 12 and vol == pytest.approx(6.0)
+    for c in ({"shape": "sphere", "center": [0, 0, 0], "radius": 1.0},
+              {"shape": "cylinder", "a": [0, 0, 0], "b": [0, 0, 2.0], "radius": 1.0}):
+        v, t = solid_mesh(c)
+        vol = np.einsum("ij,ij->i", v[t[:, 0]], np.cross(v[t[:, 1]], v[t[:, 2]])).sum() / 6
+        exact = 4 / 3 * np.pi if c["shape"] == "sphere" else 2 * np.pi
+        assert 0.95 * exact < vol < exact  # closed, wound outwards, inscribed
+
+
+def pixel_of(cam, resolution, x):
+    """Where the point @a x [m] lands in the image of the camera @a cam (saucepan.render.frame_camera): (row,
+    column) [px]."""
+    c, t = np.asarray(cam["location"]), np.asarray(cam["target"])
+    fwd = (t - c) / np.linalg.norm(t - c)
+    right = np.cross(fwd, [0, 0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    w, h = resolution
+    tx = cam["sensor"] / 2 / cam["lens"]
+    ty = tx * h / w
+    d = np.asarray(x) - c
+    depth = d @ fwd
+    return int(round(h / 2 * (1 - d @ up / depth / ty))), int(round(w / 2 * (1 + d @ right / depth / tx)))
+
+
+def test_a_render_draws_the_solid_colliders_and_looks_into_a_cup(tmp_path):
+    from saucepan.render import plan
+
+    sc = moving_colliders_scene(frames=2)
+    sc["colliders"] = sc["colliders"][:3]  # no plate: the solids stand on the dark ground (albedo 0.3)
+    r = run_cli("bake", write_scene(tmp_path, sc), "--out", tmp_path / "b")
+    assert r.returncode == 0, r.stderr
+    r = run_cli("render", tmp_path / "b", "--frames", "2", "--out", tmp_path / "f.png", *SMALL)
+    assert r.returncode == 0, r.stderr
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(str(tmp_path / "f.png"))[..., :3]
+    job = plan(tmp_path / "b", read_manifest(tmp_path / "b"), [2], (160, 120), False)
+    # each light grey solid (albedo 0.8) is drawn at its pose: at the pixel of its centre, a neutral grey brighter
+    # than the ground (albedo 0.3). Measured (Blender 3.4, 16 samples): box, sphere, cylinder 0.76, 0.78, 0.80
+    # (sRGB), the ground's corner 0.60; without the solids their pixels would be the ground's, or the honey's
+    ground = img[-8:, :8].reshape(-1, 3).mean(0)
+    for s in job["colliders"]["solids"]:
+        (p, (w, x, y, z)), = s["poses"]
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        centre = (np.asarray(s["vertices"]) @ R.T + p).mean(0)
+        i, j = pixel_of(job["camera"], (160, 120), centre)
+        px = img[i - 1:i + 2, j - 1:j + 2].reshape(-1, 3).mean(0)
+        assert np.ptp(px) < 0.04 and px.mean() > ground.mean() + 0.1, (s["name"], (i, j), px, ground)
+    # a cup round the sauce: the camera looks down 60 degrees over its rim, not 25
+    cup = {"format": "saucepan.scene/1", "name": "cup", "units": "SI",
+           "time": {"fps": 50, "frame_start": 1, "frame_end": 1},
+           "domain": {"min": [0, 0, 0], "max": [0.07, 0.07, 0.06], "cell_size": 0.002},
+           "fills": [{"shape": "box", "min": [0.027, 0.027, 0.006], "max": [0.043, 0.043, 0.012],
+                      "mixture": {"My": 1}}],
+           "colliders": [{"shape": "mesh", "file": str(ROOT / "presets" / "scenes" / "meshes" / "cup.obj"),
+                          "motion": {"times": [0.0], "positions": [[0.035, 0.035, 0.0]]}}]}
+    r = run_cli("bake", write_scene(tmp_path, cup, "cup.json"), "--out", tmp_path / "cup")
+    assert r.returncode == 0, r.stderr
+    job = plan(tmp_path / "cup", read_manifest(tmp_path / "cup"), [1], (160, 120), False)
+    cam = job["camera"]
+    view = np.subtract(cam["location"], cam["target"])
+    assert np.degrees(np.arcsin(view[2] / np.linalg.norm(view))) == pytest.approx(60, abs=0.01)
+    (solid,) = job["colliders"]["solids"]
+    assert len(solid["triangles"]) == 512 and solid["poses"] == [[[0.035, 0.035, 0.0], [1.0, 0.0, 0.0, 0.0]]]
+    job = plan(tmp_path / "b", read_manifest(tmp_path / "b"), [2], (160, 120), False)
+    view = np.subtract(job["camera"]["location"], job["camera"]["target"])
+    assert np.degrees(np.arcsin(view[2] / np.linalg.norm(view))) == pytest.approx(25, abs=0.01)
