@@ -18,9 +18,11 @@ import os
 import bpy
 from bpy.app.handlers import persistent
 
+from . import shading
 from .errors import user_errors
 
-COLOR_ATTR = "sauce_color"
+COLOR_ATTR = shading.COLOR_ATTR
+LOOK_ATTR = shading.LOOK_ATTR
 TAG = "saucepan_cache"  # custom property on the helper object: the bake folder it shows
 
 
@@ -58,6 +60,10 @@ def _names(domain):
 
 
 def remove_import(domain):
+    """Remove the import's objects and the bake's viewport preview."""
+    from . import preview
+
+    preview.remove(domain)
     surface, volume, points = _names(domain)
     for name in (surface, volume, points):
         obj = bpy.data.objects.get(name)
@@ -99,38 +105,47 @@ def _colour_nodes(points_obj):
     pos = n.new("GeometryNodeInputPosition")
     nearest = n.new("GeometryNodeSampleNearest")
     nearest.domain = "POINT"
-    attr = n.new("GeometryNodeInputNamedAttribute")
-    attr.data_type = "FLOAT_COLOR"
-    attr.inputs["Name"].default_value = COLOR_ATTR
-    sample = n.new("GeometryNodeSampleIndex")
-    sample.data_type = "FLOAT_COLOR"
-    sample.domain = "POINT"
-    store = n.new("GeometryNodeStoreNamedAttribute")
-    store.data_type = "FLOAT_COLOR"
-    store.domain = "POINT"
-    store.inputs["Name"].default_value = COLOR_ATTR
     links.new(info.outputs["Geometry"], _socket(nearest.inputs, "Geometry"))
     links.new(pos.outputs["Position"], _socket(nearest.inputs, "Sample Position"))
-    links.new(info.outputs["Geometry"], _socket(sample.inputs, "Geometry"))
-    links.new(_socket(attr.outputs, "Attribute", "RGBA"), _socket(sample.inputs, "Value", "RGBA"))
-    links.new(nearest.outputs["Index"], _socket(sample.inputs, "Index"))
-    links.new(gin.outputs[0], _socket(store.inputs, "Geometry"))
-    links.new(_socket(sample.outputs, "Value", "RGBA"), _socket(store.inputs, "Value", "RGBA"))
-    links.new(store.outputs[0], gout.inputs[0])
+    geometry = gin.outputs[0]
+    for name in (COLOR_ATTR, LOOK_ATTR):  # the colour and the look, both blended by mixture (shading.py)
+        attr = n.new("GeometryNodeInputNamedAttribute")
+        attr.data_type = "FLOAT_COLOR"
+        attr.inputs["Name"].default_value = name
+        sample = n.new("GeometryNodeSampleIndex")
+        sample.data_type = "FLOAT_COLOR"
+        sample.domain = "POINT"
+        store = n.new("GeometryNodeStoreNamedAttribute")
+        store.data_type = "FLOAT_COLOR"
+        store.domain = "POINT"
+        store.inputs["Name"].default_value = name
+        links.new(info.outputs["Geometry"], _socket(sample.inputs, "Geometry"))
+        links.new(_socket(attr.outputs, "Attribute", "RGBA"), _socket(sample.inputs, "Value", "RGBA"))
+        links.new(nearest.outputs["Index"], _socket(sample.inputs, "Index"))
+        links.new(geometry, _socket(store.inputs, "Geometry"))
+        links.new(_socket(sample.outputs, "Value", "RGBA"), _socket(store.inputs, "Value", "RGBA"))
+        geometry = store.outputs[0]
+    links.new(geometry, gout.inputs[0])
     return ng
 
 
-def _material(name):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    bsdf = next(nd for nd in nodes if nd.type == "BSDF_PRINCIPLED")
-    attr = nodes.new("ShaderNodeAttribute")
-    attr.attribute_name = COLOR_ATTR
-    attr.attribute_type = "GEOMETRY"
-    mat.node_tree.links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
-    bsdf.inputs["Roughness"].default_value = 0.35
-    return mat
+def looks(context, labels):
+    """{label: look} of a bake's constituents: a preset's ``look`` field, a custom constituent's Look setting (the
+    scene's sauces and emitters name it), "" (glossy) for anything else."""
+    from . import mixture
+
+    custom = {c.label: c.look for o in context.scene.objects if o.saucepan.type in ("SAUCE", "EMITTER")
+              for c in o.saucepan.constituents if c.custom}
+    out = {}
+    for label in labels:
+        if label in custom:
+            out[label] = custom[label]
+            continue
+        try:
+            out[label] = mixture.library().resolve(label).look
+        except user_errors():  # not a preset of this machine's library: the default look
+            out[label] = ""
+    return out
 
 
 def import_cache(context, domain, out):
@@ -158,6 +173,7 @@ def import_cache(context, domain, out):
     pts = bpy.data.objects.new(points_name, bpy.data.meshes.new(points_name))
     pts[TAG] = out
     pts["saucepan_colors"] = json.dumps({x["label"]: x["color"] for x in m.get("materials", [])})
+    pts["saucepan_looks"] = json.dumps(looks(context, [x["label"] for x in m.get("materials", [])]))
     pts.display_type = "BOUNDS"  # a cloud of vertices: nothing to render, but evaluated in renders (not hidden)
     _link(context, pts)
 
@@ -170,7 +186,7 @@ def import_cache(context, domain, out):
     mod.use_smooth_shade = True  # flat-shaded, the voxel-sized facets show as a fine grain
     gn = surf.modifiers.new("Saucepan mixture colour", "NODES")
     gn.node_group = _colour_nodes(pts)
-    surf.data.materials.append(_material(f"{domain.name} sauce"))
+    surf.data.materials.append(shading.sauce_material(f"{domain.name} sauce", unit))
     _link(context, surf)
     for o in (vol_obj, pts, surf):
         o.scale = (1 / unit,) * 3  # files are in metres
@@ -239,6 +255,10 @@ def load_particles(pts, frame):
     attr = mesh.attributes.get(COLOR_ATTR) or mesh.attributes.new(COLOR_ATTR, "FLOAT_COLOR", "POINT")
     rgba = np.concatenate([rgb, np.ones((len(x), 1))], 1).astype(np.float32)
     attr.data.foreach_set("color", rgba.ravel())
+    looks_of = json.loads(pts.get("saucepan_looks", "{}"))
+    look = shading.mix_looks(mix, [looks_of.get(label, "") for label in labels]).astype(np.float32)
+    attr = mesh.attributes.get(LOOK_ATTR) or mesh.attributes.new(LOOK_ATTR, "FLOAT_COLOR", "POINT")
+    attr.data.foreach_set("color", look.ravel())
     mesh.update()
     return len(x)
 

@@ -5,6 +5,7 @@ import bpy
 
 from . import paths
 from .errors import user_errors
+from .job import ui_message
 
 _library = None
 
@@ -18,10 +19,108 @@ def library():
     return _library
 
 
+#: The preset picker's groups, in order (a preset's ``group`` field, docs/presets.md); "" is a preset of no group.
+GROUPS = (("sweet", "Sweet"), ("savoury", "Savoury"), ("condiments", "Condiments"), ("", "Other"))
+
+_icons = None  # bpy.utils.previews collection: one colour swatch per "#RRGGBB"
+
+
+def swatch(color):
+    """The icon id of a small square of ``color`` ("#RRGGBB"), for labels, menus and lists; 0 where Blender has no
+    icons to give (some background modes)."""
+    global _icons
+    from saucepan.materials import hex_rgb
+
+    try:
+        import bpy.utils.previews
+
+        if _icons is None:
+            _icons = bpy.utils.previews.new()
+        key = color.upper()
+        if key not in _icons:
+            icon = _icons.new(key)
+            icon.icon_size = icon.image_size = (16, 16)
+            rgb = _srgb_to_linear(hex_rgb(color))  # the preview's pixels are linear, as Blender's colours
+            px = [*rgb, 1.0] * 256
+            icon.icon_pixels_float = px
+            icon.image_pixels_float = px
+        return _icons[key].icon_id
+    except (AttributeError, RuntimeError, TypeError, ValueError):
+        return 0
+
+
+def release_icons():
+    global _icons
+    if _icons is not None:
+        import bpy.utils.previews
+
+        bpy.utils.previews.remove(_icons)
+        _icons = None
+
+
+def _srgb_to_linear(c):
+    return [x / 12.92 if x <= 0.04045 else ((x + 0.055) / 1.055) ** 2.4 for x in c]
+
+
+def hint(m):
+    """What a constituent is beyond its name: its Table 1 label, the measurement's temperature and geometry."""
+    parts = [m.label]
+    if m.temperature_c is not None:
+        parts.append(f"{m.temperature_c:.1f} °C")
+    if m.geometry:
+        parts.append(m.geometry)
+    return " · ".join(parts)
+
+
+def grouped():
+    """[(heading, [Material])] of the library, in GROUPS order, each group by name; empty groups left out."""
+    out = []
+    for key, heading in GROUPS:
+        ms = sorted((m for m in library() if m.group == key), key=lambda m: (m.name.lower(), m.label))
+        if ms:
+            out.append((heading, ms))
+    return out
+
+
 def preset_items():
-    """(label, "label: name", description) for every preset: the search list of the Add operator."""
-    return [(m.label, f"{m.label}: {m.name}", f"h {m.h:.3g}, eta {m.eta:.3g} Pa s^h, sigma_Y {m.sigma_y:.3g} Pa")
-            for m in library()]
+    """(label, "Group: name", description, icon, number) for every preset: the search list of the Add operator.
+    Searching a group's name (\"sweet\") lists that group; the description is the label, temperature and
+    Herschel-Bulkley parameters."""
+    items = []
+    for heading, ms in grouped():
+        for m in ms:
+            desc = (f"{hint(m)}. h {m.h:.3g}, η {m.eta:.3g} Pa·s^h, σY {m.sigma_y:.3g} Pa, "
+                    f"ρ {m.density:.4g} kg/m³")
+            items.append((m.label, f"{heading}: {m.name}", desc, swatch(m.color), len(items)))
+    return items
+
+
+def constituent_name(c):
+    """The name the panel shows for a constituent: the preset's name ("honey"), a custom one's own label."""
+    if c.custom:
+        return c.label or "custom"
+    try:
+        return library().resolve(c.label).name
+    except user_errors():  # an unknown label: the read-out below says why; the list shows what was typed
+        return c.label or "?"
+
+
+def constituent_hint(c):
+    if c.custom:
+        return f"{c.label or 'custom'} · measured by you"
+    try:
+        return hint(library().resolve(c.label))
+    except user_errors():
+        return "no such preset"
+
+
+def constituent_color(c):
+    if c.custom:
+        return _hex(c.color)
+    try:
+        return library().resolve(c.label).color
+    except user_errors():
+        return "#808080"
 
 
 def _hex(rgb):
@@ -44,6 +143,11 @@ def materials(settings):
     return out
 
 
+#: The shear rate of the read-out's effective viscosity [1/s]: a spoon's stir, and inside the 1-200 /s that
+#: Table 1 was measured over.
+VISCOSITY_RATE = 10.0
+
+
 def readout(obj, blending="nonlinear"):
     """The blended parameters the panel shows: {h, eta, sigma_y, density, model} or {error}."""
     err = paths.ensure_importable()
@@ -61,9 +165,11 @@ def readout(obj, blending="nonlinear"):
         model = "linear" if blending == "labels" else blending
         b = blend([m for m, _ in pairs], [w for _, w in pairs], model)
     except user_errors() as e:  # an unknown preset, a value outside the model's domain: the panel shows it
-        return {"error": str(e)}
+        return {"error": ui_message(str(e))}
+    rate = VISCOSITY_RATE
+    viscosity = float(b.stress(rate)) / rate  # sigma_Y / rate + eta rate^(h - 1) [Pa s], rheometer values (eq. 1)
     return {"h": b.h, "eta": b.eta, "sigma_y": b.sigma_y, "density": b.density, "model": b.model, "blend": b,
-            "materials": [m for m, _ in pairs]}
+            "viscosity": viscosity, "materials": [m for m, _ in pairs]}
 
 
 def domain_blending(context):
@@ -81,6 +187,21 @@ def invalidate(obj):
     update_plot(obj, domain_blending(bpy.context))  # readout() catches the user's errors: no exception here
 
 
+#: The mixture's curve in the flow-curve plot (the constituents have their presets' colours).
+BLEND_COLOR = "#FFFFFF"
+
+
+def plot_color(m):
+    """A constituent's curve colour: its preset's, but pale ones (mayonnaise, condensed milk) darkened so that the
+    white mixture stands apart from them."""
+    from saucepan.materials import hex_rgb
+
+    rgb = hex_rgb(m.color)
+    if min(rgb) > 0.6:
+        return _hex([0.8 * c for c in rgb])
+    return m.color
+
+
 def update_plot(obj, blending="nonlinear", width=256, height=160):
     """Draw the constituents' and the blend's flow curves into the image 'Saucepan flow <object>'."""
     from saucepan.plotting import flow_curve_image
@@ -94,8 +215,8 @@ def update_plot(obj, blending="nonlinear", width=256, height=160):
         img = bpy.data.images.new(name, width, height, alpha=True)
     curves = []
     if "error" not in r:
-        curves = [(m, m.color if m.color.lower() != "#f2e6b8" else "#d8c878") for m in r["materials"]]
-        curves.append((r["blend"], "#FFFFFF"))
+        curves = [(m, plot_color(m)) for m in r["materials"]]
+        curves.append((r["blend"], BLEND_COLOR, 3))  # the mixture last, over its constituents, and thicker
     pixels = flow_curve_image(curves, width, height)
     img.pixels.foreach_set(pixels.ravel())
     img.update()

@@ -1,13 +1,16 @@
 """Operators: Bake (Resume is Bake with resume=True), Free Bake, Cancel, Import, and the mixture editor's Add and
 Remove. A bake runs in its own process (job.py). In the UI a modal timer follows it (progress in the panel and the
-status bar, Esc cancels); in background mode (blender -b) it runs to the end before the operator returns."""
+status bar, Esc cancels); in background mode (blender -b) it runs to the end before the operator returns. Either
+way each frame, as it is written, shows in the viewport as a light preview of its particles (preview.py), which the
+import at the end replaces."""
 
 import os
+import time
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
-from . import export, importer, mixture, paths
+from . import export, importer, mixture, paths, preview
 from .errors import user_errors
 from .job import BakeJob, ui_message
 
@@ -75,6 +78,29 @@ def status_text(job):
     return text + "; Esc cancels"
 
 
+def _preview(context, domain, job, shown):
+    """Show the bake's latest written frame in the viewport (preview.py), once per frame; returns the frame shown."""
+    frame = job.frame
+    if domain is None or frame is None or frame == shown:
+        return shown
+    try:
+        if preview.show(context, domain, export.cache_dir(domain), frame) is not None:
+            return frame
+    except (export.ExportError, *user_errors()) as e:  # a frame being written, a damaged file: the next one shows
+        print(f"saucepan: preview of frame {frame}: {e}")
+    return shown
+
+
+def _wait(context, domain, job):
+    """Background mode: follow the bake to its end, with the preview of each written frame."""
+    shown = None
+    while job.running:
+        time.sleep(0.1)
+        shown = _preview(context, domain, job, shown)
+    job.wait()
+    _preview(context, domain, job, shown)  # the last frame's events may arrive as the process ends
+
+
 def _finish(op, context, domain, job):
     rc = job.wait()
     wm = context.window_manager
@@ -108,15 +134,16 @@ class SAUCEPAN_OT_bake(bpy.types.Operator):
     _timer = None
     _domain = None
     _job = None
-    _imported = False
+    _shown = None  # the frame the viewport preview shows
 
     def execute(self, context):
         domain, job = _start(self, context, self.resume)
         if job is None:
             return {"CANCELLED"}
         if bpy.app.background or context.window is None:
+            _wait(context, domain, job)
             return _finish(self, context, domain, job)
-        self._domain, self._job, self._imported = domain.name, job, False
+        self._domain, self._job, self._shown = domain.name, job, None
         wm = context.window_manager
         wm.progress_begin(0, 100)
         self._timer = wm.event_timer_add(0.25, window=context.window)
@@ -134,15 +161,11 @@ class SAUCEPAN_OT_bake(bpy.types.Operator):
         wm.progress_update(int(100 * job.progress))
         if context.workspace is not None:
             context.workspace.status_text_set(status_text(job))
-        if not self._imported and domain is not None and job.done >= 1:
-            try:
-                importer.import_cache(context, domain, export.cache_dir(domain))  # watch it while it bakes
-                self._imported = True
-            except (importer.CacheError, *user_errors()):
-                pass  # tried again next tick; _finish reports it if it still fails once the bake is done
+        shown = _preview(context, domain, job, self._shown)  # the latest frame's particles, as it is written
         for area in context.screen.areas if context.screen else ():
-            if area.type == "PROPERTIES":
+            if area.type == "PROPERTIES" or (area.type == "VIEW_3D" and shown != self._shown):
                 area.tag_redraw()
+        self._shown = shown
         if job.running:
             return {"PASS_THROUGH"}
         wm.event_timer_remove(self._timer)
@@ -208,13 +231,21 @@ class SAUCEPAN_OT_import(bpy.types.Operator):
 
 
 def _preset_items(self, context):
+    global _ITEMS  # Blender does not keep dynamic items alive: the last list is held here
     err = paths.ensure_importable()
     if err:
-        return [("__error__", err, "")]
+        _ITEMS = [("__error__", err, "")]
+        return _ITEMS
     try:
-        return mixture.preset_items() + [("__custom__", "Custom: measured parameters", "h, eta, sigma_Y yourself")]
+        items = mixture.preset_items()
+        _ITEMS = items + [("__custom__", "Custom: measured parameters", "h, η, σY and density yourself",
+                           "EXPERIMENTAL", len(items))]
     except user_errors() as e:  # a broken preset file of the user's: the list says which
-        return [("__error__", f"presets unavailable: {e}", "")]
+        _ITEMS = [("__error__", f"presets unavailable: {e}", "")]
+    return _ITEMS
+
+
+_ITEMS = []
 
 
 class SAUCEPAN_OT_constituent_add(bpy.types.Operator):
@@ -224,8 +255,12 @@ class SAUCEPAN_OT_constituent_add(bpy.types.Operator):
     bl_label = "Add Constituent"
     bl_property = "preset"
     preset: EnumProperty(name="Preset", items=_preset_items)
+    search: BoolProperty(name="Search", description="Pick the preset from a search of them all", default=False,
+                         options={"SKIP_SAVE", "HIDDEN"})
 
     def invoke(self, context, event):
+        if not self.search:  # the picker's menu names the preset
+            return self.execute(context)
         context.window_manager.invoke_search_popup(self)
         return {"RUNNING_MODAL"}
 

@@ -20,6 +20,11 @@ BLENDING = [
     ("linear", "Linear", "Linear blending of h, eta and sigma_Y, eq. (16)"),
     ("labels", "Random labels", "Standard MPM: each particle is one pure constituent"),
 ]
+LOOKS = [  # shading.LOOKS has their Principled settings
+    ("clear", "Clear", "Translucent, like honey and syrups"),
+    ("creamy", "Creamy", "Opaque with subsurface scattering, like mayonnaise"),
+    ("glossy", "Glossy", "Opaque and glossy, like ketchup"),
+]
 BOUNDARY = [
     ("sticky", "Sticky", "No slip: the sauce moves with the collider"),
     ("slip", "Slip", "The sauce slides along the collider"),
@@ -45,6 +50,8 @@ class SAUCEPAN_PG_constituent(bpy.types.PropertyGroup):
                            update=_changed)
     color: bpy.props.FloatVectorProperty(name="Colour", subtype="COLOR", size=3, min=0, max=1,
                                          default=(0.8, 0.8, 0.8))
+    look: EnumProperty(name="Look", items=LOOKS, default="glossy",
+                       description="The material a custom constituent gets (a preset's comes from its file)")
 
 
 class SAUCEPAN_PG_object(bpy.types.PropertyGroup):

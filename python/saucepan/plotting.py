@@ -68,7 +68,8 @@ def flow_curve_image(curves: Sequence[tuple[object, str]], width: int = 256, hei
                      line: int = 2) -> np.ndarray:
     """A small flow-curve plot as pixels, with numpy only, for UIs that cannot run matplotlib (the Blender add-on).
 
-    ``curves``: (anything with ``stress(rate)`` [Pa], "#RRGGBB") pairs, drawn in order (draw the blend last). The
+    ``curves``: (anything with ``stress(rate)`` [Pa], "#RRGGBB"[, line width px]) tuples, drawn in order (draw the
+    blend last); ``line`` is the width of those that give none. The
     axes are log-log: shear rate 1-200 [1/s] left to right, and stress over the curves' range, bottom to top.
     Returns RGBA floats in [0, 1], shape (height, width, 4), the first row at the *bottom* (Blender's image order).
     """
@@ -78,7 +79,7 @@ def flow_curve_image(curves: Sequence[tuple[object, str]], width: int = 256, hei
     if not curves:
         return img
     rate = np.geomspace(RATE_MIN, RATE_MAX, 4 * width)
-    stresses = [np.asarray(c.stress(rate), float) for c, _ in curves]
+    stresses = [np.asarray(c[0].stress(rate), float) for c in curves]
     lo = np.log10(max(min(float(s.min()) for s in stresses), 1e-6))
     hi = np.log10(max(max(float(s.max()) for s in stresses), 1e-6))
     if hi - lo < 1e-9:
@@ -94,11 +95,12 @@ def flow_curve_image(curves: Sequence[tuple[object, str]], width: int = 256, hei
         x = int(round(np.log10(d / RATE_MIN) / np.log10(RATE_MAX / RATE_MIN) * (width - 1)))
         img[:, x, :3] = 0.22
     xs = np.round(np.log10(rate / RATE_MIN) / np.log10(RATE_MAX / RATE_MIN) * (width - 1)).astype(int)
-    for (_, color), s in zip(curves, stresses):
-        rgb = np.array(hex_rgb(color), np.float32)
+    for c, s in zip(curves, stresses):
+        rgb = np.array(hex_rgb(c[1]), np.float32)
+        lw = int(c[2]) if len(c) > 2 else line
         ys = np.round((np.log10(np.maximum(s, 1e-6)) - lo) / (hi - lo) * (height - 1)).astype(int)
-        for dy in range(-(line // 2), line - line // 2):
-            for dx in range(-(line // 2), line - line // 2):
+        for dy in range(-(lw // 2), lw - lw // 2):
+            for dx in range(-(lw // 2), lw - lw // 2):
                 x, y = np.clip(xs + dx, 0, width - 1), np.clip(ys + dy, 0, height - 1)
                 img[y, x, :3] = rgb
     return img

@@ -43,6 +43,81 @@ def blend_json():
     return json.loads(r.stdout)
 
 
+def check_panel_words(check, want):
+    """The mixture editor speaks in the artist's words, and every line fits (the recording-layout test)."""
+    panels = check["panels"]
+    labels = [x[1] for x in panels["Sauce"] if x[0] == "label"]
+    # the list names the presets ("honey", not Table 1's "Ho"), with their shares of the mass
+    assert labels[:5] == ["Mixture (by mass)", "honey", "50 %", "mayonnaise", "50 %"], labels[:5]
+    # the active constituent (the first, honey): its name, and its label and temperature as a hint
+    assert labels[5:7] == ["honey", "Ho · 19.3 °C · cone"], labels[5:7]
+    # the read-out: labelled rows with units, the values saucepan blend prints, and the effective viscosity at
+    # 10 /s of the rheometer's flow curve, sigma_Y / rate + eta rate^(h - 1) [Pa s]
+    rows = labels[labels.index("Blend: nonlinear (paper)") + 1:]
+    mu10 = want["sigma_y"] / 10 + want["eta"] * 10 ** (want["h"] - 1)
+    assert rows[:10] == ["h [-]", f"{want['h']:.4g}", "η [Pa·s^h]", f"{want['eta']:.4g}", "σY [Pa]",
+                         f"{want['sigma_y']:.4g}", "ρ [kg/m³]", f"{want['density']:.4g}",
+                         "Viscosity at 10/s [Pa·s]", f"{mu10:.4g}"], rows[:10]
+    assert 3 < mu10 < 15.5  # thinner than honey (17.3 Pa s) or mayonnaise (15.5 Pa s) at 10 /s: it flows more easily
+    # the flow-curve plot, and its legend: the constituents in their colours beside the mixture
+    assert rows[10] == "Flow curves, 1-200 /s, log-log" and rows[11:14] == ["honey", "mayonnaise", "the mixture"]
+    assert "Baked" not in " ".join(labels)
+    # an unknown preset: the read-out says so, wrapped to the panel's width
+    bad = " ".join(x[1] for x in panels["bad preset"] if x[0] == "label")
+    assert "preset 'NoSuchSauce': no such label or name" in bad and "see Add Constituent's list" in bad
+    # every line of every state fits a default-width Properties editor: 303 px region, 272 px panel layout, a
+    # label of n characters 7 n + 8 px (tests/addon/blender/addon_scene.py, the width rule)
+    too_long = [(state, *ln) for state, ls in check["widths"].items() for ln in ls if ln[3] > ln[2]]
+    assert not too_long, too_long
+    assert len(check["widths"]["every preset"]) > 21 * 15  # each preset's name, hint and read-out were measured
+    texts = {ln[1] for ln in check["widths"]["every preset"]}
+    assert {"sweetened condensed milk", "Worcestershire sauce", "Cm · 19.0 °C · parallel"} <= texts
+    # the picker: grouped (sweet, savoury, condiments), each preset with its colour, and a search of them all
+    menu = check["menu"]
+    heads = [i for i, x in enumerate(menu) if x[0] == "label" and x[1] in ("Sweet", "Savoury", "Condiments")]
+    assert [menu[i][1] for i in heads] == ["Sweet", "Savoury", "Condiments"]
+    picks = [(x[2], x[4].get("preset"), x[3]) for x in menu if x[0] == "operator" and x[4].get("preset")]
+    group_of = {}
+    for i, x in enumerate(menu):
+        if x[0] == "operator" and x[4].get("preset"):
+            group_of[x[2]] = menu[max(h for h in heads if h < i)][1] if any(h < i for h in heads) else None
+    assert group_of["honey"] == "Sweet" and group_of["oyster sauce"] == "Savoury"
+    assert group_of["mayonnaise"] == "Condiments" and group_of["ketchup"] == "Condiments"
+    assert len([p for p in picks if p[1] != "__custom__"]) == 21
+    assert any(x[0] == "operator" and x[4].get("search") for x in menu)  # "Search Presets…"
+    items = {i[0]: i for i in check["search_items"]}
+    assert items["Ho"][1] == "Sweet: honey" and items["My"][1] == "Condiments: mayonnaise"
+    assert items["Ho"][2].startswith("Ho · 19.3 °C · cone")
+    # (the colour swatches are icons, which headless Blender does not make: docs/tools/addon_screenshots.sh shows
+    # them in a window)
+
+
+def check_preview_and_look(out):
+    """Item 4: the latest frame's particles in the viewport while baking, replaced by the import; item 5: the
+    surface's look (transmission, roughness, subsurface) blended by mixture."""
+    check = json.loads((out / "check.json").read_text())
+    cache = out / "cache"
+    pts = _core.read_points(str(cache / "particles_0003.vdb"))
+    n = len(pts["positions"])
+    assert n == read_manifest(cache)["frames"]["3"]["particles"] > 100
+    pv = check["preview"]
+    assert pv["particles"] == pv["prop"] == n and pv["vertices"] == 6 * n and pv["faces"] == 8 * n
+    assert pv["hide_render"] and pv["after_import"] is False  # the import replaced it
+    # the first octahedron is centred on the first particle [m], and the colours are the particles' mixtures
+    assert np.allclose(pv["first_centre"], pts["positions"][0], atol=1e-6)
+    colors = {m["label"]: m["color"] for m in read_manifest(cache)["materials"]}
+    lin = np.array([[(c / 12.92) if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+                     for c in (int(colors[k][i:i + 2], 16) / 255 for i in (1, 3, 5))] for k in pts["labels"]])
+    mix = pts["mixture"]
+    want = ((mix @ lin) / mix.sum(1, keepdims=True)).mean(0)
+    assert np.allclose(pv["mean_color"], want, atol=2e-3), (pv["mean_color"], want)
+    # the look: honey is clear (transmission 1, roughness 0.05), mayonnaise creamy (subsurface 1, roughness 0.3),
+    # so on a honey-mayo surface transmission + subsurface = 1 and the roughness follows the same weights
+    t, r, s = check["look_frame3"]
+    assert 0.2 < t < 0.9 and t + s == pytest.approx(1.0, abs=0.02), (t, r, s)
+    assert r == pytest.approx(0.05 * t + 0.3 * s, abs=0.01)
+
+
 def check_results(out, env_cli=None):
     build = json.loads((out / "build.json").read_text())
     check = json.loads((out / "check.json").read_text())
@@ -62,9 +137,8 @@ def check_results(out, env_cli=None):
     dom = {x[1]: x[2] for x in panels["Domain"] if x[0] == "prop"}
     assert {"type", "cell_size", "blending", "moduli_scale", "cache_dir", "smoothing_radius"} <= set(dom)
     assert dom["cell_size"] is False and dom["blending"] is False  # locked while a bake exists
-    assert ["operator", "saucepan.bake"] in [list(x) for x in panels["Domain"]]
-    labels = " ".join(x[1] for x in panels["Sauce"] if x[0] == "label")
-    assert f"h = {want['h']:.4g}" in labels and "50.0 %" in labels and "Baked" not in labels
+    assert any(x[0] == "operator" and x[1] == "saucepan.bake" for x in panels["Domain"])
+    check_panel_words(check, want)
     assert ["list", "constituents"] in [list(x) for x in panels["Sauce"]]
     assert not any(x[2] for x in panels["Sauce"] if x[0] == "prop")  # the mixture is locked too
     assert {"speed", "emit_start", "emit_end"} <= {x[1] for x in panels["Nozzle"] if x[0] == "prop"}
@@ -151,6 +225,7 @@ def test_debian_blender_34_bakes_imports_renders_and_cancels(tmp_path):
     run([BLENDER, "-b", out / "scene.blend", "--python-exit-code", "1", "--python", SCRIPT, "--", "check", out], env)
     assert json.loads((out / "build.json").read_text())["blender"].startswith("3.4")
     check_results(out)
+    check_preview_and_look(out)
 
 
 @pytest.fixture(scope="module")
@@ -195,6 +270,18 @@ print("CORE=" + saucepan._core.__file__)
     run([BPY_PYTHON, SCRIPT, "--", "all", out], dict(env, SAUCEPAN_ADDON="bl_ext.user_default.saucepan_blender"))
     assert json.loads((out / "build.json").read_text())["blender"].startswith("4.5")
     check_results(out)
+    check_preview_and_look(out)
+    # the Bake operator itself showed each written frame as it finished, the last one last, and the import at the
+    # end replaced the preview
+    bake = json.loads((out / "bake.json").read_text())
+    shows = [s for s in bake["previews"] if s["particles"] is not None]
+    assert [s["frame"] for s in shows][-1] == 3 and len(shows) >= 2
+    assert [s["frame"] for s in shows] == sorted({s["frame"] for s in shows})
+    counts = {k: v["particles"] for k, v in read_manifest(out / "cache")["frames"].items()}
+    for s in shows:
+        assert s["particles"] == s["prop"] == counts[str(s["frame"])] and s["vertices"] == 6 * s["particles"]
+        assert "Domain sauce preview" in s["objects"]
+    assert "Domain sauce preview" not in bake["objects_after"] and "Domain sauce" in bake["objects_after"]
 
 
 def test_extension_carries_its_wheels_and_declares_them(extension, tmp_path):

@@ -105,45 +105,123 @@ def build():
 
 
 def bake():
-    enable()
+    addon = enable()
+    shows = []
+    show = addon.preview.show
+
+    def watched(context, domain, out, frame):  # the real preview, and what it left in the scene
+        n = show(context, domain, out, frame)
+        obj = bpy.data.objects.get(addon.preview.name(domain))
+        shows.append({"frame": frame, "particles": n, "vertices": len(obj.data.vertices) if obj else None,
+                      "prop": obj.get("saucepan_particles") if obj else None,
+                      "objects": sorted(o.name for o in bpy.data.objects)})
+        return n
+
+    addon.preview.show = watched
     t0 = time.time()
-    assert bpy.ops.saucepan.bake() == {"FINISHED"}
-    return {"seconds": time.time() - t0}
+    try:
+        assert bpy.ops.saucepan.bake() == {"FINISHED"}
+    finally:
+        addon.preview.show = show
+    return {"seconds": time.time() - t0, "previews": shows, "objects_after": sorted(o.name for o in bpy.data.objects)}
+
+
+# The recording-layout test's width rule (addon/ui.py states it; measured in Debian's Blender 3.4 under Xvfb): the
+# default layout's Properties editor (1920 x 1080, UI scale 1) has a 303 px region and a panel layout of 272 px; a
+# label of n characters takes 7 n + 8 px (7 px: a digit of the 11 px UI font, more than the mean letter), 20 px more
+# with an icon; a box takes 8 px off its width; a row or split leaves 8 px between its columns; a UI list's items
+# lose 48 px to its side buttons, scroll bar and frame. So a full-width line holds 37 characters.
+REGION_PX, PANEL_PX, CHAR_PX, PAD_PX, ICON_PX, BOX_PX, GAP_PX, LIST_PX = 303, 272, 7, 8, 20, 8, 8, 48
+
+
+class Props:
+    """The operator properties a layout's button sets, recorded."""
+
+    def __init__(self, d):
+        object.__setattr__(self, "d", d)
+
+    def __setattr__(self, k, v):
+        self.d[k] = v
 
 
 class Layout:
-    """Stands in for bpy.types.UILayout, which only a window can make: it records the panel's calls and checks that
-    every property and operator the panel names exists (a misspelt name would fail in the UI, unseen headless)."""
+    """Stands in for bpy.types.UILayout, which only a window can make: it records the panel's calls as a tree
+    (rows, columns, boxes, splits and their items) and checks that every property and operator the panel names
+    exists (a misspelt name would fail in the UI, unseen headless). lines() gives each item's text and the
+    characters its cell holds under the width rule above."""
 
-    def __init__(self, log, parent=None):
+    def __init__(self, log, parent=None, kind="column", factor=0.0):
         self.log, self.enabled, self.active, self.parent = log, True, True, parent
+        self.kind, self.factor, self.children = kind, factor, []
+        self.operator_context = "INVOKE_DEFAULT"
+        self.alignment, self.scale_x, self.scale_y, self.use_property_split = "EXPAND", 1.0, 1.0, False
 
     def _on(self):  # as in Blender, a disabled layout disables everything inside it
         return self.enabled and (self.parent is None or self.parent._on())
 
-    def _sub(self, *a, **k):
-        return Layout(self.log, self)
+    def _sub(self, kind, factor=0.0):
+        child = Layout(self.log, self, kind, factor)
+        self.children.append(child)
+        return child
 
-    row = column = box = split = _sub
+    def row(self, **k):
+        return self._sub("row")
 
-    def prop(self, data, name, **k):
+    def column(self, **k):
+        return self._sub("column")
+
+    def box(self):
+        return self._sub("box")
+
+    def split(self, factor=0.0, **k):
+        return self._sub("split", factor)
+
+    def _item(self, kind, text, icon, extra=0):
+        self.children.append({"kind": kind, "text": text, "icon": icon, "extra": extra})
+
+    def prop(self, data, name, text=None, icon="NONE", icon_value=None, **k):
         assert name in data.bl_rna.properties, f"panel draws missing property {name!r} of {data!r}"
         self.log.append(("prop", name, self._on()))
+        rna = data.bl_rna.properties[name]
+        shown = rna.name if text is None else text
+        if rna.type == "ENUM" and not getattr(rna, "is_enum_flag", False):
+            value = next((i.name for i in rna.enum_items if i.identifier == getattr(data, name)), "")
+            extra = len(value) + 3  # the value and the menu's arrow
+        elif rna.type == "BOOLEAN":
+            extra = 3  # the check box
+        else:
+            extra = 8 if shown else 0  # room for the value beside the name ("0.500", "0.004 m")
+        self._item("prop", shown, icon != "NONE" or icon_value is not None, extra)
 
-    def label(self, text="", **k):
-        self.log.append(("label", text))
+    def label(self, text="", icon="NONE", icon_value=None, **k):
+        # an icon_value counts as an icon even when it is 0: headless Blender has no icons to give, a window does
+        self.log.append(("label", text, icon_value))
+        self._item("label", text, icon != "NONE" or icon_value is not None)
 
-    def operator(self, idname, **k):
+    def operator(self, idname, text=None, icon="NONE", icon_value=None, **k):
         mod, name = idname.split(".")
         assert hasattr(getattr(bpy.ops, mod), name), f"panel names missing operator {idname}"
-        self.log.append(("operator", idname))
-        return type("Props", (), {})()
+        props = {}
+        self.log.append(("operator", idname, text, icon_value, props))
+        shown = getattr(getattr(bpy.ops, mod), name).get_rna_type().name if text is None else text
+        self._item("operator", shown, icon != "NONE" or icon_value is not None)
+        return Props(props)
+
+    def menu(self, menu, text=None, icon="NONE", icon_value=None, **k):
+        assert hasattr(bpy.types, menu), f"panel names missing menu {menu}"
+        self.log.append(("menu", menu))
+        self._item("menu", getattr(bpy.types, menu).bl_label if text is None else text,
+                   icon != "NONE" or icon_value is not None)
+
+    def separator(self, **k):
+        pass
 
     def template_list(self, uilist, list_id, data, prop, active_data, active_prop, **k):
         assert prop in data.bl_rna.properties and active_prop in active_data.bl_rna.properties
         assert hasattr(bpy.types, uilist)
+        items = self._sub("list")
         for i, item in enumerate(getattr(data, prop)):
-            getattr(bpy.types, uilist).draw_item(None, bpy.context, Layout(self.log, self), data, item, 0, active_data,
+            getattr(bpy.types, uilist).draw_item(None, bpy.context, items._sub("column"), data, item, 0, active_data,
                                                  active_prop, i)
         self.log.append(("list", prop))
 
@@ -151,15 +229,55 @@ class Layout:
         self.log.append(("icon", icon_value))
 
 
+def lines(node, width=PANEL_PX):
+    """[(kind, text, characters its cell holds, characters it needs)] of every item under ``node``."""
+    out = []
+    kids = node.children
+    if node.kind == "box":
+        widths = [width - BOX_PX] * len(kids)
+    elif node.kind == "list":  # the list's rows: the row's width less the side buttons and the list's frame
+        widths = [width - LIST_PX] * len(kids)
+    elif node.kind in ("row", "split") and kids:
+        free = width - GAP_PX * (len(kids) - 1)
+        if node.kind == "split" and node.factor and len(kids) > 1:
+            widths = [node.factor * free] + [(1 - node.factor) * free / (len(kids) - 1)] * (len(kids) - 1)
+        elif any(isinstance(k, Layout) and k.kind == "list" for k in kids):  # a list beside its +/- column
+            widths = [width if isinstance(k, Layout) and k.kind == "list" else ICON_PX + PAD_PX for k in kids]
+        else:
+            widths = [free / len(kids)] * len(kids)
+    else:
+        widths = [width] * len(kids)
+    for k, w in zip(kids, widths):
+        if isinstance(k, Layout):
+            out += lines(k, w)
+        else:
+            holds = int((w - PAD_PX - (ICON_PX if k["icon"] else 0)) // CHAR_PX)
+            out.append((k["kind"], k["text"], holds, len(k["text"]) + k["extra"]))
+    return out
+
+
+class Region:
+    width = REGION_PX  # the default layout's Properties editor, UI scale 1
+
+
 def draw_panel(obj):
-    """The Physics > Saucepan panel's calls for ``obj`` (made active)."""
+    """The Physics > Saucepan panel's calls for ``obj`` (made active) and its lines with their widths."""
     bpy.context.view_layer.objects.active = obj
     log = []
+    root = Layout(log)
     panel = bpy.types.SAUCEPAN_PT_physics
-    fake = type("Panel", (), {"layout": Layout(log)})()
-    ctx = type("Ctx", (), {"object": obj, "scene": bpy.context.scene, "window_manager": bpy.context.window_manager})()
+    fake = type("Panel", (), {"layout": root})()
+    ctx = type("Ctx", (), {"object": obj, "scene": bpy.context.scene, "window_manager": bpy.context.window_manager,
+                           "region": Region(), "preferences": bpy.context.preferences})()
     panel.draw(fake, ctx)
-    return log
+    return log, lines(root)
+
+
+def draw_menu(name):
+    log = []
+    root = Layout(log)
+    getattr(bpy.types, name).draw(type("Menu", (), {"layout": root})(), bpy.context)
+    return log, lines(root)
 
 
 def check():
@@ -168,7 +286,21 @@ def check():
     dom = bpy.data.objects["Domain"]
     cache = addon.export.cache_dir(dom)
     files = sorted(f for f in os.listdir(cache) if f.endswith(".vdb"))
+    # the viewport preview of the last frame, as the bake shows it, then the import that replaces it
+    n = addon.preview.show(bpy.context, dom, cache, 3)
+    pv = bpy.data.objects[addon.preview.name(dom)]
+    import numpy as np
+
+    mesh = pv.data
+    rgba = np.zeros(4 * len(mesh.vertices), np.float32)
+    mesh.attributes["sauce_color"].data.foreach_get("color", rgba)
+    co = np.zeros(3 * len(mesh.vertices), np.float32)
+    mesh.vertices.foreach_get("co", co)
+    preview = {"particles": n, "prop": pv["saucepan_particles"], "vertices": len(mesh.vertices),
+               "faces": len(mesh.polygons), "mean_color": rgba.reshape(-1, 4)[:, :3].mean(0).tolist(),
+               "first_centre": co.reshape(-1, 6, 3)[0].mean(0).tolist(), "hide_render": pv.hide_render}
     surf = addon.importer.import_cache(bpy.context, dom, cache)
+    preview["after_import"] = addon.preview.name(dom) in bpy.data.objects
     scene.frame_set(3)
     dg = bpy.context.evaluated_depsgraph_get()
     ev = surf.evaluated_get(dg)
@@ -212,8 +344,40 @@ def check():
         m = json.load(f)
     valid = all("surface" in _core.vdb_grid_names(os.path.join(addon.export.cache_dir(dom), f"surface_{k:04d}.vdb"))
                 for k in m["completed"])
-    panels = {name: draw_panel(bpy.data.objects[name]) for name in ("Domain", "Sauce", "Nozzle", "Plate")}
-    out = {"panels": panels, "files": files, "verts_frame3": nverts, "color_frame3": color,
+    for name in ("Sauce", "Nozzle"):  # the flow-curve images are not saved with the .blend: draw them again
+        addon.mixture.update_plot(bpy.data.objects[name], dom.saucepan.blending)
+    panels, widths = {}, {}
+    for name in ("Domain", "Sauce", "Nozzle", "Plate"):
+        panels[name], widths[name] = draw_panel(bpy.data.objects[name])
+    # the lines that only some states draw: an unknown preset's (long) error, a custom constituent, every
+    # preset's name and hint in the list
+    odd = box("Odd sauce", (0.01, 0.01, 0.01), (0.0, 0.0, 0.018))
+    odd.saucepan.type = "SAUCE"
+    odd.saucepan.constituents.add().label = "NoSuchSauce"
+    panels["bad preset"], widths["bad preset"] = draw_panel(odd)
+    odd.saucepan.constituents.clear()
+    c = odd.saucepan.constituents.add()
+    c.custom, c.label = True, "custom1"
+    panels["custom"], widths["custom"] = draw_panel(odd)
+    every = []
+    for preset in addon.mixture.library():
+        odd.saucepan.constituents.clear()
+        odd.saucepan.constituents.add().label = preset.label
+        _, w = draw_panel(odd)
+        every += w
+    widths["every preset"] = every
+    bpy.data.objects.remove(odd)
+    menu_log, _ = draw_menu("SAUCEPAN_MT_constituent_add")
+    items = addon.ops._preset_items(None, bpy.context)
+    look = {}
+    mesh = surf.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
+    if "sauce_look" in mesh.attributes:
+        vals = np.zeros(4 * len(mesh.attributes["sauce_look"].data), np.float32)
+        mesh.attributes["sauce_look"].data.foreach_get("color", vals)
+        look = vals.reshape(-1, 4)[:, :3].mean(0).tolist()
+    surf.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh_clear()
+    out = {"preview": preview, "look_frame3": look, "panels": panels, "widths": widths, "menu": menu_log,
+           "search_items": [list(i[:3]) + [i[3] if len(i) > 3 else 0] for i in items], "files": files, "verts_frame3": nverts, "color_frame3": color,
            "colour_points_frame3": colour_points, "volume_is_sequence": vol.data.is_sequence,
             "volume_frame_duration": vol.data.frame_duration, "modifier": surf.modifiers[0].type,
             "threshold": surf.modifiers[0].threshold,

@@ -1,0 +1,91 @@
+"""The sauce's material: one Principled BSDF whose colour, transmission, roughness and subsurface follow the mixture.
+
+Each constituent has a look, from its preset (the ``look`` field, docs/presets.md; a custom constituent or a preset
+without one is glossy):
+
+    clear   translucent, like honey and syrups: transmission 1, roughness 0.05, no subsurface
+    creamy  opaque with subsurface scattering, like mayonnaise: transmission 0, roughness 0.3, subsurface 1
+    glossy  opaque and glossy, like ketchup: transmission 0, roughness 0.2, no subsurface
+
+At every point of the surface the colour (the mixture-weighted mean of the presets' display colours, linear RGB)
+and the look (the mixture-weighted mean of transmission, roughness and subsurface) come from the mixture, as
+two point attributes: ``sauce_color`` and ``sauce_look`` (transmission, roughness, subsurface, 1). The importer
+writes them on its colour points and a geometry-nodes modifier carries them to the surface (importer.py). IOR 1.47
+(honey 1.49, sugar syrups and the oil of mayonnaise about 1.47). The subsurface radius (red, green, blue) is
+SUBSURFACE_RADIUS_M: light goes about a millimetre into mayonnaise, so a sauce a few millimetres thick does not
+let a backlight through. docs/addon.md, "Materials", has the table.
+"""
+
+import bpy
+
+COLOR_ATTR = "sauce_color"
+LOOK_ATTR = "sauce_look"
+
+#: (transmission, roughness, subsurface) [-] of each look; "" (no look given) is glossy.
+LOOKS = {
+    "clear": (1.0, 0.05, 0.0),
+    "creamy": (0.0, 0.3, 1.0),
+    "glossy": (0.0, 0.2, 0.0),
+}
+DEFAULT_LOOK = "glossy"
+IOR = 1.47
+#: How far light scatters under the surface of a creamy sauce, per channel [m] (red farthest, as in milk).
+SUBSURFACE_RADIUS_M = (0.0010, 0.0006, 0.0004)
+
+
+def look_values(look):
+    """(transmission, roughness, subsurface) of a look's name; an unknown or empty one is glossy."""
+    return LOOKS.get(look or DEFAULT_LOOK, LOOKS[DEFAULT_LOOK])
+
+
+def mix_looks(mix, looks):
+    """The looks blended by mixture: ``mix`` (n by k mixing ratios, numpy) and ``looks`` (k look names) give n by
+    4 values (transmission, roughness, subsurface, 1) for the ``sauce_look`` attribute."""
+    import numpy as np
+
+    table = np.array([look_values(x) for x in looks], float).reshape(len(looks), 3)
+    w = mix.sum(1, keepdims=True)
+    vals = (mix @ table) / np.where(w > 0, w, 1)
+    vals[w[:, 0] <= 0] = look_values(DEFAULT_LOOK)
+    return np.concatenate([vals, np.ones((len(vals), 1))], 1)
+
+
+def _input(bsdf, *names):
+    """The first of ``names`` that the Principled BSDF of this Blender has (4.0 renamed several inputs)."""
+    for n in names:
+        if n in bsdf.inputs:
+            return bsdf.inputs[n]
+    raise RuntimeError(f"Principled BSDF has none of the inputs {names}")
+
+
+def sauce_material(name, unit=1.0):
+    """A new material that reads ``sauce_color`` and ``sauce_look``; ``unit`` is the scene's metres per Blender
+    unit (the subsurface radius is in Blender units)."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    bsdf = next(nd for nd in nodes if nd.type == "BSDF_PRINCIPLED")
+    color = nodes.new("ShaderNodeAttribute")
+    color.attribute_name = COLOR_ATTR
+    color.attribute_type = "GEOMETRY"
+    look = nodes.new("ShaderNodeAttribute")
+    look.attribute_name = LOOK_ATTR
+    look.attribute_type = "GEOMETRY"
+    split = nodes.new("ShaderNodeSeparateColor")  # R transmission, G roughness, B subsurface
+    links.new(color.outputs["Color"], bsdf.inputs["Base Color"])
+    links.new(look.outputs["Color"], split.inputs[0])
+    links.new(split.outputs[0], _input(bsdf, "Transmission Weight", "Transmission"))
+    links.new(split.outputs[1], bsdf.inputs["Roughness"])
+    links.new(split.outputs[2], _input(bsdf, "Subsurface Weight", "Subsurface"))
+    bsdf.inputs["IOR"].default_value = IOR
+    radius = [r / unit for r in SUBSURFACE_RADIUS_M]
+    if "Subsurface Scale" in bsdf.inputs:  # Blender 4: the radius is a colour times a scale
+        scale = max(radius)
+        bsdf.inputs["Subsurface Radius"].default_value = [r / scale for r in radius]
+        bsdf.inputs["Subsurface Scale"].default_value = scale
+    else:  # Blender 3: the radius itself (times the subsurface weight)
+        bsdf.inputs["Subsurface Radius"].default_value = radius
+        links.new(color.outputs["Color"], bsdf.inputs["Subsurface Color"])
+    if hasattr(mat, "diffuse_color"):  # the viewport's solid colour until the mixture's is known
+        mat.diffuse_color = (0.8, 0.55, 0.25, 1.0)
+    return mat
