@@ -330,3 +330,47 @@ def test_addon_is_relative_and_thin():
 def test_install_reports_a_missing_blender(tmp_path):
     r = run_cli("blender", "install", "--blender", tmp_path / "no-blender")
     assert r.returncode == 2 and "no such program" in r.stderr
+
+
+LOOK_SCRIPT = ROOT / "tests" / "addon" / "blender" / "look_scene.py"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("blender", ["3.4", "4.5"])
+def test_cycles_backlight_passes_through_honey_and_not_through_mayonnaise(tmp_path, blender):
+    """Item 5: the add-on's sauce material (addon/shading.py), in Cycles. Two 1 cm slabs, honey and mayonnaise,
+    before a glowing panel and lit by nothing else: honey (clear) lets the light through, tinted warm; mayonnaise
+    (creamy: opaque, subsurface) does not. Lit from the front instead, mayonnaise is near white, so it is opaque, not
+    black."""
+    env = blender_env(tmp_path)
+    out = tmp_path / "look"
+    out.mkdir()
+    if blender == "3.4":
+        run([sys.executable, "-m", "saucepan", "blender", "install", "--blender", BLENDER], env)
+        run([BLENDER, "-b", "--python-exit-code", "1", "--python", LOOK_SCRIPT, "--", out], env)
+    else:
+        assert BPY_PYTHON.is_file(), "./run test sets up .venv-bpy with the bpy module"
+        from saucepan.blender import copy_addon
+
+        copy_addon(tmp_path / "scripts" / "addons" / "saucepan_blender")  # the legacy path, with this checkout
+        run([BPY_PYTHON, LOOK_SCRIPT, "--", out], env)
+    info = json.loads((out / "look.json").read_text())
+    assert info["blender"].startswith(blender)
+    assert [(s["label"], s["look"]) for s in info["slabs"]] == [("Ho", "clear"), ("My", "creamy")]
+    assert info["slabs"][0]["look_values"] == pytest.approx([1.0, 0.05, 0.0])  # transmission, roughness, subsurface
+    assert info["slabs"][1]["look_values"] == pytest.approx([0.0, 0.3, 1.0])
+    import matplotlib.image as mpimg
+
+    def at(png, x):  # mean colour of a 6 x 6 px patch at x [m] (the camera spans width_m), mid-height
+        img = mpimg.imread(png)[..., :3]
+        h, w = img.shape[:2]
+        c = int(round((x / info["width_m"] + 0.5) * w))
+        return img[h // 2 - 3:h // 2 + 3, c - 3:c + 3].mean((0, 1))
+
+    honey, mayo, panel = at(info["backlit"], -0.015), at(info["backlit"], 0.015), at(info["backlit"], 0.027)
+    assert panel.mean() > 0.5  # the backlight, seen beside the slabs
+    assert honey.mean() > 0.4 * panel.mean(), (honey, panel)  # through 1 cm of honey
+    assert honey[0] > honey[2] + 0.2  # warm: honey's colour
+    assert mayo.max() < 0.02 * panel.mean(), (mayo, panel)  # none through 1 cm of mayonnaise
+    front = at(info["front"], 0.015)
+    assert front.min() > 0.5 and front[0] >= front[2], front  # mayonnaise lit from the front: pale cream
