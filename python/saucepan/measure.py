@@ -12,7 +12,12 @@ Defaults, from the bake's scene (bake.json names it; the file must still hold th
 - direction: downhill on the first plane collider, gravity projected onto the plane (unit vector);
 - origin: the point on that plane under the first emitter's centre (along gravity).
 
-``front(bake_dir)`` is the function the command line and other comparisons call.
+A bake without surface files (``output.surface`` false) can be measured from its points files instead
+(``source="points"``): each particle stands for a cube of one particle spacing (cell_size / 2) of sauce, so the
+front is the farthest particle centre along the direction plus half a spacing. On a flat face of a lattice facing
+the direction that is the face itself; the surface file's front is within a voxel or so of it.
+
+``front(bake_dir)`` is the function the command line and other comparisons (``saucepan wedge compare``) call.
 """
 
 from __future__ import annotations
@@ -147,6 +152,20 @@ def front_of_file(path: str | Path, direction: Sequence[float], origin: Sequence
     return float(np.max(s - phi))
 
 
+def front_of_points(path: str | Path, direction: Sequence[float], origin: Sequence[float], spacing: float) -> float:
+    """The front [m] of one points file (``particles_####.vdb``) along the unit @a direction from @a origin [m]: the
+    farthest particle centre plus half the particle spacing @a spacing [m]; nan if the file holds no particle."""
+    x = _core.read_points(str(path))["positions"]
+    if len(x) == 0:
+        return float("nan")
+    s = (np.asarray(x, dtype=float) - np.asarray(origin, dtype=float)) @ np.asarray(direction, dtype=float)
+    return float(np.max(s)) + 0.5 * float(spacing)
+
+
+#: Where a front is measured from: the surface files (the default) or the points files.
+FRONT_SOURCES = ("surface", "points")
+
+
 def front(bake_dir: str | Path, direction: Sequence[float] | None = None, origin: Sequence[float] | None = None,
           frames: Sequence[int] | None = None) -> list[tuple[int, float, float]]:
     """Per finished frame of the bake in @a bake_dir that has a surface file: (frame, time [s], front [m]).
@@ -157,9 +176,12 @@ def front(bake_dir: str | Path, direction: Sequence[float] | None = None, origin
 
 
 def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None,
-                  origin: Sequence[float] | None = None, frames: Sequence[int] | None = None
-                  ) -> tuple[Axis, list[tuple[int, float, float]]]:
-    """:func:`front`, also returning the axis used."""
+                  origin: Sequence[float] | None = None, frames: Sequence[int] | None = None,
+                  source: str = "surface") -> tuple[Axis, list[tuple[int, float, float]]]:
+    """:func:`front`, also returning the axis used; @a source is "surface" (surface_####.vdb, the level set) or
+    "points" (particles_####.vdb, :func:`front_of_points`)."""
+    if source not in FRONT_SOURCES:
+        raise InputError(f"source: must be one of {', '.join(FRONT_SOURCES)}, got {source!r}")
     bake_dir = Path(bake_dir)
     m = _manifest(bake_dir)
     if direction is None or origin is None:
@@ -177,15 +199,20 @@ def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None
     fs = int(settings.get("frame_start", 1))
     records = m.get("frames") or {}
     done = _finished_frames(m, frames)
+    kind = "surface" if source == "surface" else "particles"
+    spacing = float((settings.get("surfacing") or {}).get("particle_spacing") or
+                    float(settings.get("cell_size", 0.0)) / 2)
     rows = []
     for f in done:
-        p = frame_path(bake_dir, "surface", f)
+        p = frame_path(bake_dir, kind, f)
         if not p.exists():
             continue
         t = float((records.get(str(f)) or {}).get("time", (f - fs) / fps))
-        rows.append((f, t, front_of_file(p, axis.direction, axis.origin)))
+        rows.append((f, t, front_of_file(p, axis.direction, axis.origin) if kind == "surface" else
+                     front_of_points(p, axis.direction, axis.origin, spacing)))
     if not rows:
-        raise InputError(f"{bake_dir}: holds no finished frame with a surface file (output.surface)")
+        raise InputError(f"{bake_dir}: holds no finished frame with a {kind} file "
+                         f"(output.{'surface' if kind == 'surface' else 'points'})")
     return axis, rows
 
 

@@ -42,7 +42,6 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
     if len(frames) > count:
         frames = [frames[round(i * (len(frames) - 1) / (count - 1))] for i in range(count)] if count > 1 \
             else [frames[-1]]
-    colors = {mat["label"]: hex_rgb(mat.get("color", "")) for mat in m.get("materials", [])}
     dom = m.get("settings", {}).get("domain", {})
     lo, hi = dom.get("min"), dom.get("max")
 
@@ -51,30 +50,10 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
     aspect = (hi[2] - lo[2]) / (hi[0] - lo[0]) if lo and hi else 0.75
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.2 * cols * aspect * rows / cols + 0.6),
                              squeeze=False)
-    fps = m.get("settings", {}).get("fps", 50.0)
-    fs = m.get("settings", {}).get("frame_start", 1)
     for ax in axes.flat:
         ax.set_axis_off()
     for ax, f in zip(axes.flat, frames):
-        d = _core.read_points(str(frame_path(bake_dir, "particles", f)))
-        x = d["positions"]
-        if len(x):
-            rgb = np.zeros((len(x), 3))
-            for j, label in enumerate(d["labels"]):
-                rgb += d["mixture"][:, j:j + 1] * np.array(colors.get(label, hex_rgb("")))
-            w = d["mixture"].sum(1, keepdims=True)
-            rgb = np.clip(rgb / np.where(w > 0, w, 1), 0, 1)
-            order = np.argsort(x[:, 1])[::-1]  # far particles first, near ones on top
-            ax.scatter(x[order, 0], x[order, 2], c=rgb[order], s=1.5, linewidths=0)
-        if lo and hi:
-            ax.set_xlim(lo[0], hi[0])
-            ax.set_ylim(lo[2], hi[2])
-        ax.set_facecolor("#2b2b2b")  # light sauces (mayo) show on a dark ground
-        ax.set_aspect("equal")
-        ax.set_axis_on()
-        ax.set_xticks([])
-        ax.set_yticks([])
-        ax.set_title(f"frame {f}  t = {(f - fs) / fps:.2f} s  ({len(x):,} particles)", fontsize=7)
+        draw_frame(ax, bake_dir, m, f)
     names = ", ".join(f"{mat['label']} ({mat.get('name', '')})" for mat in m.get("materials", []))
     fig.suptitle(f"{m.get('scene', {}).get('name', bake_dir.name)}: side view (x right, z up); {names}",
                  fontsize=8)
@@ -86,3 +65,37 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
     finally:
         plt.close(fig)
     return out
+
+
+def frame_colors(manifest: dict, labels) -> np.ndarray:
+    """The display colour (sRGB, 0-1) of each constituent @a labels names, from bake.json's materials."""
+    colors = {mat["label"]: hex_rgb(mat.get("color", "")) for mat in manifest.get("materials", [])}
+    return np.array([colors.get(label, hex_rgb("")) for label in labels], dtype=float).reshape(-1, 3)
+
+
+def draw_frame(ax, bake_dir: str | Path, manifest: dict, frame: int, title: str | None = None) -> int:
+    """Draw frame @a frame of the bake in @a bake_dir (its bake.json already read: @a manifest) on the matplotlib
+    axes @a ax: the side view, every particle a dot of its mixture's colour; returns the particle count. The
+    title is the frame, its time [s] and the particle count unless @a title is given."""
+    d = _core.read_points(str(frame_path(Path(bake_dir), "particles", frame)))
+    x = d["positions"]
+    if len(x):
+        w = d["mixture"].sum(1, keepdims=True)
+        rgb = np.clip(d["mixture"] @ frame_colors(manifest, d["labels"]) / np.where(w > 0, w, 1), 0, 1)
+        order = np.argsort(x[:, 1])[::-1]  # far particles first, near ones on top
+        ax.scatter(x[order, 0], x[order, 2], c=rgb[order], s=1.5, linewidths=0)
+    settings = manifest.get("settings", {})
+    dom = settings.get("domain", {})
+    lo, hi = dom.get("min"), dom.get("max")
+    if lo and hi:
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[2], hi[2])
+    ax.set_facecolor("#2b2b2b")  # light sauces (mayo) show on a dark ground
+    ax.set_aspect("equal")
+    ax.set_axis_on()
+    ax.set_xticks([])
+    ax.set_yticks([])
+    fps, fs = settings.get("fps", 50.0), settings.get("frame_start", 1)
+    ax.set_title(f"frame {frame}  t = {(frame - fs) / fps:.2f} s  ({len(x):,} particles)" if title is None else title,
+                 fontsize=7)
+    return len(x)
