@@ -44,3 +44,19 @@ def simulation(mats, domain, fills=(), **extra):
     scene = {"domain": domain, "materials": [m.label for m in mats], "fills": list(fills)}
     scene.update(extra)
     return Simulation(scene, lib)
+
+
+def tiny_nozzle_scene(frame_end=40, checkpoint_every=2, mixture=None):
+    """A nozzle scene small enough for wedge tests (tests/wedge/): 2 mm cells, a 4 mm nozzle 4 mm above a sticky 45
+    degree plate, about 0.1 s of wall time a frame on one core; frames 1 to @a frame_end at 50 fps, a checkpoint
+    every @a checkpoint_every frames; @a mixture the emitter's mass weights (default honey-mayo 50:50)."""
+    return {"format": "saucepan.scene/1", "name": "tiny nozzle",
+            "time": {"fps": 50.0, "frame_start": 1, "frame_end": frame_end},
+            "domain": {"min": [0, 0, 0], "max": [0.024, 0.012, 0.02], "cell_size": 0.002,
+                       "walls": {"default": "separate", "z-": "sticky"}},
+            "solver": {"moduli_scale": 0.1},
+            "emitters": [{"center": [0.006, 0.006, 0.014], "direction": [0, 0, -1], "radius": 0.002, "speed": 0.05,
+                          "mixture": mixture or {"Ho": 50, "My": 50}}],
+            "colliders": [{"shape": "plane", "point": [0.006, 0.006, 0.01], "normal": [0.707106781, 0, 0.707106781],
+                           "boundary": "sticky"}],
+            "output": {"checkpoint_every": checkpoint_every}}

@@ -472,6 +472,12 @@ def _front_summary(out: Path) -> str:
             f"({d[0]:.3g}, {d[1]:.3g}, {d[2]:.3g}); per frame: saucepan measure front {out}")
 
 
+def cmd_wedge(args) -> int:
+    from .wedge import cli_wedge
+
+    return cli_wedge(args, _library(args))
+
+
 def cmd_blender_install(args) -> int:
     from .blender import install
 
@@ -606,6 +612,41 @@ def build_parser() -> argparse.ArgumentParser:
     ma.add_argument("--frames", metavar="A:B", help="only these frames (inclusive)")
     ma.add_argument("--json", action="store_true", help="print JSON")
     ma.set_defaults(func=cmd_measure_arrangement)
+
+    wg = sub.add_parser("wedge", help="bake a series of variants of a scene on Dask distributed (local cores or a "
+                                      "cluster), resumable; or a wedge's status or comparison (docs/wedge.md)",
+                        description="saucepan wedge SCENE --vary PATH=V1,V2,... [--vary ...] [--zip] --out DIR, or "
+                                    "saucepan wedge WEDGE.json --out DIR: bake every variant into DIR/NNN_<slug>/ "
+                                    "with saucepan bake. saucepan wedge status DIR, saucepan wedge compare DIR.")
+    wg.add_argument("what", metavar="SCENE|WEDGE.json|status|compare",
+                    help="a scene file to vary, a wedge file (saucepan.wedge/1), or status / compare with DIR")
+    wg.add_argument("folder", nargs="?", metavar="DIR", help="the wedge folder, after status or compare")
+    wg.add_argument("--vary", action="append", metavar="PATH=V1,V2,...",
+                    help="a field path of the scene (emitters[0].mixture.Ho, blending, domain.cell_size) and its "
+                         "values (JSON, or plain words); repeat it: the lists multiply, or pair up with --zip")
+    wg.add_argument("--zip", action="store_true", help="pair the --vary lists up (same lengths) instead of "
+                                                        "multiplying them")
+    wg.add_argument("--out", metavar="DIR", help="the wedge folder: variants/, one bake folder per variant, "
+                                                 "wedge.json, compare/")
+    wg.add_argument("--frames", metavar="A:B", help="bake frames A to B of every variant (default: each scene's "
+                                                    "range); with compare, the frames of the sheet: 1,50,100:110")
+    wg.add_argument("--scheduler", default="local", metavar="local|tcp://HOST:PORT",
+                    help="local: an embedded Dask LocalCluster (default); or a running dask scheduler's address")
+    wg.add_argument("--workers", metavar="N", help="workers of the local cluster, each baking one variant at a time "
+                                                  "(default: one per core)")
+    wg.add_argument("--threads-per-bake", metavar="M", help="OpenMP threads of each bake (default: local, the cores "
+                                                           "over the workers; a cluster, each worker's --nthreads)")
+    wg.add_argument("--resume", action="store_true", help="skip finished variants, resume the others from their "
+                                                         "checkpoints")
+    wg.add_argument("--overwrite", action="store_true", help="replace the wedge (of this or another spec) in --out")
+    wg.add_argument("--max-variants", metavar="N", help="allow more than 1000 variants")
+    wg.add_argument("--no-compare", action="store_true", help="do not draw the comparison at the end")
+    wg.add_argument("--direction", metavar="X,Y,Z", help="compare: the fronts' direction (default: downhill on "
+                                                        "each scene's first plane collider)")
+    wg.add_argument("--origin", metavar="X,Y,Z", help="compare: the fronts' origin [m] (default: under the first "
+                                                     "emitter)")
+    wg.add_argument("--json", action="store_true", help="print wedge.json (a run, status) or the fronts (compare)")
+    wg.set_defaults(func=cmd_wedge)
 
     sc = sub.add_parser("scene", help="scene files")
     scs = sc.add_subparsers(dest="scene_command", required=True, parser_class=_Parser)
