@@ -52,7 +52,7 @@ from typing import Any, Callable, Sequence
 
 from . import __version__
 from .bake import MANIFEST, _write_atomic, clear_bake, parse_frames, read_manifest
-from .errors import InputError, SaucepanError
+from .errors import USER_ERRORS, InputError, SaucepanError
 from .schema import MAX_FRAMES, Field, check_section, check_simulation, field_path, read_json_file
 
 WEDGE_FORMAT = "saucepan.wedge/1"
@@ -448,13 +448,13 @@ def load_wedge(path: str | Path, max_variants: int | None = None, frames: tuple[
 
 
 def is_wedge_file(path: str | Path) -> bool:
-    """Whether @a path is a wedge file (its JSON names format saucepan.wedge/1) rather than a scene."""
+    """Whether @a path is a wedge file (its JSON names a format saucepan.wedge/N) rather than a scene."""
     try:
         with open(path, encoding="utf-8") as f:
             head = f.read(4096)
     except (OSError, UnicodeDecodeError):
         return False
-    return re.search(r'"format"\s*:\s*"saucepan\.wedge/1"', head) is not None
+    return re.search(r'"format"\s*:\s*"saucepan\.wedge/', head) is not None
 
 
 # --- the folder -------------------------------------------------------------------------------------------------
@@ -657,6 +657,10 @@ def bake_variant(job: dict) -> dict:
     if not scene.is_file():
         raise WedgeError(f"worker {worker.address} on {attempt['host']} cannot see {scene}: every worker needs the "
                          "wedge folder at the same path, on a shared filesystem (docs/wedge.md)")
+    if job.get("cancel") and Path(job["cancel"]).exists():  # the wedge was stopped before this bake began
+        attempt.update(finished=time.time(), seconds=0.0, outcome="cancelled", returncode=None, resumed_from=None,
+                       frames_written=[], error="the wedge was stopped before this variant began")
+        return attempt
     emit("start", worker=attempt["worker"], host=attempt["host"], threads=attempt["threads"],
          time=attempt["started"])
     out.mkdir(exist_ok=True)
@@ -905,9 +909,14 @@ class _Recorder:
     """The client's side of a run: Dask events and task results into wedge.json (one writer, under a lock) and
     progress lines."""
 
+    #: Frame events rewrite wedge.json at most this often [s] (a wedge of 1000 variants has a large record);
+    #: every other event, and every result, rewrites it at once.
+    SAVE_EVERY_S = 2.0
+
     def __init__(self, out: Path, result: dict, log: Callable[[str], None]):
         self.out, self.result, self.log = out, result, log
         self.lock = threading.Lock()
+        self.saved = 0.0
 
     def _attempt(self, rec: dict, aid: str) -> dict:
         for a in rec["attempts"]:
@@ -967,7 +976,9 @@ class _Recorder:
                 line = f"{rec['name']}: stopped on its worker, retried elsewhere"
             else:
                 line = None
-            save_result(self.out, self.result)
+            if kind != "frame" or time.monotonic() - self.saved > self.SAVE_EVERY_S:
+                save_result(self.out, self.result)
+                self.saved = time.monotonic()
         if line:
             self.log(line)
 
@@ -998,7 +1009,10 @@ class _Recorder:
             status, err = rec["status"], rec["error"]
             name, retries = rec["name"], rec["retries"]
         extra = f" after {retries} retr{'y' if retries == 1 else 'ies'}" if retries else ""
-        self.log(f"{name}: {status}{extra}" + (f": {err}" if err and status != "done" else ""))
+        if status == "cancelled" and err and err.startswith("cancelled"):
+            self.log(f"{name}: {err}")  # the bake's own words: which frames are intact
+        else:
+            self.log(f"{name}: {status}{extra}" + (f": {err}" if err and status != "done" else ""))
 
 
 def run_wedge(wedge: Wedge, out: str | Path, scheduler: str = "local", workers: int | None = None,
@@ -1057,6 +1071,7 @@ def run_wedge(wedge: Wedge, out: str | Path, scheduler: str = "local", workers: 
                 f = engine.client.submit(bake_variant, job, key=f"saucepan-bake-{topic[-12:]}-{v.name}",
                                          resources={RESOURCE: 1}, pure=False, priority=-v.index)
                 futures[f] = v
+            finished = set()
             try:
                 for f in as_completed(list(futures), loop=engine.client.loop):
                     v = futures[f]
@@ -1064,11 +1079,14 @@ def run_wedge(wedge: Wedge, out: str | Path, scheduler: str = "local", workers: 
                         rec.finish(v.index, f.result(), None)
                     except Exception as e:  # the task failed: a WedgeError of ours, or Dask's KilledWorker
                         rec.finish(v.index, None, _task_error(e))
+                    finished.add(f)
             except KeyboardInterrupt:
                 log("wedge: stopping: each bake checkpoints its last finished frame; --resume continues")
                 cancel.write_text("cancelled\n", encoding="utf-8")
                 deadline = time.time() + STOP_WAIT_S + 10
                 for f, v in futures.items():
+                    if f in finished:
+                        continue
                     try:
                         rec.finish(v.index, f.result(timeout=max(1.0, deadline - time.time())), None)
                     except Exception as e:
@@ -1099,7 +1117,7 @@ def run_wedge(wedge: Wedge, out: str | Path, scheduler: str = "local", workers: 
     if compare_after and any(r["frames_done"] for r in result["variants"]):
         try:
             compare(out, log=log)
-        except InputError as e:
+        except USER_ERRORS as e:  # the bakes stand; say why there is no comparison
             log(f"compare: not drawn: {e}")
     return read_result(out)
 
