@@ -125,11 +125,15 @@ void Simulation::g2pAndUpdate(double dt)
 {
     // One parallel loop for both phases: each particle is updated right after its gather, while its data are in
     // cache. A separate pass over a stored grad v_p measured about 4% slower.
+    // Dynamic chunks (kChunk particles, in block order): when another process takes a core from one of the team's
+    // threads, the others take its share, where a static split would wait at the loop's end for the slow thread
+    // (benchmarks/bench_contention.py). Each particle's update is its own, so the result does not depend on who
+    // runs it.
     const long long n = static_cast<long long>(mPositions.size());
     double maxSpeed = 0, maxJ = 0;
     long long unstable = 0;
     int team = 1;
-#pragma omp parallel for schedule(static) reduction(max : maxSpeed, maxJ, team) reduction(+ : unstable)
+#pragma omp parallel for schedule(dynamic, kChunk) reduction(max : maxSpeed, maxJ, team) reduction(+ : unstable)
     for (long long p = 0; p < n; ++p) {
 #ifdef _OPENMP
         if (p == 0) team = omp_get_num_threads(); // any thread of the team can say its size; once is enough

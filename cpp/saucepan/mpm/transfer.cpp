@@ -42,7 +42,7 @@ void Simulation::sortIntoBlocks(bool reorder)
     const std::size_t nb = static_cast<std::size_t>(mNumBlocks[0]) * mNumBlocks[1] * mNumBlocks[2];
     std::vector<std::uint32_t> key(n);
     const double l = mSettings.particleHalfWidth;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, kChunk)
     for (long long p = 0; p < static_cast<long long>(n); ++p) {
         int b[3];
         for (int a = 0; a < 3; ++a) {
@@ -98,7 +98,7 @@ template <typename T> void permute(std::vector<T>& a, const std::vector<std::uin
 {
     const std::vector<T> scratch(a);
     const long long n = static_cast<long long>(order.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, kChunk)
     for (long long q = 0; q < n; ++q)
         for (std::size_t c = 0; c < width; ++c) a[q * width + c] = scratch[order[q] * width + c];
 }
@@ -115,7 +115,7 @@ void Simulation::p2g(double dt, bool withForces)
 {
     const std::size_t K = mNumMaterials; // constituents
     const bool mixing = !mNodeVolume.empty();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 8)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
         forBlockNodes(mActiveBlocks[t], [&](int, int, int, std::size_t n) {
             mNodeMass[n] = 0.0;
