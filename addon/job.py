@@ -40,6 +40,30 @@ def ui_message(text):
     return text
 
 
+def duration_text(seconds):
+    """A time left [s] as an artist reads it: "45 s", "3 min 20 s", "1 h 05 min"; "-" before it is known."""
+    if seconds is None or seconds != seconds:
+        return "-"
+    s = int(round(max(0.0, seconds)))
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
+
+
+def progress_lines(job):
+    """The bake's progress in short lines (the panel's and the status bar's): the frame and count, the time left
+    (the bake's own estimate, from its recent frames' rate), and its substeps per second and particles."""
+    lines = [f"Frame {job.frame if job.frame is not None else '-'} ({job.done}/{job.total})",
+             f"ETA {duration_text(job.eta_s)}"]
+    if job.substeps_per_s:
+        lines.append(f"{job.substeps_per_s:,.0f} substeps/s")
+    if job.particles:
+        lines.append(f"{job.particles:,} particles")
+    return lines
+
+
 class BakeJob:
     def __init__(self, python, scene_path, out, resume=False, threads=None, python_path=None):
         self.cmd = [python, "-m", "saucepan", "bake", scene_path, "--out", out]

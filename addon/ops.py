@@ -12,7 +12,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from . import export, importer, mixture, paths, preview
 from .errors import user_errors
-from .job import BakeJob, ui_message
+from .job import BakeJob, progress_lines, ui_message
 
 JOBS = {}  # domain name -> BakeJob
 
@@ -68,37 +68,7 @@ def _start(op, context, resume):
 def status_text(job):
     """The status bar during a bake: the frame, the count, the bake's own estimate of the time left (from its recent
     frames' rate), its substeps per second and particles."""
-    text = f"Saucepan: frame {job.frame} ({job.done}/{job.total})"
-    if job.eta_s is not None:
-        text += f", ETA {int(round(job.eta_s))} s"
-    if job.substeps_per_s:
-        text += f", {job.substeps_per_s:,.0f} substeps/s"
-    if job.particles:
-        text += f", {job.particles:,} particles"
-    return text + "; Esc cancels"
-
-
-def _preview(context, domain, job, shown):
-    """Show the bake's latest written frame in the viewport (preview.py), once per frame; returns the frame shown."""
-    frame = job.frame
-    if domain is None or frame is None or frame == shown:
-        return shown
-    try:
-        if preview.show(context, domain, export.cache_dir(domain), frame) is not None:
-            return frame
-    except (export.ExportError, *user_errors()) as e:  # a frame being written, a damaged file: the next one shows
-        print(f"saucepan: preview of frame {frame}: {e}")
-    return shown
-
-
-def _wait(context, domain, job):
-    """Background mode: follow the bake to its end, with the preview of each written frame."""
-    shown = None
-    while job.running:
-        time.sleep(0.1)
-        shown = _preview(context, domain, job, shown)
-    job.wait()
-    _preview(context, domain, job, shown)  # the last frame's events may arrive as the process ends
+    return "Saucepan: " + ", ".join(progress_lines(job)) + "; Esc cancels"
 
 
 def _finish(op, context, domain, job):

@@ -7,6 +7,7 @@ import os
 import bpy
 
 from . import export, mixture, ops, paths
+from . import job as job_mod
 from .errors import user_errors
 
 
@@ -250,8 +251,11 @@ class SAUCEPAN_PT_physics(bpy.types.Panel):
             job = ops.JOBS.get(obj.name)
             row = layout.row(align=True)
             if job is not None and job.running:
-                row.label(text=f"Baking frame {job.frame} ({job.done}/{job.total})")
+                row.label(text="Baking")
                 row.operator("saucepan.cancel", icon="CANCEL")
+                col = layout.column(align=True)
+                for line in job_mod.progress_lines(job):  # frame, ETA, substeps/s, particles
+                    col.label(text=line)
             else:
                 row.operator("saucepan.bake", icon="PHYSICS")
                 row.operator("saucepan.bake", text="Resume", icon="PLAY").resume = True

@@ -109,3 +109,18 @@ def test_the_addon_catches_named_errors_only():
 def test_the_constituent_limit_is_the_solvers():
     ops = (ADDON / "ops.py").read_text(encoding="utf-8")
     assert "MAX_CONSTITUENTS" in ops and not re.search(r">=\s*8\b", ops)
+
+
+def test_progress_reads_as_an_artist_reads_it(tmp_path):
+    job_mod = load_job()
+    assert [job_mod.duration_text(s) for s in (None, float("nan"), 0.4, 45, 200, 3600 + 5 * 60 + 9)] == \
+        ["-", "-", "0 s", "45 s", "3 min 20 s", "1 h 05 min"]
+    job = job_mod.BakeJob(sys.executable, "scene.json", str(tmp_path / "cache"))
+    assert job_mod.progress_lines(job) == ["Frame - (0/0)", "ETA -"]  # before the first event
+    out = tmp_path / "cache"
+    job = job_mod.BakeJob(sys.executable, str(small_scene(tmp_path, 3)), str(out)).start()
+    assert job.wait(120) == 0, job.lines
+    m = read_manifest(out)["frames"]["3"]
+    # after the last frame: the count, nothing left, the bake's rate and particles, each line short for the panel
+    assert job_mod.progress_lines(job) == ["Frame 3 (3/3)", "ETA 0 s", f"{m['substeps'] / m['sim_s']:,.0f} substeps/s",
+                                           f"{m['particles']:,} particles"]
