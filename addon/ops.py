@@ -71,6 +71,29 @@ def status_text(job):
     return "Saucepan: " + ", ".join(progress_lines(job)) + "; Esc cancels"
 
 
+def _preview(context, domain, job, shown):
+    """Show the bake's latest written frame in the viewport (preview.py), once per frame; returns the frame shown."""
+    frame = job.frame
+    if domain is None or frame is None or frame == shown:
+        return shown
+    try:
+        if preview.show(context, domain, export.cache_dir(domain), frame) is not None:
+            return frame
+    except (export.ExportError, *user_errors()) as e:  # a frame being written, a damaged file: the next one shows
+        print(f"saucepan: preview of frame {frame}: {e}")
+    return shown
+
+
+def _wait(context, domain, job):
+    """Background mode: follow the bake to its end, with the preview of each written frame."""
+    shown = None
+    while job.running:
+        time.sleep(0.1)
+        shown = _preview(context, domain, job, shown)
+    job.wait()
+    _preview(context, domain, job, shown)  # the last frame's events may arrive as the process ends
+
+
 def _finish(op, context, domain, job):
     rc = job.wait()
     wm = context.window_manager
