@@ -58,23 +58,18 @@ class Cluster:
         return p
 
     def stop(self):
+        """SIGKILL each started process and everything under it (workers first, then the scheduler)."""
         for p in reversed(self.procs):
             try:
-                tree = psutil.Process(p.pid).children(recursive=True)
+                tree = [psutil.Process(p.pid), *psutil.Process(p.pid).children(recursive=True)]
             except psutil.NoSuchProcess:
                 tree = []
-            for q in [psutil.Process(p.pid)] if p.poll() is None else []:
-                q.terminate()
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
             for q in tree:
                 try:
                     q.kill()
                 except psutil.NoSuchProcess:
                     pass
+            p.wait()
 
 
 @pytest.fixture
@@ -117,6 +112,7 @@ def gone(proc, seconds):
         return True
 
 
+@pytest.mark.slow  # about 40 s on 2 free cores (two bakes of 24 frames, a retry, two reference bakes)
 def test_a_worker_killed_mid_bake_loses_nothing(cluster, tmp_path):
     workers = [cluster.worker("worker1"), cluster.worker("worker2")]
     scene = write_scene(tmp_path, tiny_nozzle_scene(frame_end=24, checkpoint_every=4), "tiny.json")

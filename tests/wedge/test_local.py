@@ -131,6 +131,7 @@ def find_bake(parent_pid, name):
     return None
 
 
+@pytest.mark.slow  # about 25 s on 2 free cores (three bakes of 14 frames, one of them resumed)
 def test_a_crashed_bake_fails_its_variant_not_the_worker_and_resume_finishes_it(tmp_path):
     scene = write_scene(tmp_path, tiny_nozzle_scene(frame_end=40, checkpoint_every=3), "tiny.json")
     out = tmp_path / "w"
