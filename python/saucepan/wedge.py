@@ -51,7 +51,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from . import __version__
-from .bake import MANIFEST, _write_atomic, clear_bake, parse_frames, read_manifest
+from .bake import MANIFEST, _write_atomic, clear_bake, frame_path, parse_frames, read_manifest
 from .errors import USER_ERRORS, InputError, SaucepanError
 from .schema import MAX_FRAMES, Field, check_section, check_simulation, field_path, read_json_file
 
@@ -1099,8 +1099,8 @@ def run_wedge(wedge: Wedge, out: str | Path, scheduler: str = "local", workers: 
                 raise
             finally:
                 cancel.unlink(missing_ok=True)
+            time.sleep(0.5)  # the last events of the tasks (they travel apart from the results)
             engine.client.unsubscribe_topic(topic)
-            time.sleep(0.2)  # the last events of the tasks (they travel apart from the results)
     except BaseException:
         if created:  # refused before anything was written: leave no empty folder behind
             try:
@@ -1166,17 +1166,9 @@ def _even(frames: list[int], count: int) -> list[int]:
 def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None, origin=None,
             count: int = COMPARE_FRAMES, log: Callable[[str], None] = lambda s: None) -> dict:
     """The comparison of a wedge's variants: ``DIR/compare/contact_sheet.png`` (one row per variant, the same
-    frames), each variant's front along @a direction from @a origin over time (default: downhill on its scene's
-    first plane collider, from under its first emitter) into wedge.json and ``DIR/compare/front.png``. Returns
-    wedge.json's ``comparison``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .measure import measure_front
-    from .preview import draw_frame
-
+    frames: @a frames, or @a count evenly spread over those every variant finished), and each variant's front along
+    @a direction from @a origin [m] over time (default: downhill on its scene's first plane collider, from under its
+    first emitter) into wedge.json and ``DIR/compare/front.png``. Returns wedge.json's ``comparison``."""
     out = Path(out)
     r = status(out)
     rows = []
@@ -1187,8 +1179,7 @@ def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None
             rows.append((v, d, m))
     if not rows:
         raise InputError(f"{out}: no variant has a finished frame yet")
-    with_points = [set(f for f in m["completed"] if (d / f"particles_{f:04d}.vdb").exists()) for _, d, m in rows]
-    common = sorted(set.intersection(*with_points)) if with_points else []
+    with_points = [set(f for f in m["completed"] if frame_path(d, "particles", f).exists()) for _, d, m in rows]
     if frames is not None:
         missing = [(v["name"], f) for (v, _, _), have in zip(rows, with_points) for f in frames if f not in have]
         if missing:
@@ -1196,35 +1187,68 @@ def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None
             raise InputError(f"--frames: variant {name} has no finished frame {f} with a points file")
         chosen = list(frames)
     else:
-        if not common:
-            raise InputError(f"{out}: the variants have no finished frame with a points file in common")
-        chosen = _even(common, count)
+        chosen = _even(sorted(set.intersection(*with_points)), count)
+        if not chosen:
+            log("contact sheet: not drawn: the variants have no finished frame with a points file in common "
+                "(output.points)")
     (out / COMPARE).mkdir(exist_ok=True)
+    sheet = _sheet(out, r, rows, chosen, log) if chosen else None
+    fronts = _fronts(out, r, rows, direction, origin, log)
+    comparison = {"frames": chosen, "sheet": f"{COMPARE}/{sheet.name}" if sheet else None,
+                  "front_plot": f"{COMPARE}/front.png", "variants": [v["name"] for v, _, _ in rows],
+                  "made": time.time()}
+    raw = read_result(out)
+    raw["comparison"] = comparison
+    for v in raw["variants"]:
+        if v["name"] in fronts:
+            v["front"] = fronts[v["name"]]
+    save_result(out, raw)
+    return comparison
 
-    # the contact sheet: a row per variant, a column per frame
-    m0 = rows[0][2]
-    dom = (m0.get("settings") or {}).get("domain") or {}
+
+def _sheet(out: Path, r: dict, rows: list, chosen: list[int], log) -> Path:
+    """The contact sheet: a row per variant, a column per frame of @a chosen (saucepan preview's panels)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .preview import draw_frame
+
+    dom = (rows[0][2].get("settings") or {}).get("domain") or {}
     lo, hi = dom.get("min"), dom.get("max")
     aspect = (hi[2] - lo[2]) / (hi[0] - lo[0]) if lo and hi else 0.75
-    cell = 2.0
+    cell = 2.0  # [inches] a panel's width
     fig, axes = plt.subplots(len(rows), len(chosen), figsize=(cell * len(chosen) + 1.6,
                                                               cell * aspect * len(rows) + 0.8), squeeze=False)
     for i, (v, d, m) in enumerate(rows):
         fps = (m.get("settings") or {}).get("fps", 50.0)
         fs = (m.get("settings") or {}).get("frame_start", 1)
         for j, f in enumerate(chosen):
-            ax = axes[i, j]
-            draw_frame(ax, d, m, f, title=f"t = {(f - fs) / fps:.2f} s" if i == 0 else "")
+            draw_frame(axes[i, j], d, m, f, title=f"t = {(f - fs) / fps:.2f} s" if i == 0 else "")
         axes[i, 0].set_ylabel(v["name"], fontsize=7, rotation=0, ha="right", va="center")
     fig.suptitle(f"{r.get('name', out.name)}: side view (x right, z up), frames {', '.join(map(str, chosen))}",
                  fontsize=8)
     fig.tight_layout()
     sheet = out / COMPARE / "contact_sheet.png"
-    fig.savefig(sheet, dpi=100)
-    plt.close(fig)
+    try:
+        fig.savefig(sheet, dpi=100)
+    finally:
+        plt.close(fig)
     log(f"contact sheet: {sheet}")
+    return sheet
 
-    # the fronts
+
+def _fronts(out: Path, r: dict, rows: list, direction, origin, log) -> dict:
+    """Each variant's front over time, plotted into DIR/compare/front.png; returns {variant: its wedge.json
+    front} (source, axis, per frame time [s] and front [m])."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .measure import measure_front
+
     fig, ax = plt.subplots(figsize=(7, 4.2))
     fronts = {}
     for v, d, m in rows:
@@ -1251,19 +1275,12 @@ def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None
         ax.legend(fontsize=7)
     fig.tight_layout()
     plot = out / COMPARE / "front.png"
-    fig.savefig(plot, dpi=100)
-    plt.close(fig)
+    try:
+        fig.savefig(plot, dpi=100)
+    finally:
+        plt.close(fig)
     log(f"front plot: {plot}")
-
-    comparison = {"frames": chosen, "sheet": f"{COMPARE}/contact_sheet.png", "front_plot": f"{COMPARE}/front.png",
-                  "variants": [v["name"] for v, _, _ in rows], "made": time.time()}
-    raw = read_result(out)
-    raw["comparison"] = comparison
-    for v in raw["variants"]:
-        if v["name"] in fronts:
-            v["front"] = fronts[v["name"]]
-    save_result(out, raw)
-    return comparison
+    return fronts
 
 
 # --- the command line ------------------------------------------------------------------------------------------
@@ -1367,6 +1384,7 @@ def _print_table(r: dict, out: Path) -> None:
     comp = r.get("comparison") or {}
     if comp.get("sheet"):
         print(f"contact sheet: {out / comp['sheet']}")
+    if comp.get("front_plot"):
         print(f"front plot: {out / comp['front_plot']}")
 
 

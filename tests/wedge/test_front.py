@@ -51,8 +51,9 @@ def write_bake(folder, scene_path, outputs):
         if "surface" in outputs:
             _core.write_surface(str(frame_path(folder, "surface", f)), x, v, mix, ["Ho"], SPACING / 2, SPACING,
                                 1.2 * SPACING)
-        _core.write_points(str(frame_path(folder, "particles", f)), x, v, mix, np.arange(len(x), dtype=np.int64),
-                           ["Ho"], CELL)
+        if "particles" in outputs:
+            _core.write_points(str(frame_path(folder, "particles", f)), x, v, mix,
+                               np.arange(len(x), dtype=np.int64), ["Ho"], CELL)
         frames[str(f)] = {"time": (f - 1) / 50.0, "particles": len(x)}
     manifest = {"format": "saucepan.bake/1", "status": "done", "completed": sorted(FRONTS), "frames": frames,
                 "scene": {"path": str(scene_path), "name": "synthetic plate",
@@ -74,12 +75,11 @@ def test_front_of_a_points_file_is_the_lattice_edge(tmp_path):
     assert front_of_points(p, [0, 1, 0], POINT, SPACING) == pytest.approx(0.002, abs=1e-6)
 
 
-@pytest.fixture
-def synthetic_wedge(tmp_path):
+def make_wedge(tmp_path, kinds):
     out = tmp_path / "w"
     (out / "variants").mkdir(parents=True)
     variants = []
-    for name, outputs in (("000_points", ["particles"]), ("001_surface", ["surface", "particles"])):
+    for name, outputs in kinds:
         sp = out / "variants" / f"{name}.json"
         sp.write_text(json.dumps(scene()))
         write_bake(out / name, sp.resolve(), outputs)
@@ -88,6 +88,22 @@ def synthetic_wedge(tmp_path):
     (out / "wedge.json").write_text(json.dumps({"format": "saucepan.wedge-result/1", "name": "synthetic",
                                                 "variants": variants}))
     return out
+
+
+@pytest.fixture
+def synthetic_wedge(tmp_path):
+    return make_wedge(tmp_path, (("000_points", ["particles"]), ("001_surface", ["surface", "particles"])))
+
+
+def test_without_points_files_the_fronts_are_drawn_and_the_sheet_is_not(tmp_path):
+    out = make_wedge(tmp_path, (("000_surface_only", ["surface"]),))
+    said = []
+    comp = compare(out, log=said.append)
+    assert comp["sheet"] is None and not (out / "compare" / "contact_sheet.png").exists()
+    assert any("contact sheet: not drawn" in s for s in said)
+    front = json.loads((out / "wedge.json").read_text())["variants"][0]["front"]
+    assert front["source"] == "surface"
+    assert [p["front_m"] for p in front["frames"]] == pytest.approx(list(FRONTS.values()), abs=0.5 * SPACING)
 
 
 def test_compare_measures_the_known_front_along_the_plate(synthetic_wedge):
