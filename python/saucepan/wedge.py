@@ -917,6 +917,12 @@ class _Recorder:
         self.out, self.result, self.log = out, result, log
         self.lock = threading.Lock()
         self.saved = 0.0
+        self.run = len(result.get("runs") or []) - 1  # this run's index in wedge.json's runs
+
+    def _retries(self, rec: dict) -> int:
+        """The attempts of this run beyond the first (those of earlier runs, continued by --resume, are not
+        retries)."""
+        return max(0, sum(1 for a in rec["attempts"] if a.get("run") == self.run) - 1)
 
     def _attempt(self, rec: dict, aid: str) -> dict:
         for a in rec["attempts"]:
@@ -948,8 +954,8 @@ class _Recorder:
                         a["error"] = f"worker {a.get('worker')} went away while it baked; retried"
                 a = self._attempt(rec, msg["attempt"])
                 a.update(worker=msg.get("worker"), host=msg.get("host"), threads=msg.get("threads"),
-                         started=msg.get("time"))
-                rec["retries"] = max(0, sum(1 for a in rec["attempts"] if a.get("started")) - 1)
+                         started=msg.get("time"), run=self.run)
+                rec["retries"] = self._retries(rec)
                 rec["status"] = "baking"
                 rec["started"] = rec["started"] or msg.get("time")
                 line = f"{rec['name']}: baking on {msg.get('worker')} ({msg.get('threads')} threads)"
@@ -987,7 +993,7 @@ class _Recorder:
             rec = self.result["variants"][index]
             if attempt is not None:
                 a = self._attempt(rec, attempt["id"])
-                a.update(attempt)
+                a.update(attempt, run=self.run)
                 for other in rec["attempts"]:
                     if other is not a and other.get("outcome") == "running":
                         other["outcome"] = "lost"
@@ -1000,7 +1006,7 @@ class _Recorder:
                         other["outcome"] = "lost"
                 rec["status"] = "failed"
                 rec["error"] = error
-            rec["retries"] = max(0, sum(1 for a in rec["attempts"] if a.get("started")) - 1)
+            rec["retries"] = self._retries(rec)
             rec["finished"] = time.time()
             if rec.get("started"):
                 rec["wall_s"] = rec["finished"] - rec["started"]
@@ -1229,7 +1235,7 @@ def _sheet(out: Path, r: dict, rows: list, chosen: list[int], log) -> Path:
         axes[i, 0].set_ylabel(v["name"], fontsize=7, rotation=0, ha="right", va="center")
     fig.suptitle(f"{r.get('name', out.name)}: side view (x right, z up), frames {', '.join(map(str, chosen))}",
                  fontsize=8)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.3 / fig.get_figheight()))  # room for the title above the top row
     sheet = out / COMPARE / "contact_sheet.png"
     try:
         fig.savefig(sheet, dpi=100)
