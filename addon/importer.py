@@ -108,22 +108,23 @@ def _colour_nodes(points_obj):
     links.new(info.outputs["Geometry"], _socket(nearest.inputs, "Geometry"))
     links.new(pos.outputs["Position"], _socket(nearest.inputs, "Sample Position"))
     geometry = gin.outputs[0]
-    for name in (COLOR_ATTR, LOOK_ATTR):  # the colour and the look, both blended by mixture (shading.py)
+    # the colour and the look, both blended by mixture (shading.py)
+    for name, kind, socket in ((COLOR_ATTR, "FLOAT_COLOR", "RGBA"), (LOOK_ATTR, "FLOAT_VECTOR", "VECTOR")):
         attr = n.new("GeometryNodeInputNamedAttribute")
-        attr.data_type = "FLOAT_COLOR"
+        attr.data_type = kind
         attr.inputs["Name"].default_value = name
         sample = n.new("GeometryNodeSampleIndex")
-        sample.data_type = "FLOAT_COLOR"
+        sample.data_type = kind
         sample.domain = "POINT"
         store = n.new("GeometryNodeStoreNamedAttribute")
-        store.data_type = "FLOAT_COLOR"
+        store.data_type = kind
         store.domain = "POINT"
         store.inputs["Name"].default_value = name
         links.new(info.outputs["Geometry"], _socket(sample.inputs, "Geometry"))
-        links.new(_socket(attr.outputs, "Attribute", "RGBA"), _socket(sample.inputs, "Value", "RGBA"))
+        links.new(_socket(attr.outputs, "Attribute", socket), _socket(sample.inputs, "Value", socket))
         links.new(nearest.outputs["Index"], _socket(sample.inputs, "Index"))
         links.new(geometry, _socket(store.inputs, "Geometry"))
-        links.new(_socket(sample.outputs, "Value", "RGBA"), _socket(store.inputs, "Value", "RGBA"))
+        links.new(_socket(sample.outputs, "Value", socket), _socket(store.inputs, "Value", socket))
         geometry = store.outputs[0]
     links.new(geometry, gout.inputs[0])
     return ng
@@ -257,8 +258,8 @@ def load_particles(pts, frame):
     attr.data.foreach_set("color", rgba.ravel())
     looks_of = json.loads(pts.get("saucepan_looks", "{}"))
     look = shading.mix_looks(mix, [looks_of.get(label, "") for label in labels]).astype(np.float32)
-    attr = mesh.attributes.get(LOOK_ATTR) or mesh.attributes.new(LOOK_ATTR, "FLOAT_COLOR", "POINT")
-    attr.data.foreach_set("color", look.ravel())
+    attr = mesh.attributes.get(LOOK_ATTR) or mesh.attributes.new(LOOK_ATTR, "FLOAT_VECTOR", "POINT")
+    attr.data.foreach_set("vector", look.ravel())
     mesh.update()
     return len(x)
 

@@ -40,7 +40,7 @@ def swatch(color):
         if key not in _icons:
             icon = _icons.new(key)
             icon.icon_size = icon.image_size = (16, 16)
-            rgb = _srgb_to_linear(hex_rgb(color))  # the preview's pixels are linear, as Blender's colours
+            rgb = hex_rgb(color)  # an icon's pixels are shown as they are: sRGB, like the presets' colours
             px = [*rgb, 1.0] * 256
             icon.icon_pixels_float = px
             icon.image_pixels_float = px

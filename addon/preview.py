@@ -90,6 +90,10 @@ def show(context, domain, out, frame):
         context.scene.collection.objects.link(obj)
         obj.data.materials.append(_material())
         obj.hide_render = True  # a preview for the viewport; the import renders
+        domain.display_type = "WIRE"  # the box and the sauce's sources would hide it, as the import has them
+        for o in context.scene.objects:
+            if o.saucepan.type in ("SAUCE", "EMITTER"):
+                o.display_type = "WIRE"
     mesh = obj.data
     mesh.clear_geometry()
     mesh.vertices.add(len(verts))

@@ -9,7 +9,8 @@ without one is glossy):
 
 At every point of the surface the colour (the mixture-weighted mean of the presets' display colours, linear RGB)
 and the look (the mixture-weighted mean of transmission, roughness and subsurface) come from the mixture, as
-two point attributes: ``sauce_color`` and ``sauce_look`` (transmission, roughness, subsurface, 1). The importer
+two point attributes: ``sauce_color`` (a colour) and ``sauce_look`` (a vector: transmission, roughness,
+subsurface; not a colour, so the viewport's Solid > Attribute shading shows the sauce's colour). The importer
 writes them on its colour points and a geometry-nodes modifier carries them to the surface (importer.py). IOR 1.47
 (honey 1.49, sugar syrups and the oil of mayonnaise about 1.47). The subsurface radius (red, green, blue) is
 SUBSURFACE_RADIUS_M: light goes about a millimetre into mayonnaise, so a sauce a few millimetres thick does not
@@ -40,14 +41,14 @@ def look_values(look):
 
 def mix_looks(mix, looks):
     """The looks blended by mixture: ``mix`` (n by k mixing ratios, numpy) and ``looks`` (k look names) give n by
-    4 values (transmission, roughness, subsurface, 1) for the ``sauce_look`` attribute."""
+    3 values (transmission, roughness, subsurface) for the ``sauce_look`` attribute."""
     import numpy as np
 
     table = np.array([look_values(x) for x in looks], float).reshape(len(looks), 3)
     w = mix.sum(1, keepdims=True)
     vals = (mix @ table) / np.where(w > 0, w, 1)
     vals[w[:, 0] <= 0] = look_values(DEFAULT_LOOK)
-    return np.concatenate([vals, np.ones((len(vals), 1))], 1)
+    return vals
 
 
 def _input(bsdf, *names):
@@ -71,9 +72,9 @@ def sauce_material(name, unit=1.0):
     look = nodes.new("ShaderNodeAttribute")
     look.attribute_name = LOOK_ATTR
     look.attribute_type = "GEOMETRY"
-    split = nodes.new("ShaderNodeSeparateColor")  # R transmission, G roughness, B subsurface
+    split = nodes.new("ShaderNodeSeparateXYZ")  # x transmission, y roughness, z subsurface
     links.new(color.outputs["Color"], bsdf.inputs["Base Color"])
-    links.new(look.outputs["Color"], split.inputs[0])
+    links.new(look.outputs["Vector"], split.inputs[0])
     links.new(split.outputs[0], _input(bsdf, "Transmission Weight", "Transmission"))
     links.new(split.outputs[1], bsdf.inputs["Roughness"])
     links.new(split.outputs[2], _input(bsdf, "Subsurface Weight", "Subsurface"))

@@ -113,6 +113,7 @@ def check_preview_and_look(out):
     assert np.allclose(pv["mean_color"], want, atol=2e-3), (pv["mean_color"], want)
     # the look: honey is clear (transmission 1, roughness 0.05), mayonnaise creamy (subsurface 1, roughness 0.3),
     # so on a honey-mayo surface transmission + subsurface = 1 and the roughness follows the same weights
+    assert check["look_is_colour"] is False  # a vector: Solid > Attribute shading shows sauce_color, not it
     t, r, s = check["look_frame3"]
     assert 0.2 < t < 0.9 and t + s == pytest.approx(1.0, abs=0.02), (t, r, s)
     assert r == pytest.approx(0.05 * t + 0.3 * s, abs=0.01)

@@ -372,11 +372,12 @@ def check():
     look = {}
     mesh = surf.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
     if "sauce_look" in mesh.attributes:
-        vals = np.zeros(4 * len(mesh.attributes["sauce_look"].data), np.float32)
-        mesh.attributes["sauce_look"].data.foreach_get("color", vals)
-        look = vals.reshape(-1, 4)[:, :3].mean(0).tolist()
+        vals = np.zeros(3 * len(mesh.attributes["sauce_look"].data), np.float32)
+        mesh.attributes["sauce_look"].data.foreach_get("vector", vals)
+        look = vals.reshape(-1, 3).mean(0).tolist()
+    look_is_colour = "sauce_look" in getattr(mesh, "color_attributes", {})
     surf.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh_clear()
-    out = {"preview": preview, "look_frame3": look, "panels": panels, "widths": widths, "menu": menu_log,
+    out = {"preview": preview, "look_frame3": look, "look_is_colour": look_is_colour, "panels": panels, "widths": widths, "menu": menu_log,
            "search_items": [list(i[:3]) + [i[3] if len(i) > 3 else 0] for i in items], "files": files, "verts_frame3": nverts, "color_frame3": color,
            "colour_points_frame3": colour_points, "volume_is_sequence": vol.data.is_sequence,
             "volume_frame_duration": vol.data.frame_duration, "modifier": surf.modifiers[0].type,

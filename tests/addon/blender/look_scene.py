@@ -43,10 +43,10 @@ def slab(addon, label, x):
     col = o.data.attributes.new(addon.shading.COLOR_ATTR, "FLOAT_COLOR", "POINT")
     col.data.foreach_set("color", np.tile([*rgb, 1.0], n).astype(np.float32))
     look = addon.shading.mix_looks(np.ones((n, 1)), [m.look]).astype(np.float32)
-    at = o.data.attributes.new(addon.shading.LOOK_ATTR, "FLOAT_COLOR", "POINT")
-    at.data.foreach_set("color", look.ravel())
+    at = o.data.attributes.new(addon.shading.LOOK_ATTR, "FLOAT_VECTOR", "POINT")
+    at.data.foreach_set("vector", look.ravel())
     o.data.materials.append(addon.shading.sauce_material(f"{m.name} sauce", 1.0))
-    return {"label": label, "look": m.look, "look_values": look[0, :3].tolist()}
+    return {"label": label, "look": m.look, "look_values": look[0].tolist()}
 
 
 def main():
