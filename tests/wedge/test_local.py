@@ -45,7 +45,7 @@ def test_variants_bake_what_saucepan_bake_bakes(baked, tmp_path):
         variant_file = out / v["scene"]
         assert load_scene(variant_file).digest() == v["scene_sha256"]
         ref = tmp_path / v["name"]
-        b = run_cli("bake", variant_file, "--out", ref, "--frames", "1:3")
+        b = run_cli("bake", variant_file, "--out", ref, "--frames", "1:3", "--threads", "1")
         assert b.returncode == 0, b.stderr
         mine, theirs = hashes(out / v["bake"]), hashes(ref)
         assert sorted(mine) == [1, 2, 3] and mine == theirs, v["name"]
@@ -136,7 +136,8 @@ def test_a_crashed_bake_fails_its_variant_not_the_worker_and_resume_finishes_it(
     scene = write_scene(tmp_path, tiny_nozzle_scene(frame_end=40, checkpoint_every=3), "tiny.json")
     out = tmp_path / "w"
     args = ["wedge", scene, "--vary", "emitters[0].mixture.Ho=30,60", "--out", out, "--workers", "1",
-            "--frames", "1:14", "--no-compare"]
+            "--threads-per-bake", "1", "--frames", "1:14", "--no-compare"]  # one thread: a loaded machine's
+    # descheduled OpenMP threads slowed a 2-thread bake of this tiny scene 50-fold
     p = subprocess.Popen([str(SAUCEPAN), *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         bake, deadline = None, time.time() + 60
@@ -163,7 +164,7 @@ def test_a_crashed_bake_fails_its_variant_not_the_worker_and_resume_finishes_it(
     assert len(kept) >= 5
 
     r = run_cli("wedge", scene, "--vary", "emitters[0].mixture.Ho=30,60", "--out", out, "--workers", "1",
-                "--frames", "1:14", "--resume", "--no-compare")
+                "--threads-per-bake", "1", "--frames", "1:14", "--resume", "--no-compare")
     assert r.returncode == 0, r.stderr
     assert "001_Ho60: frames 1-14 are baked already" in r.stderr
     result = json.loads((out / "wedge.json").read_text())
@@ -175,6 +176,6 @@ def test_a_crashed_bake_fails_its_variant_not_the_worker_and_resume_finishes_it(
     m = read_manifest(out / "000_Ho30")
     assert all(m["frames"][f] == rec for f, rec in kept.items())
     ref = tmp_path / "ref"
-    b = run_cli("bake", out / "variants" / "000_Ho30.json", "--out", ref, "--frames", "1:14")
+    b = run_cli("bake", out / "variants" / "000_Ho30.json", "--out", ref, "--frames", "1:14", "--threads", "1")
     assert b.returncode == 0, b.stderr
     assert hashes(out / "000_Ho30") == hashes(ref)
