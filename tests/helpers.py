@@ -60,3 +60,11 @@ def tiny_nozzle_scene(frame_end=40, checkpoint_every=2, mixture=None):
             "colliders": [{"shape": "plane", "point": [0.006, 0.006, 0.01], "normal": [0.707106781, 0, 0.707106781],
                            "boundary": "sticky"}],
             "output": {"checkpoint_every": checkpoint_every}}
+
+
+def box_mesh(lo, size):
+    """A closed cube of 12 triangles, corner @a lo [m] (on every axis), edge @a size [m]."""
+    v = [[lo + size * (i & 1), lo + size * ((i >> 1) & 1), lo + size * ((i >> 2) & 1)] for i in range(8)]
+    t = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2],
+         [2, 4, 6], [1, 3, 5], [3, 7, 5]]
+    return v, t

@@ -62,13 +62,13 @@ PYBIND11_MODULE(_core, m)
     static py::exception<DomainError> domainError(m, "DomainError", PyExc_ValueError);
     static py::exception<IoError> ioError(m, "IoError", PyExc_OSError);
     static py::exception<mpm::InstabilityError> instability(m, "InstabilityError", error.ptr());
-    static py::exception<mpm::Cancelled> cancelled(m, "Cancelled", error.ptr());
+    static py::exception<Cancelled> cancelled(m, "Cancelled", error.ptr());
     py::register_exception_translator([](std::exception_ptr p) {
         try {
             if (p) std::rethrow_exception(p);
         } catch (const mpm::InstabilityError& e) {
             py::set_error(instability, e.what());
-        } catch (const mpm::Cancelled& e) {
+        } catch (const Cancelled& e) {
             py::set_error(cancelled, e.what());
         } catch (const DomainError& e) {
             py::set_error(domainError, e.what());
@@ -78,6 +78,15 @@ PYBIND11_MODULE(_core, m)
             py::set_error(error, e.what());
         }
     });
+
+    py::class_<CancelToken>(m, "CancelToken",
+                            "A request to stop, set from any thread (cancel()) and polled by the long calls that take "
+                            "it as cancel=: write_surface, write_points, write_mesh, mesh_sdf, Simulation.add_fill. "
+                            "They raise Cancelled soon after (docs/scenes.md, Stopping a bake).")
+        .def(py::init<>())
+        .def("cancel", &CancelToken::cancel, "Ask every call polling this token to stop (any thread).")
+        .def("reset", &CancelToken::reset, "Clear a cancel(), so that the token can be used again.")
+        .def_property_readonly("cancelled", &CancelToken::cancelled);
 
     py::class_<HerschelBulkley>(m, "HerschelBulkley",
                                 "Herschel-Bulkley parameters in simple-shear (rheometer) space, eq. (1).")
@@ -192,7 +201,8 @@ PYBIND11_MODULE(_core, m)
     m.def(
         "write_surface",
         [checkRows](const std::string& path, F64 x, F64 v, F32 mix, const std::vector<std::string>& labels,
-                    double voxel, double spacing, double smoothing, double halfWidth, bool keepVolume) {
+                    double voxel, double spacing, double smoothing, double halfWidth, bool keepVolume,
+                    const CancelToken* cancel) {
             const py::ssize_t n = x.ndim() == 2 ? x.shape(0) : 0;
             checkRows(x, n, 3, "positions");
             checkRows(v, n, 3, "velocities");
@@ -201,7 +211,7 @@ PYBIND11_MODULE(_core, m)
             vdb::SurfaceResult r;
             {
                 py::gil_scoped_release release;
-                r = vdb::writeSurface(path, x.data(), v.data(), mix.data(), n, labels, s);
+                r = vdb::writeSurface(path, x.data(), v.data(), mix.data(), n, labels, s, cancel);
             }
             py::dict out;
             out["active_voxels"] = r.activeVoxels;
@@ -214,12 +224,13 @@ PYBIND11_MODULE(_core, m)
         },
         py::arg("path"), py::arg("positions"), py::arg("velocities"), py::arg("mixture"), py::arg("labels"),
         py::arg("voxel_size"), py::arg("particle_spacing"), py::arg("smoothing_radius"), py::arg("half_width") = 3.0,
-        py::arg("keep_volume") = true,
+        py::arg("keep_volume") = true, py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
         "Write grids surface (level set), velocity and mix_<label> to an OpenVDB file: an isosurface of the "
         "particles' volume fraction (each particle stands for particle_spacing^3 [m^3]) smoothed by a Gaussian of "
         "standard deviation smoothing_radius [m], at the level that encloses the particles' volume (keep_volume) "
         "or 1/2. Returns a dict of active_voxels, level [-], particle_volume and enclosed_volume [m^3], "
-        "surfacing_s and write_s (wall times [s]).");
+        "surfacing_s and write_s (wall times [s]). Releases the GIL; cancel: a CancelToken that stops it (Cancelled, "
+        "no file).");
     m.def(
         "normal_deviation",
         [](const std::string& path, const std::string& grid, double radius) {
@@ -243,18 +254,19 @@ PYBIND11_MODULE(_core, m)
         "write_points",
         [checkRows](const std::string& path, F64 x, F64 v, F32 mix,
                     py::array_t<std::uint64_t, py::array::c_style | py::array::forcecast> ids,
-                    const std::vector<std::string>& labels, double voxel) {
+                    const std::vector<std::string>& labels, double voxel, const CancelToken* cancel) {
             const py::ssize_t n = x.ndim() == 2 ? x.shape(0) : 0;
             checkRows(x, n, 3, "positions");
             checkRows(v, n, 3, "velocities");
             checkRows(mix, n, static_cast<py::ssize_t>(labels.size()), "mixture");
             if (ids.ndim() != 1 || ids.shape(0) != n) throw DomainError("ids: must be an (n,) array");
             py::gil_scoped_release release;
-            return vdb::writePoints(path, x.data(), v.data(), mix.data(), ids.data(), n, labels, voxel);
+            return vdb::writePoints(path, x.data(), v.data(), mix.data(), ids.data(), n, labels, voxel, cancel);
         },
         py::arg("path"), py::arg("positions"), py::arg("velocities"), py::arg("mixture"), py::arg("ids"),
-        py::arg("labels"), py::arg("voxel_size"),
-        "Write a PointDataGrid 'particles' (P, v, id, mix_<label>) to an OpenVDB file; returns the point count.");
+        py::arg("labels"), py::arg("voxel_size"), py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
+        "Write a PointDataGrid 'particles' (P, v, id, mix_<label>) to an OpenVDB file; returns the point count. "
+        "Releases the GIL; cancel: a CancelToken that stops it (Cancelled, no file).");
     m.def(
         "read_points",
         [](const std::string& path, const std::string& grid) {
@@ -310,11 +322,11 @@ PYBIND11_MODULE(_core, m)
     m.def(
         "write_mesh",
         [](const std::string& surfacePath, const std::string& plyPath, double adaptivity, const std::string& grid,
-           const std::vector<std::string>& labels) {
+           const std::vector<std::string>& labels, const CancelToken* cancel) {
             vdb::MeshResult r;
             {
                 py::gil_scoped_release release;
-                r = vdb::writeSurfaceMesh(surfacePath, plyPath, adaptivity, grid, labels);
+                r = vdb::writeSurfaceMesh(surfacePath, plyPath, adaptivity, grid, labels, cancel);
             }
             py::dict out;
             out["vertices"] = r.vertices;
@@ -328,11 +340,14 @@ PYBIND11_MODULE(_core, m)
         },
         py::arg("surface_path"), py::arg("ply_path"), py::arg("adaptivity") = vdb::kMeshAdaptivity,
         py::arg("grid") = "surface", py::arg("labels") = std::vector<std::string>(),
+        py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
         "Polygonise the level set of a surface file (OpenVDB volumeToMesh, isovalue 0, adaptivity 0 to 1) into a "
         "binary little-endian PLY of outward-facing triangles: vertex x y z [m], then vx vy vz [m/s] and "
         "mix_<label> [-] sampled trilinearly from the file's velocity and mix_<label> grids (the labels given, in "
         "their order, or else every mix_ grid by name). Returns a dict of "
-        "vertices, triangles, properties (after x y z), read_s, mesh_s, sample_s and write_s (wall times [s]).");
+        "vertices, triangles, properties (after x y z), read_s, mesh_s, sample_s and write_s (wall times [s]). "
+        "Releases the GIL; cancel: a CancelToken checked between the steps and while sampling and writing (OpenVDB's "
+        "volumeToMesh itself takes none), a stop raises Cancelled and leaves no file.");
     m.attr("MESH_ADAPTIVITY") = vdb::kMeshAdaptivity; // write_mesh's default [-]
     m.def("vdb_grid_names", &vdb::gridNames, py::arg("path"));
     m.def("openvdb_version", &vdb::libraryVersion);

@@ -116,13 +116,15 @@ void bindMpm(py::module_& m)
         }), py::arg("a"), py::arg("b"), py::arg("radius"), "Solid cylinder with axis end points a, b.");
     py::class_<GridSdf, Sdf, std::shared_ptr<GridSdf>>(m, "GridSdf");
     m.def("mesh_sdf", [](Arr vertices, py::array_t<int, py::array::c_style | py::array::forcecast> triangles,
-                         double voxel) {
+                         double voxel, const CancelToken* cancel) {
         std::vector<double> v(vertices.data(), vertices.data() + vertices.size());
         std::vector<int> t(triangles.data(), triangles.data() + triangles.size());
         py::gil_scoped_release release;
-        return vdb::meshToSdf(v, t, voxel);
+        return vdb::meshToSdf(v, t, voxel, cancel);
     }, py::arg("vertices"), py::arg("triangles"), py::arg("voxel"),
-          "A closed triangle mesh (vertices (n, 3) [m], triangles (m, 3)) as an SDF, through OpenVDB.");
+          py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
+          "A closed triangle mesh (vertices (n, 3) [m], triangles (m, 3)) as an SDF, through OpenVDB. Releases the "
+          "GIL; cancel: a CancelToken that stops it (Cancelled).");
 
     py::class_<PySimulation>(m, "Simulation", "The MPM solver. Build it with saucepan.sim, not directly.")
         .def(py::init([](std::array<double, 3> lo, std::array<double, 3> hi, double dx,
@@ -174,12 +176,18 @@ void bindMpm(py::module_& m)
              "[cells]; moduli_scale [-] (factor on kappa and mu); max_speed [m/s] (faster counts as unstable); seed.")
         .def("add_fill", [](PySimulation& s, const Sdf& sdf, std::array<double, 4> rotation,
                             std::array<double, 3> translation, const std::vector<double>& mixture,
-                            std::array<double, 3> velocity, double jitter) {
-            return s.sim->addFill(sdf, quat(rotation), vec3(translation), mixture, vec3(velocity), jitter);
+                            std::array<double, 3> velocity, double jitter, const CancelToken* cancel) {
+            const Quat q = quat(rotation);
+            const Vec3 t = vec3(translation), u = vec3(velocity);
+            py::gil_scoped_release release;
+            return s.sim->addFill(sdf, q, t, mixture, u, jitter, cancel);
         }, py::arg("sdf"), py::arg("rotation") = std::array<double, 4>{1, 0, 0, 0},
            py::arg("translation") = std::array<double, 3>{0, 0, 0}, py::arg("mixture"),
            py::arg("velocity") = std::array<double, 3>{0, 0, 0}, py::arg("jitter") = 0.5,
-           "Seed 8 jittered particles per cell inside the posed SDF; returns how many.")
+           py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
+           "Seed 8 jittered particles per cell inside the posed SDF; returns how many. Releases the GIL; cancel: a "
+           "CancelToken polled per layer of seeds (Cancelled; the particles seeded so far stay: discard the "
+           "simulation).")
         .def("add_particles", [](PySimulation& s, Arr x, Arr v, Arr alpha) {
             const std::size_t n = x.ndim() == 2 ? x.shape(0) : 0;
             if (x.ndim() != 2 || x.shape(1) != 3 || v.ndim() != 2 || v.shape(0) != x.shape(0) || v.shape(1) != 3)
@@ -237,14 +245,16 @@ void bindMpm(py::module_& m)
         }, py::arg("dt_limit") = 1e30, "One substep of at most dt_limit [s]; returns the dt taken [s].")
         .def("stable_dt", [](PySimulation& s) { return s.sim->stableDt(); },
              "The substep [s] the CFL and elastic wave-speed bounds allow now.")
-        .def("save_state", [](PySimulation& s) {
+        .def("save_state", [](PySimulation& s, const CancelToken* cancel) {
             std::string bytes;
             {
                 py::gil_scoped_release release;
-                bytes = s.sim->saveState();
+                bytes = s.sim->saveState(cancel);
             }
             return py::bytes(bytes);
-        }, "The whole evolving state as bytes (a checkpoint); views fetched before stay valid.")
+        }, py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
+           "The whole evolving state as bytes (a checkpoint); views fetched before stay valid. Releases the GIL; "
+           "cancel: a CancelToken polled between the particle arrays (Cancelled).")
         .def("load_state", [](PySimulation& s, const py::bytes& b) {
             std::string bytes = b;
             py::gil_scoped_release release;

@@ -26,7 +26,21 @@ class InstabilityError(Error):
     """The simulation became unstable (a NaN, an inverted particle or a runaway speed)."""
 
 class Cancelled(Error):
-    """``Simulation.advance`` stopped because ``cancel()`` was called."""
+    """A long call stopped because it was asked to: ``Simulation.advance`` after ``cancel()``, or a call given a
+    ``CancelToken`` (``cancel=``) after its ``cancel()``. It leaves no file behind."""
+
+class CancelToken:
+    """A request to stop, set from any thread and polled by the long calls given it as ``cancel=``
+    (write_surface, write_points, write_mesh, mesh_sdf, Simulation.add_fill): they raise Cancelled soon after
+    (docs/scenes.md, Stopping a bake)."""
+
+    def __init__(self) -> None: ...
+    def cancel(self) -> None:
+        """Ask every call polling this token to stop (from any thread)."""
+    def reset(self) -> None:
+        """Clear a ``cancel()``."""
+    @property
+    def cancelled(self) -> bool: ...
 
 # --- constants ------------------------------------------------------------------------------------------------------
 
@@ -159,9 +173,9 @@ class CylinderSdf(Sdf):
 class GridSdf(Sdf):
     """A sampled SDF on a regular grid (trilinear): what ``mesh_sdf`` returns."""
 
-def mesh_sdf(vertices: ArrayLike, triangles: ArrayLike, voxel: float) -> GridSdf:
+def mesh_sdf(vertices: ArrayLike, triangles: ArrayLike, voxel: float, cancel: CancelToken | None = None) -> GridSdf:
     """A closed triangle mesh (vertices (n, 3) [m], triangles (m, 3) indices) as an SDF of voxel size ``voxel``
-    [m], through OpenVDB."""
+    [m], through OpenVDB (its meshToVolume polls ``cancel``); releases the GIL."""
 
 class _MaterialLike(Protocol):
     """What ``Simulation`` reads of a material (``saucepan.materials.Material`` has it): rheometer-space parameters."""
@@ -198,10 +212,12 @@ class Simulation:
         particle_half_width [cells], moduli_scale [-], max_speed [m/s]."""
     def add_fill(self, sdf: Sdf, rotation: Sequence[float] = [1.0, 0.0, 0.0, 0.0],
                  translation: Sequence[float] = [0.0, 0.0, 0.0], mixture: Sequence[float] = ...,
-                 velocity: Sequence[float] = [0.0, 0.0, 0.0], jitter: float = 0.5) -> int:
+                 velocity: Sequence[float] = [0.0, 0.0, 0.0], jitter: float = 0.5,
+                 cancel: CancelToken | None = None) -> int:
         """Seed 8 particles per cell inside the SDF posed by ``rotation`` (w, x, y, z) and ``translation`` [m],
         with initial ``velocity`` [m/s] and a jitter [fraction of the spacing]; returns how many. ``mixture`` (one
-        weight per material) is required."""
+        weight per material) is required. Releases the GIL; ``cancel`` is polled per layer of seeds (Cancelled;
+        the particles seeded so far stay, so discard the simulation)."""
     def add_particles(self, x: ArrayLike, v: ArrayLike, alpha: ArrayLike) -> None:
         """Add particles at x (n, 3) [m] with velocities v (n, 3) [m/s] and mixing ratios alpha (n, K) [-]."""
     def add_collider(self, sdf: Sdf, times: Sequence[float] = [0.0],
@@ -223,8 +239,8 @@ class Simulation:
         """One substep of at most ``dt_limit`` [s]; returns the step taken [s]."""
     def stable_dt(self) -> float:
         """The step [s] the CFL bound allows now (docs/physics.md, Time step)."""
-    def save_state(self) -> bytes:
-        """The whole evolving state (a checkpoint)."""
+    def save_state(self, cancel: CancelToken | None = None) -> bytes:
+        """The whole evolving state (a checkpoint); releases the GIL, ``cancel`` is polled between the arrays."""
     def load_state(self, state: bytes) -> None:
         """Restore ``save_state()`` of a simulation built from the same scene; fetch the views anew."""
     def transfer_round_trip(self) -> None:
@@ -311,20 +327,21 @@ def write_sphere_level_set(path: str, grid_name: str, center: Sequence[float], r
 
 def write_surface(path: str, positions: ArrayLike, velocities: ArrayLike, mixture: ArrayLike, labels: Sequence[str],
                   voxel_size: float, particle_spacing: float, smoothing_radius: float, half_width: float = 3.0,
-                  keep_volume: bool = True) -> dict[str, Any]:
+                  keep_volume: bool = True, cancel: CancelToken | None = None) -> dict[str, Any]:
     """Write the grids surface (level set [m]), velocity [m/s] and mix_<label> [-] from particles (positions [m],
     velocities [m/s], mixture (n, K)): the isosurface of their volume fraction (particle_spacing^3 each [m^3])
     smoothed by a Gaussian of smoothing_radius [m], at the level enclosing their volume (keep_volume) or 1/2;
     voxel_size [m]; half_width [voxels]. Returns active_voxels, level [-], particle_volume and enclosed_volume
-    [m^3], surfacing_s and write_s (wall times [s])."""
+    [m^3], surfacing_s and write_s (wall times [s]). Releases the GIL; ``cancel`` stops it (Cancelled, no file)."""
 
 def normal_deviation(path: str, grid: str = "surface", radius: float = 0.001) -> dict[str, Any]:
     """Over the zero band of a level set, the angles [degrees] between each normal and the mean normal within
     radius [m]: count, median, p90; and the enclosed volume [m^3]."""
 
 def write_points(path: str, positions: ArrayLike, velocities: ArrayLike, mixture: ArrayLike, ids: ArrayLike,
-                 labels: Sequence[str], voxel_size: float) -> int:
-    """Write a PointDataGrid "particles" (P [m], v [m/s], id, mix_<label> [-]); returns the point count."""
+                 labels: Sequence[str], voxel_size: float, cancel: CancelToken | None = None) -> int:
+    """Write a PointDataGrid "particles" (P [m], v [m/s], id, mix_<label> [-]); returns the point count. Releases
+    the GIL; ``cancel`` stops it (Cancelled, no file)."""
 
 def read_points(path: str, grid: str = "particles") -> dict[str, Any]:
     """Read a points file: positions [m], velocities [m/s], ids, labels and mixture (n, K) [-]."""
@@ -336,13 +353,15 @@ def read_level_set(path: str, grid: str = "surface", inside_only: bool = False) 
 MESH_ADAPTIVITY: float  # write_mesh's default adaptivity [-]
 
 def write_mesh(surface_path: str, ply_path: str, adaptivity: float = 0.05, grid: str = "surface",
-               labels: Sequence[str] = []) -> dict[str, Any]:
+               labels: Sequence[str] = [], cancel: CancelToken | None = None) -> dict[str, Any]:
     """Polygonise the level set ``grid`` of a surface file (OpenVDB volumeToMesh, isovalue 0, ``adaptivity`` 0 to 1
     [-], default MESH_ADAPTIVITY) into a binary little-endian PLY at ``ply_path`` of triangles facing out of the
     inside (counter-clockwise seen from outside): per vertex x y z [m], then vx vy vz [m/s] and mix_<label> [-],
     sampled trilinearly from the file's ``velocity`` and ``mix_<label>`` grids: the ``labels`` given, in their
     order (OSError if one is missing), or else every mix_ grid, sorted by name. Returns vertices, triangles,
-    properties (the names after x y z), read_s, mesh_s, sample_s and write_s (wall times [s])."""
+    properties (the names after x y z), read_s, mesh_s, sample_s and write_s (wall times [s]). Releases the GIL;
+    ``cancel`` is checked between the steps and while sampling and writing (volumeToMesh itself takes none):
+    Cancelled, no file."""
 
 def vdb_grid_names(path: str) -> list[str]: ...
 def openvdb_version() -> str: ...

@@ -95,7 +95,7 @@ void Simulation::addParticles(const double* x, const double* v, const double* al
 }
 
 std::size_t Simulation::addFill(const Sdf& sdf, const Quat& R, const Vec3& T, const std::vector<double>& mixture,
-                                const Vec3& velocity, double jitter)
+                                const Vec3& velocity, double jitter, const CancelToken* cancel)
 {
     if (mixture.size() != mNumMaterials)
         throw DomainError("fill: mixture has " + std::to_string(mixture.size()) + " weights for " +
@@ -130,7 +130,8 @@ std::size_t Simulation::addFill(const Sdf& sdf, const Quat& R, const Vec3& T, co
         lo[a] = std::max(lo[a], 0);
         hi[a] = std::min(hi[a], 2 * mNumCells[a]);
     }
-    for (int k = lo[2]; k < hi[2]; ++k)
+    for (int k = lo[2]; k < hi[2]; ++k) {
+        checkCancel(cancel, "fill");
         for (int j = lo[1]; j < hi[1]; ++j)
             for (int i = lo[0]; i < hi[0]; ++i) {
                 Vec3 x = mDomain.lo + h * Vec3(i + 0.5, j + 0.5, k + 0.5);
@@ -140,6 +141,7 @@ std::size_t Simulation::addFill(const Sdf& sdf, const Quat& R, const Vec3& T, co
                     ++added;
                 }
             }
+    }
     return added;
 }
 

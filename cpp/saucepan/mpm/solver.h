@@ -40,11 +40,8 @@ public:
     explicit InstabilityError(const std::string& m) : Error(m) {}
 };
 
-/// @brief Raised when a cancel flag stops advance() (maps to Python's KeyboardInterrupt-like Cancelled).
-class Cancelled : public Error {
-public:
-    explicit Cancelled(const std::string& m) : Error(m) {}
-};
+/// @brief Raised when a cancel flag stops advance() or a CancelToken stops addFill() (errors.h).
+using saucepan::Cancelled;
 
 /// @brief How a boundary treats the velocity of the grid nodes it covers.
 enum class Boundary {
@@ -150,9 +147,11 @@ public:
     /// @brief Fill the inside of @a sdf (local frame posed by @a R, @a T) with 8 jittered particles per cell.
     /// @param mixture mass weights per constituent; @param velocity initial velocity [m/s]
     /// @param jitter random offset per axis, in particle spacings (dx/2) [-]
+    /// @param cancel polled once per layer of seeds (throws Cancelled; the particles seeded so far stay, so a
+    ///        cancelled build is to be thrown away)
     /// @return the number of particles added
     std::size_t addFill(const Sdf& sdf, const Quat& R, const Vec3& T, const std::vector<double>& mixture,
-                        const Vec3& velocity, double jitter = 0.5);
+                        const Vec3& velocity, double jitter = 0.5, const CancelToken* cancel = nullptr);
     /// @brief Add @a n particles at positions @a x [m] (n by 3), velocities @a v [m/s] (n by 3) and mixtures
     ///        @a alpha (n by K mass weights, normalised per particle), all row major.
     void addParticles(const double* x, const double* v, const double* alpha, std::size_t n);
@@ -206,8 +205,9 @@ public:
 
     /// @brief The whole evolving state (time, statistics, generator, emitters, every particle array) as bytes.
     ///        A Simulation built from the same scene that loads it continues exactly as this one would: the
-    ///        bake's checkpoints (resume after a crash writes the same frames).
-    std::string saveState() const;
+    ///        bake's checkpoints (resume after a crash writes the same frames). @a cancel is polled between the
+    ///        particle arrays (throws Cancelled).
+    std::string saveState(const CancelToken* cancel = nullptr) const;
     /// @brief Restore what saveState() wrote; throws DomainError if it is not a state of this scene's shape
     ///        (constituents, emitters) or is truncated.
     void loadState(const std::string& bytes);

@@ -61,9 +61,12 @@ struct Reader {
 };
 } // namespace
 
-std::string Simulation::saveState() const
+std::string Simulation::saveState(const CancelToken* cancel) const
 {
     Writer w;
+    std::size_t bytes = sizeof(kStateMagic) + 256 + sizeof(StepStats) + 8 * mEmitters.size(); // header, arrays
+    forEachParticleArray(*this, [&](const auto& a, std::size_t) { bytes += 8 + a.size() * sizeof(a[0]); });
+    w.out.reserve(bytes); // one allocation: appending hundreds of MB grew it by copies
     w.out.append(kStateMagic, sizeof(kStateMagic));
     w.pod(static_cast<std::uint64_t>(mNumMaterials));
     w.pod(static_cast<std::uint64_t>(mEmitters.size()));
@@ -75,7 +78,10 @@ std::string Simulation::saveState() const
     w.pod(mNextId);
     w.pod(static_cast<std::uint64_t>(mSortedCount));
     for (const Emitter& e : mEmitters) w.pod(e.layersEmitted);
-    forEachParticleArray(*this, [&](const auto& a, std::size_t) { w.vec(a); });
+    forEachParticleArray(*this, [&](const auto& a, std::size_t) {
+        checkCancel(cancel, "saving the state");
+        w.vec(a);
+    });
     return std::move(w.out);
 }
 

@@ -41,6 +41,7 @@ using saucepan::internal::fmt;
 namespace {
 
 using internal::ensureInitialized;
+using internal::Interrupter;
 using internal::writeAtomically;
 
 /// Adds @a value times the trilinear weights of index-space point @a u to the 8 voxels around it (voxel centres at
@@ -77,13 +78,15 @@ float volumeLevel(const openvdb::FloatGrid& fog, double total, float lo, float h
 
 /// The largest (or, with @a smallest, the smallest) value within @a r voxels along each axis (a separable box
 /// maximum or minimum), on @a in's active voxels; inactive neighbours count with the background value.
-openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r, bool smallest = false)
+openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r, bool smallest = false,
+                                   const CancelToken* cancel = nullptr)
 {
     auto cur = in.deepCopy();
     for (int a = 0; a < 3; ++a) {
         auto next = cur->deepCopy();
         openvdb::tree::LeafManager<openvdb::FloatTree> leaves(next->tree());
         leaves.foreach([&](openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+            if (stopRequested(cancel)) return; // the caller checks after: the result is thrown away
             auto acc = cur->getConstAccessor();
             for (auto it = leaf.beginValueOn(); it; ++it) {
                 openvdb::Coord c = it.getCoord();
@@ -96,6 +99,7 @@ openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r, bool sma
                 it.setValue(m);
             }
         });
+        checkCancel(cancel, "surfacing");
         cur = next;
     }
     return cur;
@@ -134,7 +138,8 @@ template <typename GridT> typename GridT::Ptr makeGrid(const openvdb::math::Tran
 } // namespace
 
 SurfaceResult writeSurface(const std::string& path, const double* x, const double* v, const float* mix,
-                           std::size_t n, const std::vector<std::string>& labels, const SurfaceSettings& s)
+                           std::size_t n, const std::vector<std::string>& labels, const SurfaceSettings& s,
+                           const CancelToken* cancel)
 {
     using Clock = std::chrono::steady_clock;
     using openvdb::Coord;
@@ -175,6 +180,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
         std::vector<FloatGrid::Accessor> xa;
         for (auto& g : mixSums) xa.push_back(g->getAccessor());
         for (std::size_t i = 0; i < n; ++i) {
+            if (i % 65536 == 0) checkCancel(cancel, "surfacing");
             const Vec3d u(x[3 * i] / h, x[3 * i + 1] / h, x[3 * i + 2] / h);
             splatTrilinear(fa, u, cellVolume);
             splatTrilinear(ma, u, Vec3f(v[3 * i], v[3 * i + 1], v[3 * i + 2]) * cellVolume);
@@ -186,14 +192,23 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
     // 2. Gaussian smoothing (iterated box filters) over the region it reaches.
     const int passes = boxPasses(s.smoothingRadius / h);
     const int reach = std::max(passes, 1) + static_cast<int>(std::ceil(s.halfWidth * vs / h)) + 1; // [coarse voxels]
+    Interrupter interrupter(cancel); // OpenVDB's filters and tracker poll it
+    using FloatFilter = openvdb::tools::Filter<FloatGrid, FloatGrid, Interrupter>;
     openvdb::tools::dilateActiveValues(fog->tree(), reach, openvdb::tools::NN_FACE_EDGE_VERTEX,
                                        openvdb::tools::EXPAND_TILES);
+    checkCancel(cancel, "surfacing");
     momentum->tree().topologyUnion(fog->tree());
     for (auto& g : mixSums) g->tree().topologyUnion(fog->tree());
+    checkCancel(cancel, "surfacing");
     if (passes > 0) {
-        openvdb::tools::Filter<FloatGrid>(*fog).mean(1, passes);
-        openvdb::tools::Filter<openvdb::Vec3fGrid>(*momentum).mean(1, passes);
-        for (auto& g : mixSums) openvdb::tools::Filter<FloatGrid>(*g).mean(1, passes);
+        FloatFilter(*fog, &interrupter).mean(1, passes);
+        checkCancel(cancel, "surfacing");
+        openvdb::tools::Filter<openvdb::Vec3fGrid, FloatGrid, Interrupter>(*momentum, &interrupter).mean(1, passes);
+        checkCancel(cancel, "surfacing");
+        for (auto& g : mixSums) {
+            FloatFilter(*g, &interrupter).mean(1, passes);
+            checkCancel(cancel, "surfacing");
+        }
     }
 
     // 3. The level whose region holds the particles' volume (or 1/2, where a flat filled face lies).
@@ -210,7 +225,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
     constexpr float kThinLevel = 0.8f;    // of the nearby peak [-]
     constexpr float kPassOn = 0.25f;      // of the local level: where the fog is below it, no thin part [-]
     constexpr float kLowestLevel = 0.05f; // below it (a lone particle's peak is ~0.04), nothing shows [-]
-    auto localLevel = boxMaximum(*fog, peakReach);
+    auto localLevel = boxMaximum(*fog, peakReach, /*smallest=*/false, cancel);
     localLevel->tree().root().setBackground(level, /*updateChildNodes=*/true);
     {
         auto fa = fog->getConstAccessor();
@@ -222,8 +237,9 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
             it.setValue(fa.getValue(it.getCoord()) >= kPassOn * l ? l : level);
         }
     }
-    localLevel = boxMaximum(*localLevel, erodeReach, /*smallest=*/true);
-    openvdb::tools::Filter<FloatGrid>(*localLevel).mean(1, std::max(passes, 1));
+    localLevel = boxMaximum(*localLevel, erodeReach, /*smallest=*/true, cancel);
+    FloatFilter(*localLevel, &interrupter).mean(1, std::max(passes, 1));
+    checkCancel(cancel, "surfacing");
     std::uint64_t insideCount = 0;
     for (auto it = fog->cbeginValueOn(); it; ++it) insideCount += *it > level;
     r.enclosedVolume = static_cast<double>(insideCount) * h * h * h;
@@ -246,6 +262,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
             auto pa = localLevel->getConstAccessor();
 #pragma omp for schedule(dynamic, 1024)
             for (long long c = 0; c < static_cast<long long>(coarse.size()); ++c) {
+                if (stopRequested(cancel)) continue; // (no break out of an OpenMP loop) checked after it
                 const Coord cc = coarse[static_cast<std::size_t>(c)];
                 const float f0 = fa.getValue(cc);
                 // the gradient of fog [1/m] at the coarse voxel bounds how far away the level can be
@@ -265,18 +282,21 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
                 }
             }
         }
+        checkCancel(cancel, "surfacing");
         {
             auto sa = surface->getAccessor();
             for (const auto& list : found)
                 for (const auto& [c, phi] : list) sa.setValue(c, phi);
         }
+        checkCancel(cancel, "surfacing");
         if (surface->activeVoxelCount() > 0) {
             // (level - fog) / |grad fog| is a distance to first order; three normalisation passes of
             // LevelSetTracker make |grad phi| = 1 across the band (fast sweeping, tools::sdfToSdf, measured worse:
             // faceted spheres from the coarse first guess)
-            openvdb::tools::LevelSetTracker<FloatGrid> tracker(*surface);
+            openvdb::tools::LevelSetTracker<FloatGrid, Interrupter> tracker(*surface, &interrupter);
             tracker.setNormCount(3);
             tracker.normalize();
+            checkCancel(cancel, "surfacing");
             for (auto it = surface->beginValueOn(); it; ++it) // the band: halfWidth voxels each side
                 if (!(std::abs(*it) <= background)) {
                     it.setValue(*it > 0 ? background : -background);
@@ -284,6 +304,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
                 }
             openvdb::tools::signedFloodFill(surface->tree());
             openvdb::tools::pruneLevelSet(surface->tree());
+            checkCancel(cancel, "surfacing");
             surface->setName("surface");
             surface->setGridClass(openvdb::GRID_LEVEL_SET);
         }
@@ -305,6 +326,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
         openvdb::tree::LeafManager<openvdb::FloatTree> leaves(surface->tree());
         const float floor = 1e-4f; // fractions below this carry no average
         leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+            if (stopRequested(cancel)) return; // checked after
             auto fa = fog->getConstAccessor();
             auto ma = momentum->getConstAccessor();
             std::vector<FloatGrid::ConstAccessor> xa;
@@ -320,6 +342,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
                     if (ml[j]) ml[j]->setValueOnly(it.pos(), openvdb::tools::BoxSampler::sample(xa[j], u) / w);
             }
         }, /*threaded=*/true, /*grainSize=*/8);
+        checkCancel(cancel, "surfacing");
         grids.push_back(velocity);
         for (auto& g : mixes) grids.push_back(g);
     }
@@ -327,7 +350,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
     meta.insertMeta("creator", openvdb::StringMetadata("saucepan"));
     meta.insertMeta("saucepan_level", openvdb::FloatMetadata(level));
     const auto t1 = Clock::now();
-    writeAtomically(path, grids, meta);
+    writeAtomically(path, grids, meta, cancel);
     r.activeVoxels = surface->activeVoxelCount();
     r.buildSeconds = std::chrono::duration<double>(t1 - t0).count();
     r.writeSeconds = std::chrono::duration<double>(Clock::now() - t1).count();
@@ -384,7 +407,7 @@ NormalDeviation normalDeviation(const std::string& path, const std::string& grid
 
 std::uint64_t writePoints(const std::string& path, const double* x, const double* v, const float* mix,
                           const std::uint64_t* ids, std::size_t n, const std::vector<std::string>& labels,
-                          double voxelSize)
+                          double voxelSize, const CancelToken* cancel)
 {
     ensureInitialized();
     using namespace openvdb::points;
@@ -399,9 +422,12 @@ std::uint64_t writePoints(const std::string& path, const double* x, const double
         vel[i] = openvdb::Vec3f(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
         id[i] = static_cast<openvdb::Int64>(ids[i]);
     }
+    checkCancel(cancel, "writing points");
     PointAttributeVector<openvdb::Vec3R> P(pos);
     auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(P, *xform);
+    checkCancel(cancel, "writing points");
     auto grid = createPointDataGrid<NullCodec, PointDataGrid>(*index, P, *xform);
+    checkCancel(cancel, "writing points");
     grid->setName("particles");
     auto& tree = grid->tree();
     appendAttribute<openvdb::Vec3f>(tree, "v");
@@ -411,6 +437,7 @@ std::uint64_t writePoints(const std::string& path, const double* x, const double
     populateAttribute<PointDataTree, openvdb::tools::PointIndexTree, PointAttributeVector<openvdb::Int64>>(
         tree, index->tree(), "id", PointAttributeVector<openvdb::Int64>(id));
     for (std::size_t j = 0; j < k; ++j) {
+        checkCancel(cancel, "writing points");
         std::vector<float> m(n);
         for (std::size_t i = 0; i < n; ++i) m[i] = mix[i * k + j];
         const std::string name = "mix_" + labels[j];
@@ -420,7 +447,8 @@ std::uint64_t writePoints(const std::string& path, const double* x, const double
     }
     openvdb::MetaMap meta;
     meta.insertMeta("creator", openvdb::StringMetadata("saucepan"));
-    writeAtomically(path, {grid}, meta);
+    checkCancel(cancel, "writing points");
+    writeAtomically(path, {grid}, meta, cancel);
     return pointCount(tree);
 }
 
@@ -543,7 +571,8 @@ inline void putFloat(char*& out, float f)
 } // namespace
 
 MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPath, double adaptivity,
-                            const std::string& gridName, const std::vector<std::string>& mixLabels)
+                            const std::string& gridName, const std::vector<std::string>& mixLabels,
+                            const CancelToken* cancel)
 {
     using Clock = std::chrono::steady_clock;
     using openvdb::FloatGrid;
@@ -600,6 +629,7 @@ MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPa
     if (!surface) throw IoError("'" + vdbPath + "': grid '" + gridName + "' is not a FloatGrid");
     if (velocity) r.properties = {"vx", "vy", "vz"};
     for (const auto& l : labels) r.properties.push_back("mix_" + l);
+    checkCancel(cancel, "meshing");
     const auto t1 = Clock::now();
 
     // 2. Polygons of the zero isosurface, in world coordinates [m]. volumeToMesh winds them clockwise seen from
@@ -608,7 +638,8 @@ MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPa
     std::vector<openvdb::Vec3s> points;
     std::vector<openvdb::Vec3I> tris;
     std::vector<openvdb::Vec4I> quads;
-    openvdb::tools::volumeToMesh(*surface, points, tris, quads, /*isovalue=*/0.0, adaptivity);
+    openvdb::tools::volumeToMesh(*surface, points, tris, quads, /*isovalue=*/0.0, adaptivity); // no interrupter
+    checkCancel(cancel, "meshing");
     std::vector<openvdb::Vec3I> faces;
     faces.reserve(tris.size() + 2 * quads.size());
     for (const auto& t : tris) faces.emplace_back(t[0], t[2], t[1]);
@@ -637,6 +668,7 @@ MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPa
         for (auto& g : mixes) ma.push_back(g->getConstAccessor());
 #pragma omp for schedule(static)
         for (long long i = 0; i < static_cast<long long>(nv); ++i) {
+            if (stopRequested(cancel)) continue; // checked after the loop
             const Vec3d p(points[static_cast<std::size_t>(i)]);
             float* row = data.data() + static_cast<std::size_t>(i) * stride;
             row[0] = static_cast<float>(p[0]), row[1] = static_cast<float>(p[1]), row[2] = static_cast<float>(p[2]);
@@ -648,6 +680,7 @@ MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPa
             for (std::size_t j = 0; j < k; ++j) row[c++] = sampleActive(ma[j], mixes[j]->transform().worldToIndex(p));
         }
     }
+    checkCancel(cancel, "meshing");
     const auto t3 = Clock::now();
 
     // 4. The file: a binary little-endian PLY (Turk, "The PLY polygon file format", 1994).
@@ -668,7 +701,7 @@ MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPa
     internal::writeFileAtomically(plyPath, [&](std::ostream& os) {
         os.write(header.data(), static_cast<std::streamsize>(header.size()));
         os.write(body.data(), static_cast<std::streamsize>(body.size()));
-    });
+    }, cancel);
     const auto t4 = Clock::now();
     r.readSeconds = std::chrono::duration<double>(t1 - t0).count();
     r.meshSeconds = std::chrono::duration<double>(t2 - t1).count();

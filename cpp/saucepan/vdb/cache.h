@@ -4,6 +4,8 @@
 ///        name and renamed into place, so a reader never sees a half-written frame.
 #pragma once
 
+#include "../errors.h"
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -39,8 +41,11 @@ struct SurfaceResult {
 ///        (first order from the density's gradient, then tools::LevelSetTracker normalisation). Velocity and mixture are density-weighted averages of the particles',
 ///        smoothed the same way, so they vary smoothly over the surface.
 /// @param x #N by 3 positions [m]; @param v #N by 3 velocities [m/s]; @param mix #N by K mixing ratios
+/// @param cancel polled through every step (OpenVDB's filters and tracker take it as their interrupter, our loops
+///        check it per block of work, the writer per MiB): a stop throws Cancelled and leaves no file
 SurfaceResult writeSurface(const std::string& path, const double* x, const double* v, const float* mix,
-                           std::size_t n, const std::vector<std::string>& labels, const SurfaceSettings& s);
+                           std::size_t n, const std::vector<std::string>& labels, const SurfaceSettings& s,
+                           const CancelToken* cancel = nullptr);
 
 /// @brief How far the unit normal of a level set strays from its neighbourhood: for every voxel of the zero band
 ///        (|phi| <= voxel/2), the angle between its normal (central differences) and the mean normal of the band
@@ -78,16 +83,19 @@ struct MeshResult {
 ///        `mix_<label>` of the file, sorted by name (a file keeps no order of its grids). Faces are triangles
 ///        (`list uchar int vertex_indices`), counter-clockwise seen from outside, so that their normals point out
 ///        of the inside (negative values). Throws IoError if a file cannot be read or written or lacks a grid it
-///        should have, DomainError if @a adaptivity is outside [0, 1].
+///        should have, DomainError if @a adaptivity is outside [0, 1]. @a cancel is checked between the steps,
+///        through the sampling and per MiB written (a stop throws Cancelled and leaves no file); OpenVDB's
+///        volumeToMesh takes no interrupter, so a stop during it waits for it to end.
 MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPath,
                             double adaptivity = kMeshAdaptivity, const std::string& gridName = "surface",
-                            const std::vector<std::string>& mixLabels = {});
+                            const std::vector<std::string>& mixLabels = {}, const CancelToken* cancel = nullptr);
 
 /// @brief Write a points file: one PointDataGrid `particles` with attributes P, v [m/s], id, mix_<label>.
+///        @a cancel is checked between the attributes and per MiB written (a stop throws Cancelled, no file).
 /// @return the number of points written
 std::uint64_t writePoints(const std::string& path, const double* x, const double* v, const float* mix,
                           const std::uint64_t* ids, std::size_t n, const std::vector<std::string>& labels,
-                          double voxelSize);
+                          double voxelSize, const CancelToken* cancel = nullptr);
 
 /// @brief What readPoints found: every point of every PointDataGrid leaf, in file order.
 struct PointsData {

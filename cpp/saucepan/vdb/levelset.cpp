@@ -37,30 +37,92 @@ public:
         openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
     }
 };
+
+/// A stream buffer that polls a CancelToken before passing each write (at most a MiB at a time) to @a inner, and
+/// every seek straight on.
+class PollingBuffer : public std::streambuf {
+public:
+    PollingBuffer(std::streambuf* inner, const CancelToken* cancel) : mInner(inner), mCancel(cancel) {}
+
+protected:
+    std::streamsize xsputn(const char* s, std::streamsize n) override
+    {
+        constexpr std::streamsize kChunk = 1 << 20;
+        std::streamsize done = 0;
+        while (done < n) {
+            checkCancel(mCancel, "writing");
+            const std::streamsize chunk = std::min(kChunk, n - done);
+            const std::streamsize wrote = mInner->sputn(s + done, chunk);
+            done += wrote;
+            if (wrote < chunk) break; // a failed write: the stream's state says so
+        }
+        return done;
+    }
+    int_type overflow(int_type c) override
+    {
+        if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+        checkCancel(mCancel, "writing");
+        return mInner->sputc(traits_type::to_char_type(c));
+    }
+    int sync() override { return mInner->pubsync(); }
+    // OpenVDB's seekable format goes back to write each grid's offsets (tellp, seekp): passed on, as this buffer
+    // holds nothing of its own
+    pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override
+    {
+        return mInner->pubseekoff(off, dir, which);
+    }
+    pos_type seekpos(pos_type pos, std::ios_base::openmode which) override { return mInner->pubseekpos(pos, which); }
+
+private:
+    std::streambuf* mInner;
+    const CancelToken* mCancel;
+};
+
+std::string writeErrorText(int err)
+{
+    return err == EFBIG ? "file too large (a size limit or a full disk)"
+           : err == ENOSPC ? "no space left on the disk" : std::strerror(err);
+}
 } // namespace
 
-void writeFileAtomically(const std::string& path, const std::function<void(std::ostream&)>& write)
+void writeFileAtomically(const std::string& path, const std::function<void(std::ostream&)>& write,
+                         const CancelToken* cancel)
 {
     // Our own stream, not io::File's hidden one, so that a failed write (a full disk, a size limit) is seen: the
-    // stream's state is checked after the last byte and after close, and only a complete file is renamed into place.
+    // stream throws on a failed write (badbit), and only a complete file is renamed into place. A stop (Cancelled,
+    // from the polling buffer, through OpenVDB's writer) deletes the temporary file too.
     const std::string tmp = path + ".tmp";
     auto fail = [&](const std::string& why) {
         std::remove(tmp.c_str());
         throw IoError("cannot write '" + path + "': " + why);
     };
     {
-        std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
-        if (!os) fail(std::strerror(errno));
+        std::filebuf file;
+        if (!file.open(tmp, std::ios::out | std::ios::binary | std::ios::trunc)) fail(std::strerror(errno));
+        PollingBuffer polling(&file, cancel);
+        std::ostream os(&polling);
+        os.exceptions(std::ios::badbit); // a failed write throws, and so does a stop, through OpenVDB's writer
         try {
             write(os);
+            os.flush();
+            errno = 0;
+            if (!file.close()) fail(writeErrorText(errno ? errno : EIO));
+        } catch (const std::ios_base::failure&) {
+            const int err = errno ? errno : EIO;
+            file.close();
+            fail(writeErrorText(err));
         } catch (const openvdb::Exception& e) {
+            file.close();
             fail(e.what());
+        } catch (...) { // Cancelled, or anything else: no half-written file is left
+            file.close();
+            std::remove(tmp.c_str());
+            throw;
         }
-        os.flush();
-        if (!os) fail(errno == EFBIG ? "file too large (a size limit or a full disk)"
-                      : errno == ENOSPC ? "no space left on the disk" : std::strerror(errno));
-        os.close();
-        if (!os) fail(std::strerror(errno));
+    }
+    if (stopRequested(cancel)) { // a stop that came during the last write: the file is complete but not kept
+        std::remove(tmp.c_str());
+        checkCancel(cancel, "writing");
     }
     if (std::rename(tmp.c_str(), path.c_str()) != 0) {
         const std::string why = std::strerror(errno);
@@ -69,9 +131,10 @@ void writeFileAtomically(const std::string& path, const std::function<void(std::
     }
 }
 
-void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta)
+void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids, const openvdb::MetaMap& meta,
+                     const CancelToken* cancel)
 {
-    writeFileAtomically(path, [&](std::ostream& os) { SeekableWriter().writeTo(os, grids, meta); });
+    writeFileAtomically(path, [&](std::ostream& os) { SeekableWriter().writeTo(os, grids, meta); }, cancel);
 }
 
 } // namespace internal
@@ -110,7 +173,7 @@ std::vector<std::string> gridNames(const std::string& path)
 std::string libraryVersion() { return openvdb::getLibraryVersionString(); }
 
 std::shared_ptr<mpm::GridSdf> meshToSdf(const std::vector<double>& vertices, const std::vector<int>& triangles,
-                                        double voxel)
+                                        double voxel, const CancelToken* cancel)
 {
     ensureInitialized();
     if (!(voxel > 0)) throw DomainError("mesh: voxel size must be > 0 [m], got " + fmt(voxel));
@@ -139,21 +202,25 @@ std::shared_ptr<mpm::GridSdf> meshToSdf(const std::vector<double>& vertices, con
     const std::vector<openvdb::Vec4I> quads;
     const float exterior = 4.0f; // [voxels]
     const float interior = static_cast<float>((hi - lo).maxCoeff() / voxel + 2); // fill the whole inside
-    auto grid = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(*xform, pts, tris, quads, exterior,
-                                                                                interior);
+    internal::Interrupter interrupter(cancel); // meshToVolume polls it through its passes and the inside's fill
+    auto grid = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(interrupter, *xform, pts, tris, quads,
+                                                                                exterior, interior);
+    checkCancel(cancel, "mesh voxelisation");
     const double margin = 3 * voxel;
     const mpm::Vec3 origin = lo - mpm::Vec3::Constant(margin);
     int n[3];
     for (int a = 0; a < 3; ++a) n[a] = static_cast<int>(std::ceil((hi[a] - lo[a] + 2 * margin) / voxel)) + 1;
     std::vector<float> values(static_cast<std::size_t>(n[0]) * n[1] * n[2]);
     auto acc = grid->getConstAccessor();
-    for (int k = 0; k < n[2]; ++k)
+    for (int k = 0; k < n[2]; ++k) {
+        checkCancel(cancel, "mesh voxelisation");
         for (int j = 0; j < n[1]; ++j)
             for (int i = 0; i < n[0]; ++i) {
                 const openvdb::Vec3d w(origin[0] + i * voxel, origin[1] + j * voxel, origin[2] + k * voxel);
                 values[(static_cast<std::size_t>(k) * n[1] + j) * n[0] + i] =
                     openvdb::tools::BoxSampler::sample(acc, xform->worldToIndex(w));
             }
+    }
     return std::make_shared<mpm::GridSdf>(origin, voxel, n[0], n[1], n[2], std::move(values),
                                           static_cast<double>(grid->background()));
 }

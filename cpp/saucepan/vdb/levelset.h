@@ -28,6 +28,7 @@ std::string libraryVersion();
 } // namespace vdb
 } // namespace saucepan
 
+#include "../errors.h"
 #include "../mpm/sdf.h"
 
 namespace saucepan {
@@ -38,8 +39,10 @@ namespace vdb {
 /// @param vertices  #V by 3 positions [m], row major
 /// @param triangles #T by 3 vertex indices, row major
 /// @param voxel     voxel size [m]
+/// @param cancel    polled by OpenVDB's meshToVolume (its interrupter) and once per layer of the sampling; a stop
+///                  throws Cancelled
 std::shared_ptr<mpm::GridSdf> meshToSdf(const std::vector<double>& vertices, const std::vector<int>& triangles,
-                                        double voxel);
+                                        double voxel, const CancelToken* cancel = nullptr);
 
 } // namespace vdb
 } // namespace saucepan
