@@ -10,9 +10,11 @@ The folder holds, per frame f of the scene (4-digit padding, numbers as in the s
     checkpoints/        solver states every output.checkpoint_every frames (the last two are kept)
 
 Nothing is lost: every file is written under a temporary name and renamed; bake.json is rewritten (atomically)
-after each frame; Ctrl-C, SIGTERM or cancel() stop between substeps and checkpoint the last finished frame; after a
-crash or kill -9, ``resume`` continues from the newest checkpoint and writes the frames an uninterrupted bake would.
-A folder holding another scene's bake is refused unless ``overwrite`` is given.
+after each frame; Ctrl-C, SIGTERM or cancel() stop whatever step runs (docs/scenes.md, "Stopping a bake": the
+long steps run in a worker thread and poll a ``_core.CancelToken``, so the main thread takes the signal at once) and
+checkpoint the last finished frame; after a crash or kill -9, ``resume`` continues from the newest checkpoint and
+writes the frames an uninterrupted bake would. A folder holding another scene's bake is refused unless
+``overwrite`` is given.
 
 Progress goes to two optional callbacks: ``progress`` gets a :class:`Progress` per frame (the command line draws its
 bar or log lines from it), and ``events`` gets one plain dict per event, the machine-readable channel
@@ -47,6 +49,14 @@ CHECKPOINTS = "checkpoints"
 _CKPT_MAGIC = b"SAUCEPAN-CHECKPOINT/1\n"
 #: volumeToMesh's adaptivity for mesh_####.ply [-]: the core's default (docs/surfacing.md, Polygon output)
 MESH_ADAPTIVITY = _core.MESH_ADAPTIVITY
+#: A command-line bake ends within this long [s] of SIGINT or SIGTERM, whatever it is doing (Baker's stop_seconds).
+STOP_SECONDS = 2.0
+#: SAUCEPAN_TRACE_PHASES=1 prints a line on stderr as each step of a bake starts (docs/scenes.md, Stopping a bake).
+TRACE_ENV = "SAUCEPAN_TRACE_PHASES"
+_CHUNK = 1 << 24  # 16 MiB: large writes and hashes go in pieces, so that a stop is seen between them
+# A bounded stop (Baker.stop_seconds = S) waits for the running step until 0.4 S after the stop, writes its checkpoint
+# only if that ends by 0.65 S, and waits for bake.json's fsync until 0.85 S: the command line then ends its process.
+_STOP_GRACE, _STOP_CHECKPOINT, _STOP_SYNC = 0.4, 0.65, 0.85
 _FRAME_FILE = re.compile(r"^(surface|particles|mesh)_(-?\d+)\.(?:vdb|ply)$")  # frame_path's names (and near misses)
 #: Every kind of frame file, in the order a frame writes them; frame_path gives each its suffix.
 FRAME_KINDS = ("surface", "particles", "mesh")
@@ -192,13 +202,70 @@ class JsonLines:
 
 # --- files ----------------------------------------------------------------------------------------------------
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+class _Late(Exception):
+    """A write or hash that would end after its deadline (a stop's checkpoint)."""
+
+
+def _check_stop(stop: Callable[[], bool] | None, deadline: float | None) -> None:
+    if stop is not None and stop():
+        raise _core.Cancelled("cancelled")
+    if deadline is not None and time.monotonic() > deadline:
+        raise _Late()
+
+
+def _sha256(data: bytes, stop: Callable[[], bool] | None = None, deadline: float | None = None) -> str:
+    """sha256 of @a data in 16 MiB pieces, asking @a stop between them (_core.Cancelled) and watching @a deadline
+    (a time.monotonic(); _Late)."""
+    h = hashlib.sha256()
+    view = memoryview(data)
+    for at in range(0, len(view), _CHUNK):
+        _check_stop(stop, deadline)
+        h.update(view[at:at + _CHUNK])
+    return h.hexdigest()
+
+
+def _fsync_by(fd: int, deadline: float) -> None:
+    """fsync @a fd, waiting for it until @a deadline at most (it goes on in the background; a checkpoint's hash tells
+    a torn file should the machine lose power before)."""
+    dup = os.dup(fd)
+    done = threading.Event()
+
+    def sync():
+        try:
+            os.fsync(dup)
+        except OSError:
+            pass
+        finally:
+            os.close(dup)
+            done.set()
+
+    threading.Thread(target=sync, name="saucepan-fsync", daemon=True).start()
+    done.wait(max(0.0, deadline - time.monotonic()))
+
+
+def _write_atomic(path: Path, data: bytes | tuple[bytes, ...], stop: Callable[[], bool] | None = None,
+                  deadline: float | None = None, sync_by: float | None = None) -> None:
+    """Write @a data (bytes, or a tuple of bytes written one after the other) to a temporary file, fsync it and
+    rename it to @a path. Big data goes in 16 MiB pieces: @a stop (asked between them) cuts the write short with
+    _core.Cancelled, @a deadline (a time.monotonic()) with _Late, and then no file is left; the fsync is waited for
+    until @a sync_by only (default: the deadline; neither: to its end)."""
+    sync_by = deadline if sync_by is None else sync_by
+    # (this thread's own name: a stop's checkpoint may be written while a step left behind writes the same file)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{threading.get_ident()}")
     try:
         with open(tmp, "wb") as f:
-            f.write(data)
+            for part in (data if isinstance(data, tuple) else (data,)):
+                view = memoryview(part)
+                for at in range(0, len(view), _CHUNK):
+                    _check_stop(stop, deadline)
+                    f.write(view[at:at + _CHUNK])
             f.flush()
-            os.fsync(f.fileno())
+            _check_stop(stop, deadline)
+            if sync_by is None:
+                os.fsync(f.fileno())
+            else:
+                _fsync_by(f.fileno(), sync_by)
+        _check_stop(stop, None)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -307,21 +374,24 @@ def _checkpoint_path(out: Path, frame: int) -> Path:
     return out / CHECKPOINTS / f"frame_{frame:04d}.ckpt"
 
 
-def _write_checkpoint(out: Path, frame: int, digest: str, state: bytes, listed: list[int]) -> list[int]:
+def _write_checkpoint(out: Path, frame: int, digest: str, state: bytes, listed: list[int],
+                      stop: Callable[[], bool] | None = None, deadline: float | None = None) -> list[int]:
     """Write the checkpoint of @a frame and delete the older of the bake's own (@a listed: bake.json's list) but
-    the last two; returns the new list. Files in checkpoints/ that the list does not name are left alone."""
+    the last two; returns the new list. Files in checkpoints/ that the list does not name are left alone. @a stop
+    and @a deadline as for _write_atomic: a write cut short leaves the older checkpoints as they were."""
     header = json.dumps({"frame": frame, "scene_sha256": digest, "saucepan_version": __version__,
-                         "state_sha256": hashlib.sha256(state).hexdigest(), "bytes": len(state)})
+                         "state_sha256": _sha256(state, stop, deadline), "bytes": len(state)})
     (out / CHECKPOINTS).mkdir(exist_ok=True)
-    _write_atomic(_checkpoint_path(out, frame), _CKPT_MAGIC + header.encode() + b"\n" + state)
+    _write_atomic(_checkpoint_path(out, frame), (_CKPT_MAGIC + header.encode() + b"\n", state), stop, deadline)
     mine = sorted(set(listed) | {frame})
     for f in mine[:-2]:
         _checkpoint_path(out, f).unlink(missing_ok=True)
     return mine[-2:]
 
 
-def _read_checkpoint(out: Path, frame: int, digest: str) -> bytes | None:
-    """The solver state of a checkpoint, or None if it is damaged or of another scene (then it is ignored)."""
+def _read_checkpoint(out: Path, frame: int, digest: str, stop: Callable[[], bool] | None = None) -> bytes | None:
+    """The solver state of a checkpoint, or None if it is damaged or of another scene (then it is ignored); @a stop
+    is asked while it is hashed (_core.Cancelled)."""
     try:
         data = _checkpoint_path(out, frame).read_bytes()
         if not data.startswith(_CKPT_MAGIC):
@@ -333,7 +403,7 @@ def _read_checkpoint(out: Path, frame: int, digest: str) -> bytes | None:
     except (OSError, ValueError):
         return None
     if header.get("scene_sha256") != digest or header.get("frame") != frame or len(state) != header.get("bytes") \
-            or hashlib.sha256(state).hexdigest() != header.get("state_sha256"):
+            or _sha256(state, stop) != header.get("state_sha256"):
         return None
     return state
 
@@ -466,13 +536,21 @@ def _io_message(e: OSError, what: Path | str) -> str:
 
 
 class Baker:
-    """One bake of a scene into a folder. ``run()`` bakes; ``cancel()`` (any thread) stops it between substeps."""
+    """One bake of a scene into a folder. ``run()`` bakes; ``cancel()`` (any thread), SIGINT or SIGTERM (when run()
+    runs on the main thread) stop it, whatever step runs: each long step (building the scene, a frame's simulation,
+    surfacing, writing, meshing, checkpointing) runs in a worker thread and polls a ``_core.CancelToken``.
+
+    ``stop_seconds``: None waits for the running step to notice the stop (a fraction of a second for all but a
+    solver substep and OpenVDB's volumeToMesh, which take no interrupter); a number S bounds the whole stop: a step
+    still running 0.4 S after it is left behind (``abandoned`` becomes True; the command line then ends its process
+    at once), and the stop's checkpoint is written only if that ends by 0.65 S.
+    """
 
     def __init__(self, scene: Scene | str | Path, out: str | Path | None = None, frames: tuple[int, int] | None = None,
                  resume: bool = False, overwrite: bool = False, threads: int | None = None,
                  library: Library | None = None, progress: Callable[[Progress], None] | None = None,
                  log: Callable[[str], None] | None = None, events: Callable[[dict], None] | None = None,
-                 force: bool = False):
+                 force: bool = False, stop_seconds: float | None = None):
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
         self.out = Path(out) if out is not None else default_out(self.scene.source)
         self.frames = frames
@@ -484,14 +562,23 @@ class Baker:
         self.log = log or (lambda s: None)
         self.events = events
         self.force = force  # skip the memory estimate's check
+        self.stop_seconds = stop_seconds
+        self.abandoned = False  # a stop left a step running (stop_seconds): end the process now
         self._cancel = threading.Event()
+        self._token = _core.CancelToken()  # polled by the core's long calls
+        self._stop_at: float | None = None  # time.monotonic() of the stop request
+        self._omp_threads: int | None = None  # OpenMP threads of every worker thread (a per-thread setting)
+        self._trace = bool(os.environ.get(TRACE_ENV))
         self._sim = None
         if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
                                     or not 1 <= threads <= MAX_THREADS):
             raise InputError(f"--threads: must be a whole number from 1 to {MAX_THREADS}, got {threads!r}")
 
     def cancel(self) -> None:
+        if self._stop_at is None:
+            self._stop_at = time.monotonic()
         self._cancel.set()
+        self._token.cancel()
         if self._sim is not None:
             self._sim.cancel()
 
@@ -534,22 +621,38 @@ class Baker:
 
     def run(self) -> BakeResult:
         """Bake; ``events`` hears ``error`` (then the exception propagates) however the bake stops early."""
+        previous_handlers = self._install_signals()
         try:
             return self._run()
         except BakeCancelled as e:
             self._emit("error", message=str(e), cancelled=True)
             raise
-        except KeyboardInterrupt:
-            self._emit("error", message="cancelled before the bake started", cancelled=True)
-            raise
+        except KeyboardInterrupt:  # a stop between two steps, before the first frame
+            e = BakeCancelled(f"cancelled before the bake started; no frame was written in {self.out}")
+            self._emit("error", message=str(e), cancelled=True)
+            raise e from None
         except BaseException as e:
             text = str(e) if isinstance(e, USER_ERRORS) else f"{type(e).__name__}: {e}"
             self._emit("error", message=text, cancelled=False)
             raise
+        finally:
+            self._restore_signals(previous_handlers)
+            self._sim = None
 
     def _emit(self, event: str, **fields) -> None:
         if self.events is not None:
             self.events({"event": event, **fields})
+
+    def _build(self):
+        """Check the whole scene and build it (meshes voxelised, fills seeded): the setup step."""
+        sc = self.scene
+        last = self.frames[1] if self.frames else sc.frame_end
+        try:  # the whole scene is checked and built before the folder is touched (as scene check builds it)
+            checked = check_simulation(sc.data, self.library or load_library())
+            self._check_memory(estimate_memory(checked, sc.time_of(last)))
+            return sc.simulation(self.library, cancel=self._token)
+        except InputError as e:  # named as scene check names it
+            raise InputError(f"{sc.source}: {e}" if sc.source != "<scene>" else str(e)) from None
 
     def _run(self) -> BakeResult:
         sc = self.scene
@@ -561,18 +664,17 @@ class Baker:
             raise InputError(f"--frames: a bake spans at most {MAX_FRAMES} frames from the scene's first frame "
                              f"({sc.frame_start}), so the last frame is at most {sc.frame_start + MAX_FRAMES - 1}, "
                              f"got {last}")
-        try:  # the whole scene is checked and built before the folder is touched (as scene check builds it)
-            checked = check_simulation(sc.data, self.library or load_library())
-            self._check_memory(estimate_memory(checked, sc.time_of(last)))
-            sim = sc.simulation(self.library)
-        except InputError as e:  # named as scene check names it
-            raise InputError(f"{sc.source}: {e}" if sc.source != "<scene>" else str(e)) from None
+        try:
+            sim = self._call("setup", None, self._build)
+        except (_core.Cancelled, KeyboardInterrupt):
+            raise BakeCancelled(f"cancelled before the bake started; nothing was written in {self.out}") from None
         old = self._prepare_folder(digest)
         out = self.out
         threads = self.threads or sim.threads
         if threads:
-            sim.core.threads = threads  # the core applies it on the worker thread that advances (see _advance)
+            sim.core.threads = threads  # the core applies it on the worker thread that advances
             _core.set_num_threads(threads)  # and this thread's, for anything else parallel on it
+            self._omp_threads = threads  # and every worker thread's (OpenMP's setting is per thread)
         labels = [m.label for m in sim.materials]
 
         completed: dict[int, dict] = {}
@@ -592,25 +694,23 @@ class Baker:
                        "threads": threads or _core.openmp_max_threads()}
         if not todo:
             self.log(f"frames {first}-{last} are baked already in {out}")
+            # a bake stopped after its last frame's files (while checkpointing) is done: bake.json says so now
+            manifest["status"] = "done" if len(completed) >= (sc.frame_end - sc.frame_start + 1) else "partial"
+            try:
+                self._save_manifest(manifest)
+            except OSError as e:
+                raise BakeError(self._failed(manifest, _io_message(e, out / MANIFEST), completed)) from None
             result.manifest = manifest
             self._emit("start", **start_event, resumed_from=None)
             self._emit("finished", frames=[], skipped=result.skipped, status=manifest.get("status"),
                        seconds=time.perf_counter() - t_begin)
             return result
 
-        start = sc.frame_start
-        for c in reversed(manifest["checkpoints"]):
-            if sc.frame_start <= c <= todo[0]:
-                state = _read_checkpoint(out, c, digest)
-                if state is not None:
-                    try:
-                        sim.core.load_state(state)
-                    except _core.DomainError:
-                        continue
-                    start = c
-                    result.resumed_from = c
-                    self.log(f"resuming from the checkpoint of frame {c}")
-                    break
+        try:
+            start = self._call("resume", None, self._load_checkpoint, sim, manifest["checkpoints"], todo[0], digest,
+                               result)
+        except (_core.Cancelled, KeyboardInterrupt):
+            raise BakeCancelled(f"cancelled before the bake started; {self._intact(completed)} in {out}") from None
         self._sim = sim.core
         if self._cancel.is_set():
             sim.core.cancel()
@@ -623,14 +723,14 @@ class Baker:
         done = 0
         eta = Eta(len(todo))
         last_state: tuple[int, bytes] | None = None
-        previous_handlers = self._install_signals()
+        stop = lambda: self._token.cancelled  # noqa: E731 (asked by the Python writes in the worker threads)
         try:
             for f in range(start, last + 1):
                 t0 = time.perf_counter()
                 steps0 = sim.core.substeps
                 if f > start:
                     self._check_time_step(sim, sc.time_of(f) - sim.time, f, manifest, completed)
-                    self._advance(sim, sc.time_of(f) - sim.time)
+                    self._call("stepping", f, sim.core.advance, sc.time_of(f) - sim.time)
                 sim_s = time.perf_counter() - t0
                 write = f in todo_set
                 rec = None
@@ -647,15 +747,14 @@ class Baker:
                     done += 1
                 need_ckpt = f > sc.frame_start and ((f - sc.frame_start) % sc.checkpoint_every == 0 or f == last)
                 try:
+                    last_state = (f, self._call("state", f, sim.core.save_state, cancel=self._token))
+                    # (checkpointed by the stop, if the bake is stopped before the next frame's state)
                     if need_ckpt:
-                        manifest["checkpoints"] = _write_checkpoint(out, f, digest, sim.core.save_state(),
-                                                                    manifest["checkpoints"])
+                        manifest["checkpoints"] = self._call("checkpoint", f, _write_checkpoint, out, f, digest,
+                                                             last_state[1], manifest["checkpoints"], stop)
                         last_state = None
-                    else:
-                        last_state = (f, sim.core.save_state())  # checkpointed if the bake is stopped now
                     if write:
-                        manifest["frames"] = {str(k): completed[k] for k in sorted(completed)}
-                        manifest["completed"] = sorted(completed)
+                        self._list_frames(manifest, completed)
                         manifest["writing"] = None
                         manifest["status"] = "baking"
                         self._save_manifest(manifest)
@@ -672,20 +771,10 @@ class Baker:
                            seconds=rec.wall_s if rec else None, sim_seconds=rec.sim_s if rec else None,
                            substeps_per_s=p.substeps_per_s if rec else None, elapsed_s=p.elapsed_s, eta_s=p.eta_s)
         except (_core.Cancelled, KeyboardInterrupt):
-            msg = "cancelled"
-            if last_state is not None:
-                try:
-                    manifest["checkpoints"] = _write_checkpoint(out, last_state[0], digest, last_state[1],
-                                                                manifest["checkpoints"])
-                except OSError:
-                    pass
-            manifest["status"] = "cancelled"
-            self._save_manifest_quietly(manifest)
-            raise BakeCancelled(f"{msg}; {self._intact(completed)} in {out}; --resume continues") from None
+            raise BakeCancelled(self._stopped(manifest, completed, last_state, digest)) from None
         except _core.InstabilityError as e:
             raise BakeError(self._failed(manifest, f"the simulation became unstable: {e}", completed)) from None
         finally:
-            self._restore_signals(previous_handlers)
             self._sim = None
         manifest["status"] = "done" if len(completed) >= (sc.frame_end - sc.frame_start + 1) else "partial"
         try:
@@ -696,6 +785,139 @@ class Baker:
         self._emit("finished", frames=result.frames, skipped=result.skipped, status=manifest["status"],
                    seconds=time.perf_counter() - t_begin)
         return result
+
+    def _load_checkpoint(self, sim, checkpoints: list[int], first: int, digest: str, result: BakeResult) -> int:
+        """Load the newest valid checkpoint at or before frame @a first; returns the frame the bake starts from."""
+        sc = self.scene
+        for c in reversed(checkpoints):
+            if sc.frame_start <= c <= first:
+                state = _read_checkpoint(self.out, c, digest, lambda: self._token.cancelled)
+                if state is not None:
+                    try:
+                        sim.core.load_state(state)
+                    except _core.DomainError:
+                        continue
+                    result.resumed_from = c
+                    self.log(f"resuming from the checkpoint of frame {c}")
+                    return c
+        return sc.frame_start
+
+    @staticmethod
+    def _list_frames(manifest: dict, completed: dict) -> None:
+        manifest["frames"] = {str(k): completed[k] for k in sorted(completed)}
+        manifest["completed"] = sorted(completed)
+
+    def _stopped(self, manifest: dict, completed: dict, last_state: tuple[int, bytes] | None, digest: str) -> str:
+        """After a stop: list every finished frame, checkpoint the last one (if it can be written in time), mark
+        bake.json cancelled; returns the message."""
+        self._list_frames(manifest, completed)  # a frame whose files are all written is finished, listed or not
+        if manifest.get("writing") in completed:
+            manifest["writing"] = None
+        manifest["status"] = "cancelled"
+        if self.abandoned:  # the process ends at once: it must not leave its temporary files behind
+            self._remove_own_temporaries(manifest.get("writing"))
+        note = ""
+        if last_state is not None:
+            deadline = self._stop_deadline(_STOP_CHECKPOINT)
+            self._phase("stop-checkpoint", last_state[0])
+            try:
+                manifest["checkpoints"] = _write_checkpoint(self.out, last_state[0], digest, last_state[1],
+                                                            manifest["checkpoints"], None, deadline)
+            except _Late:
+                kept = manifest["checkpoints"]
+                note = (f"; frame {last_state[0]} was not checkpointed (it would have taken more than the stop's "
+                        f"{self.stop_seconds:g} s), --resume starts from "
+                        + (f"the checkpoint of frame {kept[-1]}" if kept else "the first frame"))
+            except OSError:
+                pass
+        self._save_manifest_quietly(manifest, sync_by=self._stop_deadline(_STOP_SYNC))
+        return f"cancelled; {self._intact(completed)} in {self.out}; --resume continues{note}"
+
+    def _remove_own_temporaries(self, writing: int | None) -> None:
+        """The temporary files this process may be writing: the frame being written's (the core writes ``name.tmp``)
+        and this process's own Python ones (``.name.tmp-<pid>-<thread>``). A step left behind still writing one
+        then fails to rename it, and the process ends before it could retry."""
+        found = [q for folder in (self.out, self.out / CHECKPOINTS) if folder.is_dir()
+                 for q in folder.glob(f".*.tmp-{os.getpid()}-*")]
+        if writing is not None:
+            found += [frame_path(self.out, kind, writing).with_name(frame_path(self.out, kind, writing).name + ".tmp")
+                      for kind in FRAME_KINDS]
+        for q in found:
+            try:
+                q.unlink()
+            except OSError:
+                pass
+
+    def _stop_deadline(self, fraction: float) -> float | None:
+        """The time.monotonic() @a fraction of stop_seconds after the stop (None without stop_seconds)."""
+        if self.stop_seconds is None:
+            return None
+        return (self._stop_at or time.monotonic()) + fraction * self.stop_seconds
+
+    def _phase(self, name: str, frame: int | None) -> None:
+        """SAUCEPAN_TRACE_PHASES: one line on stderr as a step starts (for tests and for finding what is slow)."""
+        if self._trace:
+            import sys
+
+            where = f" frame {frame}" if frame is not None else ""
+            sys.stderr.write(f"saucepan: trace: {name}{where} starts at {time.monotonic():.3f}\n")
+            sys.stderr.flush()
+
+    def _call(self, phase: str, frame: int | None, fn: Callable, *args, **kw):
+        """fn(*args, **kw) in a worker thread, so that this thread takes SIGINT and SIGTERM at once (a C++ call
+        releases the GIL, but the signal's Python handler runs only on the main thread, between bytecodes).
+        However this thread is interrupted, the stop goes to the worker (the CancelToken, the solver's cancel
+        flag), and the worker is waited for (until 0.4 stop_seconds after the stop, if it is set; then it is
+        abandoned)."""
+        self._phase(phase, frame)
+        if self._stop_at is not None:
+            raise _core.Cancelled(f"{phase}: cancelled")
+        out: list = []
+        err: list[BaseException] = []
+        finished = threading.Event()
+        threads = self._omp_threads
+
+        def work():
+            try:
+                if threads:
+                    _core.set_num_threads(threads)
+                out.append(fn(*args, **kw))
+            except BaseException as e:  # handed to the caller's thread
+                err.append(e)
+            finally:
+                finished.set()
+
+        worker = threading.Thread(target=work, name=f"saucepan-{phase}", daemon=True)
+        try:
+            worker.start()
+            while not finished.wait(0.05):
+                if self._stop_at is not None:  # cancel() from another thread
+                    self._wait_for(worker)
+                    break
+        except BaseException:
+            self._wait_for(worker)
+            raise
+        if self.abandoned:
+            raise _core.Cancelled(f"{phase}: cancelled")
+        if err:
+            raise err[0]
+        return out[0]
+
+    def _wait_for(self, worker: threading.Thread) -> None:
+        """After a stop: pass it on to the running step and wait for it to end, or until 0.4 stop_seconds."""
+        if self._stop_at is None:
+            self._stop_at = time.monotonic()
+        self._token.cancel()
+        if self._sim is not None:
+            self._sim.cancel()
+        while worker.is_alive():
+            if self.stop_seconds is not None and time.monotonic() > self._stop_deadline(_STOP_GRACE):
+                self.abandoned = True
+                return
+            try:
+                worker.join(0.02)
+            except BaseException:  # (the handlers ignore a second signal; anything else: keep waiting)
+                pass
 
     # ---
     def _check_memory(self, est: MemoryEstimate) -> None:
@@ -723,65 +945,33 @@ class Baker:
             why = f"frame {f}: " + time_step_message(dt, seconds, sim.core.max_speed)
             raise BakeError(self._failed(manifest, why, completed))
 
-    def _advance(self, sim, seconds: float) -> None:
-        """Advance in a worker thread so that the main thread can take Ctrl-C and SIGTERM at once. However the
-        main thread is interrupted, the worker is cancelled and waited for: no solver thread outlives a bake."""
-        err: list[BaseException] = []
-        started, finished = threading.Event(), threading.Event()
-
-        def work():
-            started.set()
-            try:
-                sim.core.advance(seconds)
-            except BaseException as e:  # handed to the caller's thread
-                err.append(e)
-            finally:
-                finished.set()
-
-        t = threading.Thread(target=work, name="saucepan-advance", daemon=True)
-        try:
-            t.start()
-            while not finished.wait(0.1):
-                pass
-        except BaseException:
-            sim.core.cancel()  # the solver polls it between substeps
-            if started.wait(5.0):
-                while True:
-                    try:
-                        if finished.wait(0.5):
-                            break
-                    except BaseException:  # a second Ctrl-C: keep waiting, the solver stops within a substep
-                        pass
-            raise
-        if err:
-            raise err[0]
-
     def _write_frame(self, f: int, sim, labels, sim_s: float, substeps: int, t0: float) -> FrameRecord:
         sc, out = self.scene, self.out
         x, v = sim.positions, sim.velocities
         mix = sim.dynamic_mixture
         surf_s = write_s = 0.0
+        tok = self._token
         if sc.write_surface:
             s = sc.surfacing
-            r = _core.write_surface(str(frame_path(out, "surface", f)), x, v, mix, labels, s.voxel_size,
-                                    s.particle_spacing, s.smoothing_radius, half_width=s.half_width,
-                                    keep_volume=s.keep_volume)
+            r = self._call("surface", f, _core.write_surface, str(frame_path(out, "surface", f)), x, v, mix, labels,
+                           s.voxel_size, s.particle_spacing, s.smoothing_radius, half_width=s.half_width,
+                           keep_volume=s.keep_volume, cancel=tok)
             surf_s, write_s = r["surfacing_s"], r["write_s"]
         if sc.write_points:
             tw = time.perf_counter()
-            _core.write_points(str(frame_path(out, "particles", f)), x, v, mix, sim.ids, labels,
-                               float(self.scene.data["domain"]["cell_size"]))
+            self._call("points", f, _core.write_points, str(frame_path(out, "particles", f)), x, v, mix, sim.ids,
+                       labels, float(self.scene.data["domain"]["cell_size"]), cancel=tok)
             write_s += time.perf_counter() - tw
         mesh_s = 0.0
         if sc.write_mesh:  # from the surface file just written (the schema makes output.mesh need output.surface)
             tm = time.perf_counter()
-            _core.write_mesh(str(frame_path(out, "surface", f)), str(frame_path(out, "mesh", f)), MESH_ADAPTIVITY,
-                             labels=labels)  # mix_<label> in the materials' order, as bake.json lists them
+            self._call("mesh", f, _core.write_mesh, str(frame_path(out, "surface", f)), str(frame_path(out, "mesh", f)),
+                       MESH_ADAPTIVITY, labels=labels, cancel=tok)  # mix_<label> in the materials' order
             mesh_s = time.perf_counter() - tm
+        sha = self._call("digest", f, state_digest, sim)
         return FrameRecord(frame=f, time=sim.time, substeps=substeps, threads=sim.core.team_size if substeps else 0,
                            particles=int(sim.num_particles), sim_s=sim_s, surfacing_s=surf_s, write_s=write_s,
-                           wall_s=time.perf_counter() - t0,
-                           state_sha256=state_digest(sim), mesh_s=mesh_s)
+                           wall_s=time.perf_counter() - t0, state_sha256=sha, mesh_s=mesh_s)
 
     def _manifest(self, digest: str, threads, sim, completed: dict) -> dict:
         sc = self.scene
@@ -817,12 +1007,12 @@ class Baker:
             "writing": None,  # the frame whose files are being written (listed, so they count as the bake's)
         }
 
-    def _save_manifest(self, manifest: dict) -> None:
-        _write_atomic(self.out / MANIFEST, (json.dumps(manifest, indent=1) + "\n").encode())
+    def _save_manifest(self, manifest: dict, sync_by: float | None = None) -> None:
+        _write_atomic(self.out / MANIFEST, (json.dumps(manifest, indent=1) + "\n").encode(), sync_by=sync_by)
 
-    def _save_manifest_quietly(self, manifest: dict) -> None:
+    def _save_manifest_quietly(self, manifest: dict, sync_by: float | None = None) -> None:
         try:
-            self._save_manifest(manifest)
+            self._save_manifest(manifest, sync_by)
         except OSError:
             pass
 
@@ -842,15 +1032,20 @@ class Baker:
     def _install_signals(self):
         """SIGTERM and SIGINT both stop the bake as Ctrl-C does. SIGINT too: a process started in the background
         by a shell without job control inherits SIGINT ignored, and Python then never raises KeyboardInterrupt, so
-        a parent's explicit SIGINT (the add-on's cancel, a test, a pipeline) did nothing."""
+        a parent's explicit SIGINT (the add-on's cancel, a test, a pipeline) did nothing. A second signal while the
+        bake stops is ignored: the stop is under way (and bounded by stop_seconds), and cutting it short could leave
+        bake.json unwritten."""
         if threading.current_thread() is not threading.main_thread():
             return None
 
-        def on_term(signum, frame):
+        def on_stop(signum, frame):
+            if self._stop_at is not None:
+                return
+            self._stop_at = time.monotonic()
             raise KeyboardInterrupt
 
         previous = {}
-        for sig, handler in ((signal.SIGTERM, on_term), (signal.SIGINT, signal.default_int_handler)):
+        for sig, handler in ((signal.SIGTERM, on_stop), (signal.SIGINT, on_stop)):
             try:
                 previous[sig] = signal.signal(sig, handler)
             except (ValueError, OSError):
@@ -858,8 +1053,41 @@ class Baker:
         return previous
 
     def _restore_signals(self, previous) -> None:
-        for sig, handler in (previous or {}).items():
-            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+        restore_signals(previous)
+
+
+def interrupt_on_terminate() -> dict:
+    """SIGTERM, and SIGINT even if this process inherited it ignored, raise KeyboardInterrupt in the main thread, as
+    Ctrl-C does: the command line's bake from its start, so that a stop while a large scene is read ends alike (exit
+    status 130). Returns the handlers it replaced, for restore_signals (none off the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    return {signal.SIGTERM: signal.signal(signal.SIGTERM, on_term),
+            signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
+
+
+def restore_signals(previous: dict) -> None:
+    """Put back the handlers interrupt_on_terminate (or Baker.run) replaced."""
+    for sig, handler in (previous or {}).items():
+        signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+
+
+def end_process_now(code: int) -> None:
+    """Flush stdout and stderr and end the process at once with @a code (os._exit): after a bounded stop that left a
+    step running in a worker thread (Baker.abandoned), which must not outlive the bake. Whatever file that step was
+    writing stays under its temporary name, which clear_bake and the next bake of the frame replace."""
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 def bake(scene: Scene | str | Path, out: str | Path | None = None, **kw) -> BakeResult:

@@ -259,10 +259,12 @@ def _bake_summary(result) -> str:
 
 
 def cmd_bake(args) -> int:
-    from .bake import BakeCancelled, Baker, JsonLines, parse_frames
+    from .bake import (STOP_SECONDS, BakeCancelled, Baker, JsonLines, end_process_now, interrupt_on_terminate,
+                       parse_frames, restore_signals)
 
     events = JsonLines(args.progress_json) if args.progress_json is not None else None
     printer = _ProgressPrinter()
+    previous = interrupt_on_terminate()  # SIGTERM stops as Ctrl-C does from here on, while the scene is read too
     try:
         try:
             frames = parse_frames(args.frames) if args.frames else None
@@ -270,7 +272,7 @@ def cmd_bake(args) -> int:
                 check_output_file(args.preview, "--preview", (".png",))  # before the bake, not after it
             baker = Baker(args.scene, args.out, frames=frames, resume=args.resume, overwrite=args.overwrite,
                           threads=args.threads, library=_library(args), progress=printer, log=printer.log,
-                          events=events, force=args.force)
+                          events=events, force=args.force, stop_seconds=STOP_SECONDS)
         except USER_ERRORS as e:  # the bake never started: the JSON reader hears why too
             if events:
                 events({"event": "error", "message": str(e), "cancelled": False})
@@ -280,10 +282,15 @@ def cmd_bake(args) -> int:
         except BakeCancelled as e:
             printer.end()
             print(f"saucepan: {e}", file=sys.stderr)
+            if baker.abandoned:  # a step that cannot stop in time still runs: it must not outlive the bake
+                if events:
+                    events.close()
+                end_process_now(130)
             return 130
         finally:
             printer.end()
     finally:
+        restore_signals(previous)
         if events:
             events.close()
     print(_bake_summary(result))
@@ -400,7 +407,7 @@ def cmd_scene_check(args) -> int:
 
 def cmd_main(args) -> int:
     """The main job: bake the default scene (preview resolution), draw its contact sheet and render it."""
-    from .bake import Baker, read_manifest
+    from .bake import STOP_SECONDS, BakeCancelled, Baker, end_process_now, read_manifest
     from .presets import builtin_dir
     from .preview import contact_sheet
     from .scene import load_scene
@@ -415,9 +422,16 @@ def cmd_main(args) -> int:
     stale = old is not None and old.get("scene", {}).get("sha256") != scene.digest()
     printer = _ProgressPrinter()
     printer.log(f"baking {DEFAULT_SCENE} into {out}")
+    baker = Baker(scene, out, resume=not stale, overwrite=stale, threads=args.threads, library=_library(args),
+                  progress=printer, log=printer.log, stop_seconds=STOP_SECONDS)
     try:
-        result = Baker(scene, out, resume=not stale, overwrite=stale, threads=args.threads, library=_library(args),
-                       progress=printer, log=printer.log).run()
+        result = baker.run()
+    except BakeCancelled as e:  # as saucepan bake: 130, and a step that cannot stop in time ends with the process
+        printer.end()
+        print(f"saucepan: {e}", file=sys.stderr)
+        if baker.abandoned:
+            end_process_now(130)
+        return 130
     finally:
         printer.end()
     print(_bake_summary(result))

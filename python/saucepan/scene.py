@@ -78,9 +78,10 @@ class Scene:
     def frames(self) -> range:
         return range(self.frame_start, self.frame_end + 1)
 
-    def simulation(self, library: Library | None = None) -> _sim.Simulation:
-        """Build the simulation (fills seeded, colliders and emitters added)."""
-        return _sim.Simulation(self.data, library)
+    def simulation(self, library: Library | None = None, cancel=None) -> _sim.Simulation:
+        """Build the simulation (fills seeded, colliders and emitters added); ``cancel``: a ``_core.CancelToken``
+        that stops it (``_core.Cancelled``)."""
+        return _sim.Simulation(self.data, library, cancel)
 
     def digest(self) -> str:
         """sha256 of what shapes the frames: the scene without its frame_end and checkpoint interval (so that a bake

@@ -50,8 +50,8 @@ class Simulation:
     particle count changes (fetch them again after ``advance``).
     """
 
-    def __init__(self, description: dict, library: Library | None = None):
-        b = build(description, library)
+    def __init__(self, description: dict, library: Library | None = None, cancel: _core.CancelToken | None = None):
+        b = build(description, library, cancel)
         self._sim = b.sim
         self.materials = b.materials
         self.description = b.description
@@ -79,23 +79,24 @@ SDF = {"plane": _core.PlaneSdf, "box": _core.BoxSdf, "sphere": _core.SphereSdf, 
        "mesh": _core.mesh_sdf}
 
 
-def _sdf(shape: tuple[str, tuple]) -> _core.Sdf:
+def _sdf(shape: tuple[str, tuple], cancel: _core.CancelToken | None = None) -> _core.Sdf:
     kind, args = shape
-    return SDF[kind](*args)
+    return SDF[kind](*args, cancel=cancel) if kind == "mesh" else SDF[kind](*args)
 
 
-def build(description: dict, library: Library | None = None) -> Built:
-    """Check ``description`` in full, then build the core simulation (fills seeded, colliders and emitters added)."""
+def build(description: dict, library: Library | None = None, cancel: _core.CancelToken | None = None) -> Built:
+    """Check ``description`` in full, then build the core simulation (fills seeded, colliders and emitters added).
+    ``cancel`` stops the long parts, voxelising meshes and seeding fills, with ``_core.Cancelled``."""
     c = check_simulation(description, library or load_library())
     d = c.domain
     sim = _core.Simulation(d["min"], d["max"], d["cell_size"], c.walls, d["gravity"],
                            c.materials,
                            mixing=c.mixing, model=c.model, calibration=c.calibration, **c.solver)
     for i, f in enumerate(c.fills):
-        if sim.add_fill(_sdf(f.shape), **f.args) == 0:
+        if sim.add_fill(_sdf(f.shape, cancel), **f.args, cancel=cancel) == 0:
             raise InputError(f"fills[{i}]: the volume holds no particle inside the domain")
     for e in c.emitters:
         sim.add_emitter(**e.args)
     for col in c.colliders:
-        sim.add_collider(_sdf(col.shape), **col.args)
+        sim.add_collider(_sdf(col.shape, cancel), **col.args)
     return Built(sim, c.materials, description, c.threads)
