@@ -6,6 +6,17 @@ Units are SI: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3], moduli [Pa], 
 
 __version__ = "0.1.0"
 
+import os as _os
+
+# How long the solver's OpenMP threads spin at a barrier before they sleep: GCC's libgomp reads it once, when the
+# core loads, so it is set here, before. Its default (300,000 spins, about 10 ms on this kind of machine) keeps a
+# waiting thread on its core while the thread it waits for, preempted by another process, cannot run: a bake beside
+# one busy process took 3.5 times as long, two side by side 6.5 times. 1000 spins still catch a balanced barrier,
+# then the thread sleeps (docs/solver.md, "Threads on a shared machine", has the measurements). Set GOMP_SPINCOUNT
+# or OMP_WAIT_POLICY yourself to override it.
+if "OMP_WAIT_POLICY" not in _os.environ:
+    _os.environ.setdefault("GOMP_SPINCOUNT", "1000")
+
 from . import _core  # noqa: E402
 from .blending import Blend, blend, get_model, parse_mixture  # noqa: E402
 from .errors import InputError, SaucepanError  # noqa: E402

@@ -1,5 +1,6 @@
 """The solver's Python API: zero-copy views, GIL release and cancel, instability errors, determinism, validation."""
 
+import os
 import threading
 import time
 
@@ -218,3 +219,19 @@ def test_a_bad_checkpoint_is_refused_and_changes_nothing():
     with pytest.raises(_core.DomainError, match="1 emitters, this scene has .* 0"):
         other.load_state(state)
     assert b.num_particles == n and np.array_equal(b.positions, x)
+
+
+@pytest.mark.parametrize("env, want", [({}, "1000"), ({"GOMP_SPINCOUNT": "5"}, "5"),
+                                       ({"OMP_WAIT_POLICY": "passive"}, None)])
+def test_openmp_threads_spin_briefly_unless_told_otherwise(env, want):
+    """libgomp reads GOMP_SPINCOUNT once, as the core loads: import saucepan (even as saucepan._core) sets 1000
+    before, so that waiting threads give way to a preempted one (docs/solver.md); a user's own setting stands."""
+    import subprocess
+    import sys
+
+    base = {k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")}
+    code = ("import os; before = 'saucepan._core' in __import__('sys').modules; import saucepan._core; "
+            "print(before, os.environ.get('GOMP_SPINCOUNT'))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**base, **env})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", str(want)]
