@@ -4,11 +4,12 @@ Each constituent has a look, from its preset (the ``look`` field, docs/presets.m
 without one is glossy):
 
     clear   translucent, like honey and syrups: transmission 1, roughness 0.05, no subsurface
-    creamy  opaque with subsurface scattering, like mayonnaise: transmission 0, roughness 0.3, subsurface 1
+    creamy  opaque and soft, like mayonnaise: transmission 0, roughness 0.3 (subsurface 0: see SUBSURFACE_RADIUS_M)
     glossy  opaque and glossy, like ketchup: transmission 0, roughness 0.2, no subsurface
 
 At every point of the surface the colour (the mixture-weighted mean of the presets' display colours, linear RGB)
-and the look (the mixture-weighted mean of transmission, roughness and subsurface) come from the mixture, as
+and the look (transmission, roughness and subsurface, blended by mix_looks: opaque constituents cloud a clear one)
+come from the mixture, as
 two point attributes: ``sauce_color`` (a colour) and ``sauce_look`` (a vector: transmission, roughness,
 subsurface; not a colour, so the viewport's Solid > Attribute shading shows the sauce's colour). The importer
 writes them on its colour points and a geometry-nodes modifier carries them to the surface (importer.py). IOR 1.47
@@ -25,12 +26,15 @@ LOOK_ATTR = "sauce_look"
 #: (transmission, roughness, subsurface) [-] of each look; "" (no look given) is glossy.
 LOOKS = {
     "clear": (1.0, 0.05, 0.0),
-    "creamy": (0.0, 0.3, 1.0),
+    "creamy": (0.0, 0.3, 0.0),
     "glossy": (0.0, 0.2, 0.0),
 }
 DEFAULT_LOOK = "glossy"
 IOR = 1.47
-#: How far light scatters under the surface of a creamy sauce, per channel [m] (red farthest, as in milk).
+#: How far light scatters under the surface of a creamy sauce, per channel [m] (red farthest, as in milk). The
+#: looks leave the subsurface weight at 0: at the samples saucepan render uses (16-32, and Debian's Blender 3.4 has
+#: no denoiser) subsurface scattering speckled the surface, its fine-scale energy 2.1e-3 against 4.6e-5 without
+#: (tests/render, bound 1.5e-4). An artist who renders with more samples can raise Subsurface in the material.
 SUBSURFACE_RADIUS_M = (0.0010, 0.0006, 0.0004)
 
 
@@ -39,14 +43,30 @@ def look_values(look):
     return LOOKS.get(look or DEFAULT_LOOK, LOOKS[DEFAULT_LOOK])
 
 
+#: The share of opaque constituents (creamy or glossy) that makes a mixture opaque [-]: an emulsion's droplets or
+#: a sauce's solids scatter light wherever they are, so a tenth of mayonnaise in honey is already milky.
+OPAQUE_SHARE = 0.1
+
+
 def mix_looks(mix, looks):
     """The looks blended by mixture: ``mix`` (n by k mixing ratios, numpy) and ``looks`` (k look names) give n by
-    3 values (transmission, roughness, subsurface) for the ``sauce_look`` attribute."""
+    3 values (transmission, roughness, subsurface) for the ``sauce_look`` attribute. Roughness is the mixture's
+    mean. Transmission is not: the opaque constituents' share o (creamy and glossy ones) clouds it, so it is
+    (1 - min(1, o / OPAQUE_SHARE)) of the clear constituents' mean, and the subsurface is the creamy ones' part of
+    the rest. Pure honey stays clear, half honey and half mayonnaise is creamy and opaque, as in a bowl."""
     import numpy as np
 
     table = np.array([look_values(x) for x in looks], float).reshape(len(looks), 3)
     w = mix.sum(1, keepdims=True)
-    vals = (mix @ table) / np.where(w > 0, w, 1)
+    share = mix / np.where(w > 0, w, 1)  # n by k, rows summing to 1
+    clear = np.array([1.0 if (x or DEFAULT_LOOK) == "clear" else 0.0 for x in looks])
+    opaque = share @ (1 - clear)  # [-]
+    cloud = np.minimum(1.0, opaque / OPAQUE_SHARE)
+    clear_mean = (share * clear) @ table[:, 0]  # the clear constituents' transmission, by share
+    clear_mean = np.divide(clear_mean, share @ clear, out=np.zeros_like(clear_mean), where=share @ clear > 0)
+    trans = (1 - cloud) * clear_mean * (share @ clear > 0)
+    sub = np.divide(share @ table[:, 2], opaque, out=np.zeros_like(opaque), where=opaque > 0) * cloud
+    vals = np.stack([trans, share @ table[:, 1], sub], 1)
     vals[w[:, 0] <= 0] = look_values(DEFAULT_LOOK)
     return vals
 
@@ -79,6 +99,10 @@ def sauce_material(name, unit=1.0):
     links.new(split.outputs[1], bsdf.inputs["Roughness"])
     links.new(split.outputs[2], _input(bsdf, "Subsurface Weight", "Subsurface"))
     bsdf.inputs["IOR"].default_value = IOR
+    if hasattr(bsdf, "subsurface_method"):
+        # Christensen-Burley: the diffusion profile, without the random walk's noise (at 16-32 samples and no
+        # denoiser, as in Debian's Blender 3.4, a random walk left the surface speckled)
+        bsdf.subsurface_method = "BURLEY"
     radius = [r / unit for r in SUBSURFACE_RADIUS_M]
     if "Subsurface Scale" in bsdf.inputs:  # Blender 4: the radius is a colour times a scale
         scale = max(radius)

@@ -111,12 +111,13 @@ def check_preview_and_look(out):
     mix = pts["mixture"]
     want = ((mix @ lin) / mix.sum(1, keepdims=True)).mean(0)
     assert np.allclose(pv["mean_color"], want, atol=2e-3), (pv["mean_color"], want)
-    # the look: honey is clear (transmission 1, roughness 0.05), mayonnaise creamy (subsurface 1, roughness 0.3),
-    # so on a honey-mayo surface transmission + subsurface = 1 and the roughness follows the same weights
+    # the look: honey is clear (transmission 1, roughness 0.05), mayonnaise creamy (opaque, roughness 0.3, no
+    # subsurface), and mayo clouds honey: the 50:50 fill is opaque, only the nozzle's pure honey lets light through
+    # (measured: mean transmission 0.033 over the surface points, roughness 0.171)
     assert check["look_is_colour"] is False  # a vector: Solid > Attribute shading shows sauce_color, not it
     t, r, s = check["look_frame3"]
-    assert 0.2 < t < 0.9 and t + s == pytest.approx(1.0, abs=0.02), (t, r, s)
-    assert r == pytest.approx(0.05 * t + 0.3 * s, abs=0.01)
+    assert 0 < t < 0.3 and s == pytest.approx(0.0, abs=1e-6), (t, r, s)
+    assert 0.12 < r < 0.3, (t, r, s)  # about the 50:50 mixture's 0.175, a little less where pure honey is
 
 
 def check_results(out, env_cli=None):
@@ -359,7 +360,7 @@ def test_cycles_backlight_passes_through_honey_and_not_through_mayonnaise(tmp_pa
     assert info["blender"].startswith(blender)
     assert [(s["label"], s["look"]) for s in info["slabs"]] == [("Ho", "clear"), ("My", "creamy")]
     assert info["slabs"][0]["look_values"] == pytest.approx([1.0, 0.05, 0.0])  # transmission, roughness, subsurface
-    assert info["slabs"][1]["look_values"] == pytest.approx([0.0, 0.3, 1.0])
+    assert info["slabs"][1]["look_values"] == pytest.approx([0.0, 0.3, 0.0])
     import matplotlib.image as mpimg
 
     def at(png, x):  # mean colour of a 6 x 6 px patch at x [m] (the camera spans width_m), mid-height

@@ -330,14 +330,14 @@ def test_cancel_while_surfacing_stops_the_surfacing_at_once(tmp_path):
     t = time.monotonic()
     _core.write_surface(str(tmp_path / "alone.vdb"), sim.positions, sim.velocities, sim.dynamic_mixture, ["Soft"],
                         sf.voxel_size, sf.particle_spacing, sf.smoothing_radius, half_width=sf.half_width)
-    alone = time.monotonic() - t  # what frame 1's surfacing takes
-    assert alone > 1.0
+    alone = time.monotonic() - t  # what frame 1's surfacing takes: 0.9-1 s idle, about 3 s under load
+    assert alone > 0.6
     out = tmp_path / "out"
     baker = Baker(s, out)
-    at = _cancel_when(baker, (out / MANIFEST).exists, 0.3)  # bake.json is written just before frame 1's surfacing
+    at = _cancel_when(baker, (out / MANIFEST).exists, 0.1)  # bake.json is written just before frame 1's surfacing
     with pytest.raises(BakeCancelled, match="no frame was finished"):
         baker.run()
-    assert time.monotonic() - at[0] < 0.5
+    assert time.monotonic() - at[0] < min(0.25, alone - 0.35)  # at once, not when the surfacing would end
     assert not baker.abandoned and read_manifest(out)["status"] == "cancelled"
     assert not list(out.glob("surface_*"))
 
