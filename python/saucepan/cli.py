@@ -15,7 +15,7 @@ from typing import Sequence
 from . import __version__
 from .blending import DEFAULT_MODEL, MODEL_HELP, blend, get_model, parse_mixture
 from .errors import USER_ERRORS, InputError
-from .schema import MAX_CONSTITUENTS, check_output_file
+from .schema import MAX_CONSTITUENTS, check_output_file, whole_number
 from .materials import Material
 from .presets import load_library, save_user_preset, user_dirs
 
@@ -309,17 +309,6 @@ def cmd_preview(args) -> int:
     return 0
 
 
-def _whole(text, flag: str, lo: int, hi: int, what: str) -> int:
-    """A whole number from the command line, from ``lo`` to ``hi``; the error names the flag and the value."""
-    try:
-        n = int(str(text).strip())
-    except ValueError:
-        n = None
-    if n is None or not lo <= n <= hi:
-        raise InputError(f"{flag}: must be a whole number of {what} from {lo} to {hi}, got {text!r}")
-    return n
-
-
 def _render_summary(r, samples: int, resolution) -> str:
     per = sum(r.frame_seconds) / len(r.frame_seconds) if r.frame_seconds else float("nan")
     return (f"rendered {len(r.frames)} frame(s) with Blender {r.version} (Cycles on the CPU, {resolution[0]}x"
@@ -331,8 +320,8 @@ def cmd_render(args) -> int:
     from .render import MAX_SAMPLES, parse_frame_list, parse_resolution, render_bake
 
     frames = parse_frame_list(args.frames) if args.frames is not None else None
-    samples = _whole(args.samples, "--samples", 1, MAX_SAMPLES, "samples per pixel")
-    threads = _whole(args.threads, "--threads", 1, 4096, "threads") if args.threads is not None else None
+    samples = whole_number(args.samples, "--samples", 1, MAX_SAMPLES, "samples per pixel")
+    threads = whole_number(args.threads, "--threads", 1, 4096, "threads") if args.threads is not None else None
     resolution = parse_resolution(args.resolution)
     r = render_bake(args.bake, frames=frames, out=args.out, blender=args.blender, samples=samples,
                     resolution=resolution, transparent=args.transparent, threads=threads,

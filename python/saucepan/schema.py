@@ -301,6 +301,17 @@ def read_json_file(path: Path, what: str) -> Any:
         raise InputError(f"{path}: not a {what}: its JSON is nested too deeply") from None
 
 
+def whole_number(text, flag: str, lo: int, hi: int, what: str) -> int:
+    """A whole number from the command line, from ``lo`` to ``hi``; the error names the flag and the value."""
+    try:
+        n = int(str(text).strip())
+    except ValueError:
+        n = None
+    if n is None or not lo <= n <= hi:
+        raise InputError(f"{flag}: must be a whole number of {what} from {lo} to {hi}, got {text!r}")
+    return n
+
+
 def check_output_file(path: Any, flag: str, suffixes: Sequence[str]) -> Path:
     """A file the command line is to write: not a folder, ending in one of @a suffixes, in a folder that exists
     (a typo in a path must not create folders silently)."""

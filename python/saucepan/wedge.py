@@ -53,7 +53,8 @@ from typing import Any, Callable, Sequence
 from . import __version__
 from .bake import MANIFEST, _write_atomic, clear_bake, frame_path, parse_frames, read_manifest
 from .errors import USER_ERRORS, InputError, SaucepanError
-from .schema import MAX_FRAMES, Field, check_section, check_simulation, field_path, read_json_file
+from .schema import (MAX_FRAMES, Field, check_section, check_simulation, field_path, read_json_file,
+                     whole_number)
 
 WEDGE_FORMAT = "saucepan.wedge/1"
 RESULT_FORMAT = "saucepan.wedge-result/1"
@@ -1307,16 +1308,6 @@ def _given(args, name: str) -> bool:
     return v not in (None, False, []) and not (name == "scheduler" and v == "local")
 
 
-def _whole(text, flag: str, lo: int, hi: int, what: str) -> int:
-    try:
-        n = int(str(text).strip())
-    except ValueError:
-        n = None
-    if n is None or not lo <= n <= hi:
-        raise InputError(f"{flag}: must be a whole number of {what} from {lo} to {hi}, got {text!r}")
-    return n
-
-
 def _refuse(args, names, mode: str) -> None:
     for n in names:
         if _given(args, n):
@@ -1341,15 +1332,15 @@ def cli_wedge(args, library) -> int:
     sched = args.scheduler.strip()
     if sched != "local" and not _SCHEDULER.match(sched):
         raise InputError(f"--scheduler: must be local or a Dask scheduler's address tcp://HOST:PORT, got {sched!r}")
-    workers = _whole(args.workers, "--workers", 1, 1024, "workers") if args.workers is not None else None
+    workers = whole_number(args.workers, "--workers", 1, 1024, "workers") if args.workers is not None else None
     if workers is not None and sched != "local":
         raise InputError(f"--workers: starts workers of the local cluster only; with --scheduler {sched} start them "
                          "with 'dask worker ADDRESS' (docs/wedge.md)")
     from .schema import MAX_THREADS
 
-    tpb = _whole(args.threads_per_bake, "--threads-per-bake", 1, MAX_THREADS, "threads") \
+    tpb = whole_number(args.threads_per_bake, "--threads-per-bake", 1, MAX_THREADS, "threads") \
         if args.threads_per_bake is not None else None
-    maxv = _whole(args.max_variants, "--max-variants", 1, MAX_VARIANTS_LIMIT, "variants") \
+    maxv = whole_number(args.max_variants, "--max-variants", 1, MAX_VARIANTS_LIMIT, "variants") \
         if args.max_variants is not None else None
     frames = parse_frames(args.frames) if args.frames else None
     if is_wedge_file(what):
