@@ -25,6 +25,7 @@ add_library(saucepan_core STATIC
   cpp/saucepan/mpm/particles.cpp
   cpp/saucepan/mpm/transfer.cpp
   cpp/saucepan/mpm/grid.cpp
+  cpp/saucepan/mpm/pressure.cpp
   cpp/saucepan/mpm/update.cpp
   cpp/saucepan/mpm/state.cpp)
 target_include_directories(saucepan_core PUBLIC cpp)

@@ -131,7 +131,8 @@ void bindMpm(py::module_& m)
                          const std::vector<std::tuple<std::string, double, std::array<double, 3>>>& walls,
                          std::array<double, 3> gravity, const py::sequence& materials,
                          const std::string& mixing, py::object model, const std::string& calibration, double cfl,
-                         double dtMax, double halfWidth, double moduliScale, double maxSpeed, std::uint64_t seed) {
+                         double dtMax, double halfWidth, double moduliScale, double maxSpeed, std::uint64_t seed,
+                         const std::string& integrator, double pressureTolerance, int pressureMaxIterations) {
                  Domain d;
                  d.lo = vec3(lo);
                  d.hi = vec3(hi);
@@ -159,6 +160,12 @@ void bindMpm(py::module_& m)
                  s.moduliScale = moduliScale;
                  s.maxSpeed = maxSpeed;
                  s.seed = seed;
+                 if (integrator == "explicit") s.integrator = Integrator::Explicit;
+                 else if (integrator == "projection") s.integrator = Integrator::Projection;
+                 else throw DomainError("solver.integrator: must be 'explicit' or 'projection', got '" + integrator +
+                                        "'");
+                 s.pressureTolerance = pressureTolerance;
+                 s.pressureMaxIterations = pressureMaxIterations;
                  auto p = std::make_unique<PySimulation>();
                  p->sim = std::make_unique<Simulation>(d, std::move(ms), s);
                  return p;
@@ -167,13 +174,17 @@ void bindMpm(py::module_& m)
              py::arg("mixing") = "blend", py::arg("model") = py::none(), py::arg("calibration") = "measured",
              py::arg("cfl") = 0.5, py::arg("dt_max") = 1e-3, py::arg("particle_half_width") = 0.25,
              py::arg("moduli_scale") = 1.0, py::arg("max_speed") = 100.0, py::arg("seed") = 1,
+             py::arg("integrator") = "explicit", py::arg("pressure_tolerance") = 1e-6,
+             py::arg("pressure_max_iterations") = 500,
              "lo, hi: the domain's corners [m]; dx: cell width [m]; walls: 6 (type, friction [-], velocity [m/s]) for "
              "-x, +x, -y, +y, -z, +z, type sticky, slip, separate or periodic; gravity [m/s^2]; materials: "
              "saucepan.materials.Material objects (or any with the attributes label, h [-], eta [Pa s^h], sigma_y "
              "[Pa], density [kg/m^3], kappa [Pa], mu [Pa]), at most MAX_CONSTITUENTS; mixing: 'blend' or 'labels'; "
              "model: a Model (None: nonlinear); calibration: 'measured' (h, eta, sigma_y are rheometer values, "
              "converted to the model's) or 'paper' (the model's values); cfl [-]; dt_max [s]; particle_half_width "
-             "[cells]; moduli_scale [-] (factor on kappa and mu); max_speed [m/s] (faster counts as unstable); seed.")
+             "[cells]; moduli_scale [-] (factor on kappa and mu); max_speed [m/s] (faster counts as unstable); seed; "
+             "integrator: 'explicit' or 'projection' (the volumetric stress by a pressure solve on the grid); "
+             "pressure_tolerance [-] and pressure_max_iterations of the projection's CG.")
         .def("add_fill", [](PySimulation& s, const Sdf& sdf, std::array<double, 4> rotation,
                             std::array<double, 3> translation, const std::vector<double>& mixture,
                             std::array<double, 3> velocity, double jitter, const CancelToken* cancel) {
@@ -293,6 +304,20 @@ void bindMpm(py::module_& m)
             const Vec3 p = s.sim->totalAngularMomentum();
             return std::array<double, 3>{p[0], p[1], p[2]};
         })
+        .def("pressure_at", [](PySimulation& s, py::array_t<double, py::array::c_style | py::array::forcecast> x) {
+            if (x.ndim() != 2 || x.shape(1) != 3) throw DomainError("pressure_at: points must be n by 3");
+            const auto n = static_cast<std::size_t>(x.shape(0));
+            const std::vector<double> p = s.sim->pressureAt(x.data(), n);
+            py::array_t<double> out(static_cast<py::ssize_t>(n));
+            std::copy(p.begin(), p.end(), out.mutable_data());
+            return out;
+        }, py::arg("points"),
+             "integrator 'projection': the pressure [Pa] (positive in compression) of the last solve in the cell of "
+             "each point [m] (n by 3); 0 outside the cells that held particles, and always 0 for 'explicit'")
+        .def_property_readonly("pressure_iterations", [](PySimulation& s) { return s.sim->lastPressureIterations(); },
+                               "CG iterations of the last pressure solve (integrator 'projection'; else 0)")
+        .def_property_readonly("pressure_cells", [](PySimulation& s) { return s.sim->lastPressureCells(); },
+                               "cells of the last pressure solve (integrator 'projection'; else 0)")
         .def("collider_distances", [](PySimulation& s, py::array_t<double, py::array::c_style | py::array::forcecast> x) {
             if (x.ndim() != 2 || x.shape(1) != 3) throw DomainError("collider_distances: points must be n by 3");
             const auto n = static_cast<std::size_t>(x.shape(0));

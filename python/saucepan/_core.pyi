@@ -204,12 +204,15 @@ class Simulation:
                  materials: Sequence[_MaterialLike], mixing: str = "blend", model: Model | None = None,
                  calibration: str = "measured", cfl: float = 0.5, dt_max: float = 0.001,
                  particle_half_width: float = 0.25, moduli_scale: float = 1.0, max_speed: float = 100.0,
-                 seed: int = 1) -> None:
+                 seed: int = 1, integrator: str = "explicit", pressure_tolerance: float = 1e-06,
+                 pressure_max_iterations: int = 500) -> None:
         """Domain lo, hi [m], cell dx [m]; 6 walls (-x, +x, -y, +y, -z, +z) as (boundary, friction [-],
         velocity [m/s]); gravity [m/s^2]; materials: ``saucepan.materials.Material`` objects (or any with their
         attributes), at most MAX_CONSTITUENTS; mixing "blend" or "labels"; model None for the nonlinear one;
         calibration "measured" (rheometer values, converted) or "paper" (the model's own); cfl [-], dt_max [s],
-        particle_half_width [cells], moduli_scale [-], max_speed [m/s]."""
+        particle_half_width [cells], moduli_scale [-], max_speed [m/s]; integrator "explicit" or "projection"
+        (the volumetric stress by a pressure solve on the grid, docs/solver.md), pressure_tolerance [-] and
+        pressure_max_iterations of its CG."""
     def add_fill(self, sdf: Sdf, rotation: Sequence[float] = [1.0, 0.0, 0.0, 0.0],
                  translation: Sequence[float] = [0.0, 0.0, 0.0], mixture: Sequence[float] = ...,
                  velocity: Sequence[float] = [0.0, 0.0, 0.0], jitter: float = 0.5,
@@ -285,6 +288,15 @@ class Simulation:
     @property
     def total_angular_momentum(self) -> list[float]:
         """About the origin, the APIC affine part included [kg m^2/s]."""
+    def pressure_at(self, points: ArrayLike) -> NDArray[np.float64]:
+        """Integrator "projection": the pressure [Pa] (positive in compression) of the last solve in the cell of
+        each point [m] (n, 3); 0 outside the cells that held particles, and always 0 for "explicit"."""
+    @property
+    def pressure_iterations(self) -> int:
+        """CG iterations of the last pressure solve (integrator "projection"; else 0)."""
+    @property
+    def pressure_cells(self) -> int:
+        """Cells of the last pressure solve (integrator "projection"; else 0)."""
     def collider_distances(self, points: ArrayLike) -> NDArray[np.float64]:
         """(n, colliders) signed distances [m], negative inside, of the points [m] to each collider, posed at the
         current time."""

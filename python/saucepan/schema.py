@@ -448,6 +448,13 @@ SOLVER: dict[str, Field] = {
                        doc="speeds above this count as an instability"),
     "seed": Field("int", default=1, lo=0, hi=2 ** 32 - 1, one_message=True, doc="seed of the particles' jitter"),
     "threads": Field("int", default=None, lo=1, hi=MAX_THREADS, one_message=True, doc="OpenMP threads (default: all cores)"),
+    "integrator": Field("string", default="explicit", choices=("explicit", "projection"),
+                        doc="how the volumetric stress (the bulk modulus term) is integrated: explicitly in the "
+                            "particles' force, or by backward Euler as a pressure solve on the grid (docs/solver.md)"),
+    "pressure_tolerance": Field("number", default=1e-6, lo=0, hi=0.1, lo_open=True,
+                                doc="integrator projection: the pressure solve's relative residual [-]"),
+    "pressure_max_iterations": Field("int", default=500, lo=1, hi=100000, one_message=True,
+                                     doc="integrator projection: CG iterations before the bake fails"),
 }
 
 #: The fields of each shape, in the order the core's SDF constructors take them.

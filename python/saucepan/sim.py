@@ -14,7 +14,8 @@ Units are SI: metres, seconds, kilograms, pascals.
                 "general:q=0.6,p=0,f=0.116-3.2h+2.7h^2")
     calibration: "measured" (default: rheometer values converted to the 3D model, docs/physics.md, section
                 "Calibration: rheometer to model") or "paper" (used as they are)
-    solver:     cfl [-], dt_max [s], particle_half_width [cells], moduli_scale [-], max_speed [m/s], seed, threads
+    solver:     cfl [-], dt_max [s], particle_half_width [cells], moduli_scale [-], max_speed [m/s], seed, threads,
+                integrator ("explicit" or "projection"), pressure_tolerance [-], pressure_max_iterations
     fills:      [{shape: box|sphere|cylinder|mesh, ..., mixture: {label: weight}, velocity [m/s]}]
     emitters:   [{center [m], direction, radius [m], speed [m/s] or flow_rate [m^3/s], start [s], stop [s], mixture}]
     colliders:  [{shape: plane|box|sphere|cylinder|mesh, ..., boundary, friction,

@@ -81,11 +81,27 @@ void Simulation::gridUpdate(double dt)
         if (mTime >= e.start && mTime < e.stop)
             bores.push_back({e.center, e.direction, e.speed * e.direction, e.radius});
 
+    // Integrator::Projection: record at each node the boundary conditions applied, as the normals the pressure must
+    // not change the velocity along (pressure.cpp). The explicit path does none of this.
+    const bool record = !mNodeConstraint.empty();
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
         forBlockNodes(mActiveBlocks[t], [&](int gi, int gj, int gk, std::size_t n) {
             const double m = mNodeMass[n];
             if (m <= 0) return;
+            Vec3 normals[4];
+            int numNormals = 0;
+            bool fixed = false;
+            // a condition that acts on the velocity @a v now: sticky fixes it, slip (and separate moving in)
+            // fixes its normal part
+            auto note = [&](const Vec3& v, const Vec3& nrm, const Vec3& vWall, Boundary type) {
+                if (!record) return;
+                if (type == Boundary::Sticky) fixed = true;
+                else if (type == Boundary::Slip || (v - vWall).dot(nrm) < 0) {
+                    if (numNormals < 4) normals[numNormals++] = nrm;
+                    else fixed = true;
+                }
+            };
             Vec3 v = mNodeVelocity[n] / m + dt * mDomain.gravity; // momentum to velocity, plus gravity [m/s]
             const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]}; // logical index
             const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]); // node position [m]
@@ -96,13 +112,17 @@ void Simulation::gridUpdate(double dt)
                 if (sdf.phi(local) >= 0) continue;
                 const Vec3 normal = pc.R * sdf.gradient(local);
                 const Vec3 vc = pc.v + pc.omega.cross(xi - pc.T); // the collider's velocity at the node
+                note(v, normal, vc, pc.collider->type);
                 applyBoundary(v, normal, vc, pc.collider->type, pc.collider->friction);
             }
             for (const Bore& b : bores) { // the nozzle drives the material in its bore
                 const Vec3 d = xi - b.center;
                 const double along = d.dot(b.direction);
                 if (along > 0 || along < -1.5 * dx) continue;
-                if ((d - along * b.direction).norm() <= b.radius) v = b.velocity;
+                if ((d - along * b.direction).norm() <= b.radius) {
+                    v = b.velocity;
+                    fixed = true;
+                }
             }
             for (int a = 0; a < 3; ++a) { // the domain's walls: nodes on or beyond them
                 if (mPeriodic[a]) continue;
@@ -110,14 +130,32 @@ void Simulation::gridUpdate(double dt)
                 if (idx[a] <= 0) {
                     normal[a] = 1;
                     const Wall& w = mDomain.walls[2 * a];
+                    note(v, normal, w.velocity, w.type);
                     applyBoundary(v, normal, w.velocity, w.type, w.friction);
                 } else if (idx[a] >= mNumCells[a]) {
                     normal[a] = -1;
                     const Wall& w = mDomain.walls[2 * a + 1];
+                    note(v, normal, w.velocity, w.type);
                     applyBoundary(v, normal, w.velocity, w.type, w.friction);
                 }
             }
             mNodeVelocity[n] = v;
+            if (record) { // the subspace left free: Gram-Schmidt on the normals
+                NodeConstraint c;
+                Vec3 basis[3];
+                int rank = 0;
+                for (int q = 0; q < numNormals && !fixed; ++q) {
+                    Vec3 u = normals[q];
+                    for (int r = 0; r < rank; ++r) u -= u.dot(basis[r]) * basis[r];
+                    const double len = u.norm();
+                    if (len > 1e-6 * normals[q].norm()) basis[rank++] = u / len;
+                    if (rank == 3) fixed = true;
+                }
+                if (fixed) c.kind = 3;
+                else if (rank == 1) c = {basis[0], 1};
+                else if (rank == 2) c = {basis[0].cross(basis[1]).normalized(), 2};
+                mNodeConstraint[n] = c;
+            }
             if (mixing) { // eq. (43), Nagasawa 2019: the nodal dynamic mixing ratios
                 const double inv = mNodeVolume[n] > 0 ? 1.0 / mNodeVolume[n] : 0.0;
                 float* nodeAlpha = &mNodeMixture[n * K];

@@ -31,6 +31,14 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
                                                                       fmt(mSettings.cfl));
     if (!(mSettings.moduliScale > 0))
         throw DomainError("solver.moduli_scale: must be > 0, got " + fmt(mSettings.moduliScale));
+    if (mSettings.integrator == Integrator::Projection) {
+        if (!(mSettings.pressureTolerance > 0 && mSettings.pressureTolerance < 1))
+            throw DomainError("solver.pressure_tolerance: must be in (0, 1), got " +
+                              fmt(mSettings.pressureTolerance));
+        if (mSettings.pressureMaxIterations < 1)
+            throw DomainError("solver.pressure_max_iterations: must be >= 1, got " +
+                              std::to_string(mSettings.pressureMaxIterations));
+    }
     mNumMaterials = mMaterials.size();
 
     for (int a = 0; a < 3; ++a) {
@@ -84,6 +92,11 @@ void Simulation::resizeGrid()
         mNodeVolume.assign(n, 0.0);
         mNodeMixture.assign(n * mNumMaterials, 0.0f);
     }
+    if (mSettings.integrator == Integrator::Projection) {
+        mNodeConstraint.assign(n, NodeConstraint{});
+        mNodeSlot.assign(n, -1);
+        mCellSlot.assign(static_cast<std::size_t>(mNumCells[0]) * mNumCells[1] * mNumCells[2], -1);
+    }
 }
 
 void Simulation::setThreads(int n)
@@ -113,6 +126,8 @@ double Simulation::substep(double dtLimit)
         sortIntoBlocks(true);  // transfer.cpp: block order for P2G's colours, active blocks, now and then a reorder
         p2g(dt, true);         // transfer.cpp: mass, APIC momentum, stress force, eq. (43) sums
         gridUpdate(dt);        // grid.cpp: velocity, gravity, boundaries, eq. (43) normalisation
+        if (mSettings.integrator == Integrator::Projection)
+            project(dt);       // pressure.cpp: the volumetric stress, backward Euler, as a pressure solve
         g2pAndUpdate(dt);      // below: G2P (transfer.cpp), then the particle update (update.cpp)
     }
     mTime += dt;
@@ -171,9 +186,13 @@ double Simulation::stableDt() const
     // elastic wave speed c = sqrt((kappa (1 + J^2)/2 + 4 mu/3) / rho) at the largest J [m/s], docs/physics.md
     // "Time step"; dt <= C dx / (c + max |v|)
     double c = 0;
+    const bool projection = mSettings.integrator == Integrator::Projection;
     for (std::size_t i = 0; i < mPureParameters.size(); ++i) {
         const EhbParams& q = mPureParameters[i];
-        c = std::max(c, std::sqrt((0.5 * q.kappa * (1 + jmax * jmax) + 4.0 / 3.0 * q.mu) / mMaterials[i].density));
+        // Integrator::Projection: the volumetric stress is implicit, the explicit force is the deviatoric one
+        // alone, whose waves are shear waves, c = sqrt(mu / rho) (docs/solver.md, "The projection integrator")
+        if (projection) c = std::max(c, std::sqrt(q.mu / mMaterials[i].density));
+        else c = std::max(c, std::sqrt((0.5 * q.kappa * (1 + jmax * jmax) + 4.0 / 3.0 * q.mu) / mMaterials[i].density));
     }
     for (const Emitter& e : mEmitters) vmax = std::max(vmax, e.speed);
     return std::min(mSettings.dtMax, mSettings.cfl * mDomain.dx / (c + vmax));

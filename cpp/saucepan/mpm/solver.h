@@ -83,8 +83,22 @@ struct MaterialSpec {
     double mu = 1e5;          ///< shear modulus [Pa]
 };
 
+/// @brief How the volumetric part of the stress (the kappa term of eq. 40) is integrated (docs/solver.md).
+enum class Integrator {
+    Explicit,   ///< in the P2G force with the deviatoric part; dt bound by the bulk wave speed
+    Projection, ///< backward Euler on the grid: a pressure Poisson (Helmholtz) solve after the grid update (pressure.cpp)
+};
+
+/// @brief Raised when the pressure solve of Integrator::Projection does not converge (an InstabilityError, so that
+///        a bake reports it the same way).
+class PressureSolveError : public InstabilityError {
+public:
+    explicit PressureSolveError(const std::string& m) : InstabilityError(m) {}
+};
+
 /// @brief The solver's choices and numerical settings.
 struct Settings {
+    Integrator integrator = Integrator::Explicit;    ///< how the volumetric stress is integrated
     Mixing mixing = Mixing::Blend;                   ///< blended dynamic mixing ratios, or pure labels
     blend::Model model = blend::Model::nonlinear();  ///< the blending model (Mixing::Blend)
     Calibration calibration = Calibration::Measured; ///< what the materials' Herschel-Bulkley values are
@@ -95,6 +109,8 @@ struct Settings {
     double maxSpeed = 100.0;       ///< speeds above this [m/s] count as an instability
     double mixTolerance = 1e-5;    ///< reuse a particle's blended parameters while its ratios move less than this [-]
     std::uint64_t seed = 1;        ///< seed of jitter and labels
+    double pressureTolerance = 1e-6; ///< Integrator::Projection: CG stops at ||r|| <= this ||b|| (2-norms) [-]
+    int pressureMaxIterations = 500; ///< Integrator::Projection: CG iterations before PressureSolveError
 };
 
 /// @brief A collider: an SDF in its local frame, moved by a rigid motion; the boundary uses its velocity.
@@ -166,6 +182,14 @@ public:
     double substep(double dtLimit);
     /// @brief The substep the CFL and wave-speed bounds allow now [s].
     double stableDt() const;
+    /// @brief Integrator::Projection: the pressure [Pa] (positive in compression) of the last solve in the cell
+    ///        holding each of the @a n points @a x [m]; 0 outside the cells that held particles (and always 0 for
+    ///        Integrator::Explicit).
+    std::vector<double> pressureAt(const double* x, std::size_t n) const;
+    /// @brief Integrator::Projection: CG iterations of the last pressure solve (0 for Integrator::Explicit).
+    int lastPressureIterations() const { return mPressureIterations; }
+    /// @brief Integrator::Projection: the cells of the last pressure solve (those holding particles).
+    std::size_t lastPressureCells() const { return mPCells.size(); }
 
     // --- state ---------------------------------------------------------------------------------------------------
     double time() const { return mTime; } ///< [s]
@@ -263,6 +287,13 @@ private:
     /// One boundary condition on node velocity @a v [m/s]: wall normal @a n, wall velocity @a vWall [m/s].
     void applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Boundary type, double friction) const;
 
+    // pressure.cpp (Integrator::Projection)
+    /// The pressure solve after gridUpdate over @a dt [s]: builds the system on the cells that hold particles,
+    /// solves it by Jacobi-preconditioned CG and corrects the node velocities (throws PressureSolveError).
+    void project(double dt);
+    /// Which logical cell (x, y, z) holds the point @a x [m] (clamped into the domain), as a linear index.
+    std::size_t cellOf(const Vec3& x) const;
+
     // update.cpp
     /// Advects particle @a p (and puts it back out of any collider or wall it entered, pushOut), blends its
     /// parameters, runs the return mapping with @a gradV [1/s] over @a dt [s] and sets its stress.
@@ -334,6 +365,20 @@ private:
     // blending only (Mixing::Blend, K > 1):
     std::vector<double> mNodeVolume;            // sum_p V_p w_ip, eq. (43)'s denominator [m^3]
     std::vector<float> mNodeMixture;            // sum_p V_p w_ip alpha_p, then the nodal ratios of eq. (43) [-]
+    // Integrator::Projection only (pressure.cpp): per node the boundary conditions gridUpdate applied, as the
+    // subspace the pressure may change the velocity in; per cell of the last solve its slot (-1: none)
+    struct NodeConstraint {
+        Vec3 dir = Vec3::Zero(); ///< kind 1: the wall normal; kind 2: the free direction
+        int kind = 0;            ///< 0 free, 1 a plane (slip), 2 a line (two slip normals), 3 fixed
+    };
+    std::vector<NodeConstraint> mNodeConstraint; // storage node index
+    std::vector<int> mCellSlot;                  // logical cell index -> slot in mPCells
+    std::vector<int> mNodeSlot;                  // storage node index -> slot in mPNodes
+    std::vector<std::size_t> mPCells;            // logical cell index of each pressure cell
+    std::vector<double> mPressure;               // per pressure cell [Pa]
+    std::vector<double> mCellDivergence;         // per pressure cell, after the correction [1/s]
+    std::vector<std::size_t> mPNodes;            // storage node index of each node of the pressure cells
+    int mPressureIterations = 0;
     // blocks of 4 x 4 x 4 nodes
     int mNumBlocks[3];
     std::vector<std::uint32_t> mBlockOrder;     // particle indices in block order

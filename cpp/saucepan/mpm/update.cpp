@@ -94,6 +94,10 @@ std::vector<double> Simulation::colliderDistances(const double* x, std::size_t n
 Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& gradV, double dt)
 {
     Vec3& v = mVelocities[p];
+    const bool projection = mSettings.integrator == Integrator::Projection;
+    // Integrator::Projection: J follows the divergence of the cell the particle was in (pressure.cpp)
+    const double cellDiv = projection ? mCellDivergence[mCellSlot[cellOf(mPositions[p])]] : 0.0; // [1/s]
+    const double J0 = mJ[p];
     Vec3 x = mPositions[p] + dt * v;
     pushOut(x, v);
     mPositions[p] = x;
@@ -101,10 +105,16 @@ Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& 
     const EhbParams& ep = mParameters[p];
     EhbState s{mJ[p], mElasticB[p], mExcessStress[p]};
     const bool ok = returnMap(s, gradV, dt, ep); // eqs. (39)-(42), backward Euler
+    if (projection) s.J = J0 * (1.0 + dt * cellDiv);
     mJ[p] = s.J;
     mExcessStress[p] = s.excess;
     mElasticB[p] = s.bbar;
-    mStress[p] = kirchhoff(s, ep);
+    if (projection) { // the deviatoric part; project() gives the volumetric
+        const Mat3 dev = s.bbar - (s.bbar.trace() / 3.0) * Mat3::Identity();
+        mStress[p] = ep.mu * dev;
+    } else {
+        mStress[p] = kirchhoff(s, ep);
+    }
     const double speed = v.norm();
     const bool stable =
         ok && std::isfinite(speed) && x.allFinite() && !(speed > mSettings.maxSpeed) && mStress[p].allFinite();

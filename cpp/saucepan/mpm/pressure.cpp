@@ -1,0 +1,248 @@
+/// @file pressure.cpp
+/// @brief Integrator::Projection: the volumetric part of the stress (the kappa term of eq. 40, Nagasawa 2019)
+///        integrated by backward Euler on the grid, as a pressure solve after the grid update (docs/solver.md,
+///        "The projection integrator").
+///
+/// Pressure lives at the centres of the cells that hold particles (p = 0 [Pa] in every other cell: the free surface);
+/// velocity at the nodes. The divergence of cell c is that of the trilinear interpolant averaged over the cell,
+/// (D v)_c = sum_j g_cj . v_j with g_cj = (s_x, s_y, s_z) / (4 dx) for the corner j at the signs s = +-1; the
+/// pressure force on node j is its transpose, f_j = sum_c W_c p_c g_cj, with W_c = sum_{p in c} J_p V0_p [m^3].
+/// Backward Euler of p = kappa (1 - J) with J^{n+1} = J^n (1 + dt div v^{n+1}) gives, per cell,
+///     dt (D v^{n+1})_c + p_c / kappa_c = 1 - Jbar_c,   v^{n+1} = v* + dt M^-1 P D^T W p,
+/// where P_j is the projector onto the directions the node's boundary conditions leave free (gridUpdate records
+/// them), M the node masses, Jbar_c and kappa_c volume averages over the cell's particles. Multiplied by W/dt it is
+/// symmetric positive definite,
+///     [dt W D P M^-1 D^T W + W K^-1 / dt] p = W (1 - Jbar) / dt - W D v*,
+/// and CG with a Jacobi preconditioner solves it. The 1 - Jbar term is the volume correction: a cell whose
+/// particles have expanded gets a negative divergence target, so sum J_p V0_p returns to its start.
+///
+/// Determinism: every loop writes its own entries, and the dot products sum fixed chunks of cells in parallel, then
+/// the chunks' sums in order, so results are the same for any thread count.
+#include "solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace saucepan {
+namespace mpm {
+
+using saucepan::internal::fmt;
+
+namespace {
+
+constexpr long long kDotChunk = 1024; // cells per partial sum of a dot product (fixed: determinism)
+
+/// sum_i a_i b_i over @a n entries in fixed chunks, the same for any thread count.
+double dot(const std::vector<double>& a, const std::vector<double>& b, std::vector<double>& partial)
+{
+    const long long n = static_cast<long long>(a.size());
+    const long long chunks = (n + kDotChunk - 1) / kDotChunk;
+    partial.assign(static_cast<std::size_t>(chunks), 0.0);
+#pragma omp parallel for schedule(static)
+    for (long long c = 0; c < chunks; ++c) {
+        double s = 0;
+        const long long end = std::min(n, (c + 1) * kDotChunk);
+        for (long long i = c * kDotChunk; i < end; ++i) s += a[i] * b[i];
+        partial[c] = s;
+    }
+    double s = 0;
+    for (double v : partial) s += v;
+    return s;
+}
+
+/// P v for the node's constraint: the part of @a v the boundary conditions leave free.
+inline Vec3 freePart(int kind, const Vec3& dir, const Vec3& v)
+{
+    switch (kind) {
+    case 0: return v;
+    case 1: return v - v.dot(dir) * dir;
+    case 2: return v.dot(dir) * dir;
+    default: return Vec3::Zero();
+    }
+}
+
+} // namespace
+
+std::size_t Simulation::cellOf(const Vec3& x) const
+{
+    int c[3];
+    for (int a = 0; a < 3; ++a) {
+        int i = static_cast<int>(std::floor((x[a] - mDomain.lo[a]) / mDomain.dx));
+        if (mPeriodic[a]) i = ((i % mNumCells[a]) + mNumCells[a]) % mNumCells[a];
+        else i = std::clamp(i, 0, mNumCells[a] - 1);
+        c[a] = i;
+    }
+    return (static_cast<std::size_t>(c[2]) * mNumCells[1] + c[1]) * mNumCells[0] + c[0];
+}
+
+std::vector<double> Simulation::pressureAt(const double* x, std::size_t n) const
+{
+    std::vector<double> out(n, 0.0);
+    if (mCellSlot.empty()) return out;
+    for (std::size_t i = 0; i < n; ++i) {
+        const int s = mCellSlot[cellOf(Vec3(x[3 * i], x[3 * i + 1], x[3 * i + 2]))];
+        if (s >= 0) out[i] = mPressure[s];
+    }
+    return out;
+}
+
+void Simulation::project(double dt)
+{
+    const double dx = mDomain.dx;
+    // --- the cells that hold particles, in the particles' order (deterministic), with W_c, Jbar_c, kappa_c ----------
+    for (std::size_t c : mPCells) mCellSlot[c] = -1;
+    for (std::size_t n : mPNodes) mNodeSlot[n] = -1;
+    mPCells.clear();
+    mPNodes.clear();
+    std::vector<double> W, V0, JV, kV; // [m^3], [m^3], [m^3], [Pa m^3]
+    const std::size_t N = mPositions.size();
+    for (std::size_t p = 0; p < N; ++p) {
+        const std::size_t c = cellOf(mPositions[p]);
+        int s = mCellSlot[c];
+        if (s < 0) {
+            s = mCellSlot[c] = static_cast<int>(mPCells.size());
+            mPCells.push_back(c);
+            V0.push_back(0.0);
+            JV.push_back(0.0);
+            kV.push_back(0.0);
+        }
+        V0[s] += mVolume[p];
+        JV[s] += mVolume[p] * mJ[p];
+        kV[s] += mVolume[p] * mParameters[p].kappa;
+    }
+    const std::size_t nc = mPCells.size();
+    W = JV;
+
+    // --- their corner nodes: slots, and per cell the 8 node slots (corner k: x high if k & 1, y if k & 2, z if k & 4)
+    std::vector<int> corner(8 * nc);
+    for (std::size_t s = 0; s < nc; ++s) {
+        const std::size_t c = mPCells[s];
+        const int ci[3] = {static_cast<int>(c % mNumCells[0]), static_cast<int>((c / mNumCells[0]) % mNumCells[1]),
+                           static_cast<int>(c / (static_cast<std::size_t>(mNumCells[0]) * mNumCells[1]))};
+        for (int k = 0; k < 8; ++k) {
+            int g[3];
+            for (int a = 0; a < 3; ++a) {
+                const int l = ci[a] + (k >> a & 1); // logical node
+                g[a] = mPeriodic[a] ? (l == mNumCells[a] ? 0 : l) : l + mNodeOffset[a];
+            }
+            const std::size_t n = nodeIndex(g[0], g[1], g[2]);
+            int j = mNodeSlot[n];
+            if (j < 0) {
+                j = mNodeSlot[n] = static_cast<int>(mPNodes.size());
+                mPNodes.push_back(n);
+            }
+            corner[8 * s + k] = j;
+        }
+    }
+    const std::size_t nn = mPNodes.size();
+    std::vector<int> adjacent(8 * nn, -1); // per node, the pressure cell that has it as corner k (or -1)
+    for (std::size_t s = 0; s < nc; ++s)
+        for (int k = 0; k < 8; ++k) adjacent[8 * corner[8 * s + k] + k] = static_cast<int>(s);
+    std::vector<double> invMass(nn);
+    for (std::size_t j = 0; j < nn; ++j) {
+        const double m = mNodeMass[mPNodes[j]];
+        invMass[j] = m > 0 ? 1.0 / m : 0.0; // [1/kg]
+    }
+    Vec3 grad[8]; // g_cj of corner k [1/m]
+    for (int k = 0; k < 8; ++k)
+        for (int a = 0; a < 3; ++a) grad[k][a] = ((k >> a & 1) ? 1.0 : -1.0) / (4.0 * dx);
+
+    // --- the system: S p = b ---------------------------------------------------------------------------------------
+    std::vector<double> compliance(nc), diag(nc), b(nc); // W/(kappa dt) [m^3/(Pa s)], S_cc, b [m^3/s]
+    const long long lc = static_cast<long long>(nc), ln = static_cast<long long>(nn);
+#pragma omp parallel for schedule(dynamic, kChunk)
+    for (long long s = 0; s < lc; ++s) {
+        const double kappa = kV[s] / V0[s];
+        compliance[s] = kappa > 0 ? W[s] / (kappa * dt) : 0.0;
+        double d = 0, div = 0;
+        for (int k = 0; k < 8; ++k) {
+            const int j = corner[8 * s + k];
+            const NodeConstraint& nc_ = mNodeConstraint[mPNodes[j]];
+            d += invMass[j] * grad[k].dot(freePart(nc_.kind, nc_.dir, grad[k]));
+            div += grad[k].dot(mNodeVelocity[mPNodes[j]]);
+        }
+        diag[s] = dt * W[s] * W[s] * d + compliance[s];
+        b[s] = W[s] * (1.0 - JV[s] / V0[s]) / dt - W[s] * div;
+    }
+    std::vector<Vec3> u(nn); // dt M^-1 P D^T W x at the nodes [m/s per Pa]
+    // y = S x
+    auto apply = [&](const std::vector<double>& x, std::vector<double>& y) {
+#pragma omp parallel for schedule(dynamic, kChunk)
+        for (long long j = 0; j < ln; ++j) {
+            Vec3 f = Vec3::Zero();
+            for (int k = 0; k < 8; ++k) {
+                const int s = adjacent[8 * j + k];
+                if (s >= 0) f += (W[s] * x[s]) * grad[k];
+            }
+            const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
+            u[j] = (dt * invMass[j]) * freePart(c.kind, c.dir, f);
+        }
+#pragma omp parallel for schedule(dynamic, kChunk)
+        for (long long s = 0; s < lc; ++s) {
+            double div = 0;
+            for (int k = 0; k < 8; ++k) div += grad[k].dot(u[corner[8 * s + k]]);
+            y[s] = W[s] * div + compliance[s] * x[s];
+        }
+    };
+
+    // --- Jacobi-preconditioned CG from p = 0 (no warm start: a resumed bake solves the same systems) ---------------
+    std::vector<double>& x = mPressure;
+    x.assign(nc, 0.0);
+    std::vector<double> r = b, z(nc), q(nc), Aq(nc), partial;
+    for (std::size_t s = 0; s < nc; ++s) z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
+    q = z;
+    double rz = dot(r, z, partial);
+    const double bNorm = std::sqrt(dot(b, b, partial));
+    const double tol = mSettings.pressureTolerance * bNorm;
+    double rNorm = bNorm;
+    int it = 0;
+    while (rNorm > tol && bNorm > 0) {
+        if (it >= mSettings.pressureMaxIterations) {
+            std::ostringstream os;
+            os << "the pressure solve did not converge at t = " << fmt(mTime) << " s: relative residual "
+               << fmt(rNorm / bNorm) << " after " << it << " iterations on " << nc
+               << " cells, solver.pressure_tolerance is " << fmt(mSettings.pressureTolerance)
+               << "; raise solver.pressure_max_iterations (now " << mSettings.pressureMaxIterations
+               << ") or solver.pressure_tolerance, or use solver.integrator \"explicit\"";
+            throw PressureSolveError(os.str());
+        }
+        apply(q, Aq);
+        const double qAq = dot(q, Aq, partial);
+        if (!(qAq > 0)) break; // q = 0: converged to round-off
+        const double alpha = rz / qAq;
+#pragma omp parallel for schedule(static)
+        for (long long s = 0; s < lc; ++s) {
+            x[s] += alpha * q[s];
+            r[s] -= alpha * Aq[s];
+            z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
+        }
+        const double rzNew = dot(r, z, partial);
+        rNorm = std::sqrt(dot(r, r, partial));
+        const double beta = rzNew / rz;
+        rz = rzNew;
+#pragma omp parallel for schedule(static)
+        for (long long s = 0; s < lc; ++s) q[s] = z[s] + beta * q[s];
+        ++it;
+    }
+    mPressureIterations = it;
+    if (!std::isfinite(rNorm)) throw InstabilityError("the pressure solve produced a non-finite pressure at t = " +
+                                                      fmt(mTime) + " s; try a smaller time step (solver.cfl)");
+
+    // --- the correction: v_j += dt M^-1 P D^T W p ---------------------------------------------------------------
+    apply(x, Aq); // fills u for x
+#pragma omp parallel for schedule(dynamic, kChunk)
+    for (long long j = 0; j < ln; ++j) mNodeVelocity[mPNodes[j]] += u[j];
+    // the cells' divergence after the correction [1/s]: the particles' J follows it (updateParticle), not the trace
+    // of their own grad v_p, whose cell-wise zero-mean (hourglass) part the pressure does not see
+    mCellDivergence.resize(nc);
+#pragma omp parallel for schedule(dynamic, kChunk)
+    for (long long s = 0; s < lc; ++s) {
+        double div = 0;
+        for (int k = 0; k < 8; ++k) div += grad[k].dot(mNodeVelocity[mPNodes[corner[8 * s + k]]]);
+        mCellDivergence[s] = div;
+    }
+}
+
+} // namespace mpm
+} // namespace saucepan

@@ -1,0 +1,208 @@
+"""solver.integrator "projection" (docs/solver.md, The projection integrator): the volumetric stress as a pressure
+solve on the grid. The checks of the explicit path that carry over: a column at rest with its hydrostatic pressure,
+the volume of a falling, splashing block, Newtonian Couette and Poiseuille flow, rigid rotation; and what is its own:
+the time step follows the shear wave speed, results are bit-identical for 1 and 2 threads and after a resume, and a
+solve that does not converge fails with the field to change."""
+
+import json
+
+import numpy as np
+import pytest
+
+from saucepan import _core
+from saucepan.errors import InputError
+from tests.helpers import material, run_cli, simulation, tiny_nozzle_scene, write_scene
+
+RHO = 1000.0  # [kg/m^3]
+G = 9.81      # [m/s^2]
+
+
+def channel(mat, dx, cells_y, gravity, top_velocity=(0, 0, 0), integrator="projection"):
+    """Periodic in x and z (8 cells each), sticky walls at y = 0 and y = H (the top one moving), full of sauce."""
+    L, H = 8 * dx, cells_y * dx
+    return simulation(
+        [mat], {"min": [0, 0, 0], "max": [L, H, L], "cell_size": dx, "gravity": list(gravity),
+                "walls": {"default": "periodic", "y-": "sticky", "y+": {"boundary": "sticky",
+                                                                         "velocity": list(top_velocity)}}},
+        fills=[{"shape": "box", "min": [0, 0, 0], "max": [L, H, L], "mixture": {mat.label: 1}, "jitter": 0.0}],
+        solver={"moduli_scale": 0.01, "seed": 3, "integrator": integrator})
+
+
+def profile(sim, edges):
+    """Mean x velocity [m/s] of the particles in each y bin."""
+    y, u = sim.positions[:, 1], sim.velocities[:, 0]
+    idx = np.digitize(y, edges) - 1
+    return 0.5 * (edges[1:] + edges[:-1]), np.array([u[idx == i].mean() for i in range(len(edges) - 1)])
+
+
+def column(kappa, integrator="projection", height_cells=10, **solver):
+    """A 16 x 16 mm column of water-like sauce, height_cells cells of 2 mm deep, on a sticky floor in slip walls."""
+    dx = 0.002
+    H, L = height_cells * dx, 8 * dx
+    m = material("W", h=1.0, eta=1.0, sigma_y=0.0, density=RHO, kappa=kappa, mu=1e5)
+    sim = simulation([m], {"min": [0, 0, 0], "max": [L, L, 2 * H], "cell_size": dx, "gravity": [0, 0, -G],
+                           "walls": {"default": "slip", "z-": "sticky"}},
+                     fills=[{"shape": "box", "min": [0, 0, 0], "max": [L, L, H], "mixture": {"W": 1},
+                             "jitter": 0.0}],
+                     solver={"moduli_scale": 0.01, "integrator": integrator, **solver})
+    return sim, dx, H
+
+
+def test_hydrostatic_column_stays_at_rest_with_rho_g_depth():
+    # kappa 1e11 Pa (x 0.01): nearly incompressible; the explicit path would need dt ~ 2e-6 s, this one takes dt_max
+    sim, dx, H = column(1e11)
+    sim.advance(0.05)
+    assert sim.core.substeps <= 51  # dt_max = 1 ms: not bound by the bulk wave speed (c = 3.2 km/s)
+    x = sim.positions
+    assert np.abs(sim.velocities).max() < 1e-6  # [m/s]: at rest (gravity is balanced by the pressure)
+    depth = H - (np.floor(x[:, 2] / dx) + 0.5) * dx  # [m] of each particle's cell centre
+    p = sim.core.pressure_at(x)
+    assert p / (RHO * G * depth) == pytest.approx(1.0, abs=1e-3)
+    assert sim.core.pressure_iterations > 1
+    # the explicit path's pressure query is 0: it has none
+    e, _, _ = column(1e6, integrator="explicit", height_cells=4)
+    e.advance(0.002)
+    assert not e.core.pressure_at(e.positions).any()
+
+
+def test_compressible_column_settles_to_the_same_pressure():
+    """With the presets' kappa (1e6 Pa x 0.01) the column compresses by p / kappa and settles, its pressure still
+    rho g (the mass above), and sum J V0 is the compressed volume."""
+    sim, dx, H = column(1e6)
+    sim.advance(0.3)
+    assert np.abs(sim.velocities).max() < 2e-3
+    J = np.asarray(sim.J)
+    # mean pressure rho g H / 2 [Pa] over kappa = 1e4 Pa: the column's mean compression
+    assert 1 - J.mean() == pytest.approx(RHO * G * H / 2 / 1e4, rel=0.1)
+
+
+def _block_volume(integrator):
+    """A 2 x 2 x 2 cm block dropped from 2 cm onto a sticky floor (water-like, eta 0.05 Pa s): sum_p J_p V0_p
+    relative to its start, its extremes over 0.25 s (impact and splash)."""
+    dx = 0.002
+    m = material("W", h=1.0, eta=0.05, sigma_y=0.0, density=RHO)
+    sim = simulation([m], {"min": [0, 0, 0], "max": [0.06, 0.06, 0.06], "cell_size": dx, "gravity": [0, 0, -G],
+                           "walls": {"default": "separate", "z-": "sticky"}},
+                     fills=[{"shape": "box", "min": [0.02, 0.02, 0.02], "max": [0.04, 0.04, 0.04],
+                             "mixture": {"W": 1}}],
+                     solver={"moduli_scale": 0.1, "integrator": integrator})
+    v0 = float(np.sum(sim.J))  # equal V0 per particle
+    ratios, speeds = [], []
+    while sim.time < 0.25 - 1e-9:
+        sim.advance(0.01)
+        ratios.append(float(np.sum(sim.J)) / v0)
+        speeds.append(float(np.abs(sim.velocities).max()))
+    return np.array(ratios), max(speeds), sim
+
+
+@pytest.mark.slow
+def test_volume_of_a_falling_splashing_block_within_1_percent():
+    ratios, vmax, sim = _block_volume("projection")
+    assert vmax > 0.5  # it fell (sqrt(2 g 2 cm) = 0.63 m/s at impact) and splashed
+    assert np.abs(ratios - 1).max() < 0.01
+    assert sim.positions[:, 2].max() < 0.02  # spread on the floor, not bounced back up as a block
+
+
+def test_newtonian_couette_profile_and_stress():
+    dx, n = 5e-4, 16
+    H = n * dx
+    eta, V = 1.0, 0.08  # [Pa s], top plate speed [m/s]
+    sim = channel(material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO), dx, n, (0, 0, 0), top_velocity=(V, 0, 0))
+    sim.advance(0.06)
+    y, u = profile(sim, np.linspace(0, H, 9))
+    assert np.abs(u - V * y / H).max() < 0.02 * V
+    tau = np.mean(sim.kirchhoff_stress[:, 0, 1] / sim.J)
+    assert tau == pytest.approx(eta * V / H, rel=0.03)
+
+
+def test_newtonian_poiseuille_profile():
+    dx, n = 5e-4, 16
+    H = n * dx
+    eta, g = 1.0, 2.0
+    sim = channel(material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO), dx, n, (g, 0, 0))
+    sim.advance(0.08)
+    y, u = profile(sim, np.linspace(0, H, 9))
+    exact = RHO * g / (2 * eta) * y * (H - y)
+    umax = RHO * g * H ** 2 / (8 * eta)
+    assert np.abs(u - exact).max() < 0.04 * umax
+    assert u.max() == pytest.approx(umax, rel=0.05)
+
+
+def test_stable_dt_follows_the_shear_wave_speed():
+    """dt = C dx / (sqrt(mu / rho) + max|v|) for 'projection', C dx / (sqrt((kappa + 4 mu / 3) / rho) + max|v|)
+    for 'explicit' (at rest, J = 1)."""
+    for integ, c in (("projection", np.sqrt(1e3 / RHO)), ("explicit", np.sqrt((1e4 + 4e3 / 3) / RHO))):
+        sim, dx, _ = column(1e6, integrator=integ, height_cells=4)
+        assert sim.core.stable_dt() == pytest.approx(0.5 * dx / c, rel=1e-12), integ
+
+
+def _spin(integrator):
+    """A ball spinning at 5 rad/s in zero gravity, reaching no wall, for 0.05 s: its angular momentum about its
+    centre of mass [kg m^2/s] before and after, and after, L / I and the rate fitted to the velocities,
+    sum (r x v)_z / sum r_xy^2 [rad/s] (lower: APIC keeps part of the spin in B_p, and the ball swells)."""
+    dx, w = 0.002, 5.0  # [m], [rad/s]
+    m = material("R", h=1.0, eta=0.5, sigma_y=0.0, density=RHO)
+    sim = simulation([m], {"min": [0, 0, 0], "max": [0.04, 0.04, 0.04], "cell_size": dx, "gravity": [0, 0, 0]},
+                     fills=[{"shape": "sphere", "center": [0.02, 0.02, 0.02], "radius": 0.01, "mixture": {"R": 1}}],
+                     solver={"moduli_scale": 0.1, "integrator": integrator})
+    sim.velocities[:] = np.cross([0, 0, w], sim.positions - 0.02)
+
+    def spin():
+        c = np.average(sim.positions, axis=0, weights=sim.mass)
+        r = sim.positions - c
+        L = (np.array(sim.core.total_angular_momentum) - np.cross(c, sim.core.total_momentum))[2]
+        rr = r[:, 0] ** 2 + r[:, 1] ** 2
+        return L, L / np.sum(sim.mass * rr), np.sum(np.cross(r, sim.velocities)[:, 2]) / np.sum(rr)
+
+    L0, _, _ = spin()
+    sim.advance(0.05)
+    return (L0,) + spin()
+
+
+def test_rigid_rotation_is_kept():
+    """Rigid motion has no divergence, so the pressure leaves it alone: angular momentum is kept to round-off, and
+    the spin is the explicit path's within 0.5%."""
+    L0, L1, rate, fitted = _spin("projection")
+    assert L1 == pytest.approx(L0, rel=1e-9)
+    assert rate == pytest.approx(5.0, rel=0.02)
+    _, _, e_rate, e_fitted = _spin("explicit")
+    assert rate == pytest.approx(e_rate, rel=0.005) and fitted == pytest.approx(e_fitted, rel=0.005)
+
+
+def _nozzle_run(threads, frames=20):
+    from saucepan.sim import Simulation
+    d = tiny_nozzle_scene(frame_end=frames)
+    d["solver"] = {**d.get("solver", {}), "integrator": "projection", "threads": threads}
+    sim = Simulation(d)
+    sim.advance(frames / d["time"]["fps"])
+    return sim
+
+
+def test_bit_identical_run_to_run_and_for_1_and_2_threads():
+    runs = [_nozzle_run(t) for t in (1, 2, 2)]
+    assert runs[0].core.num_particles > 100 and runs[0].core.pressure_iterations > 0
+    arrays = [(s.ids.copy(), s.positions.copy(), s.velocities.copy(), np.array(s.J), s.dynamic_mixture.copy(),
+               s.core.pressure_at(s.positions)) for s in runs]
+    for other in arrays[1:]:
+        for a, b in zip(arrays[0], other):
+            assert np.array_equal(a, b)
+
+
+def test_a_pressure_solve_that_does_not_converge_names_the_field(tmp_path):
+    sim, _, _ = column(1e11, pressure_max_iterations=3)
+    with pytest.raises(_core.InstabilityError, match=r"solver\.pressure_max_iterations"):
+        sim.advance(0.01)
+    d = tiny_nozzle_scene(frame_end=3)
+    d["solver"] = {**d.get("solver", {}), "integrator": "projection", "pressure_max_iterations": 1,
+                   "pressure_tolerance": 1e-9}
+    scene = write_scene(tmp_path, d)
+    r = run_cli("bake", str(scene), "--out", str(tmp_path / "out"))
+    assert r.returncode == 2
+    errors = [line for line in r.stderr.splitlines() if "error" in line]
+    assert len(errors) == 1 and errors[0].startswith("saucepan: error: ") and "Traceback" not in r.stderr
+    assert "solver.pressure_max_iterations" in errors[0] and "did not converge" in errors[0]
+
+
+def test_bad_integrator_is_refused():
+    with pytest.raises(InputError, match=r"solver\.integrator.*'explicit', 'projection'|solver\.integrator.*explicit"):
+        column(1e6, integrator="implicit")
