@@ -230,7 +230,8 @@ void bindMpm(py::module_& m)
            py::arg("rotations") = std::vector<std::array<double, 4>>{{1, 0, 0, 0}}, py::arg("boundary") = "slip",
            py::arg("friction") = 0.0, "A collider moved by keyframes (times [s], positions [m], rotations wxyz).")
         .def("add_emitter", [](PySimulation& s, std::array<double, 3> c, std::array<double, 3> dir, double radius,
-                               double speed, double start, double stop, const std::vector<double>& mixture) {
+                               double speed, double start, double stop, const std::vector<double>& mixture,
+                               double jitter) {
             Emitter e;
             e.center = vec3(c);
             e.direction = vec3(dir);
@@ -239,11 +240,13 @@ void bindMpm(py::module_& m)
             e.start = start;
             e.stop = stop;
             e.mixture = mixture;
+            e.jitter = jitter;
             s.sim->addEmitter(std::move(e));
         }, py::arg("center"), py::arg("direction"), py::arg("radius"), py::arg("speed"), py::arg("start") = 0.0,
-           py::arg("stop") = 1e30, py::arg("mixture"),
+           py::arg("stop") = 1e30, py::arg("mixture"), py::arg("jitter") = 1.0,
            "A nozzle: a disk of radius [m] at center [m] extruding along direction at speed [m/s] from start to stop "
-           "[s], mixture: K mass weights.")
+           "[s], mixture: K mass weights, jitter: each particle's random offset in its lattice cell, as a fraction "
+           "of the particle spacing [-].")
         .def("advance", [](PySimulation& s, double seconds) {
             py::gil_scoped_release release;
             s.sim->advance(seconds, &s.cancel);

@@ -494,6 +494,9 @@ EMITTER: dict[str, Field] = {
     "start": Field("number", default=0.0, lo=0, hi=1e30, unit="s", doc="start time"),
     "stop": Field("number", default=1e30, lo="start", hi=1e30, unit="s", doc="stop time (default never)"),
     "mixture": FILL["mixture"],
+    "jitter": Field("number", default=1.0, lo=0, hi=1,
+                    doc="random offset of each emitted particle in its lattice cell, fraction of the spacing [-] "
+                        "(1: anywhere in it; 0: a lattice, whose columns a spreading pile stretches into streaks)"),
 }
 
 COLLIDER: dict[str, Field] = {  # besides the shape's fields

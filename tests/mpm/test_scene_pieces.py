@@ -73,7 +73,7 @@ def test_emitter_injects_the_flow_rate_without_gaps_or_overlaps():
     radius, speed = 0.006, 0.2  # [m], [m/s]
     sim = Simulation({"domain": DOMAIN, "emitters": [{"center": [0.032, 0.032, 0.06], "direction": [0, 0, -1],
                                                       "radius": radius, "speed": speed, "stop": 0.1,
-                                                      "mixture": {"Ho": 1}}]})
+                                                      "mixture": {"Ho": 1}, "jitter": 0}]})
     sim.advance(0.1)
     rho = 1430.0
     expected = rho * np.pi * radius ** 2 * speed * 0.1  # rho Q t [kg]
@@ -88,6 +88,40 @@ def test_emitter_injects_the_flow_rate_without_gaps_or_overlaps():
     n = sim.num_particles
     sim.advance(0.02)
     assert sim.num_particles == n  # it stops at its stop time
+
+
+def emitted(jitter, radius=0.005, speed=0.2, seconds=0.125):
+    """Positions [m] of what a nozzle pointing down (-z) at (0.032, 0.032, 0.06) emitted in @a seconds, before it
+    moved (no gravity, one substep per layer or less), and the simulation's mass [kg]."""
+    domain = {**DOMAIN, "gravity": [0, 0, 0]}
+    sim = Simulation({"domain": domain, "emitters": [{"center": [0.032, 0.032, 0.06], "radius": radius,
+                                                      "speed": speed, "mixture": {"Ho": 1}, "jitter": jitter}]})
+    sim.advance(seconds)
+    return sim.positions.copy(), sim.total_mass
+
+
+def test_jittered_emission_fills_the_nozzle_disk_with_the_same_particles():
+    """An unjittered nozzle extrudes straight columns of particles (a pile spreading under it stretches them into
+    radial streaks with empty cells between: grooves in the steak scene's surface). With the default jitter every
+    layer's points lie anywhere in their own lattice cells: seen along the nozzle, the particles of 25 layers cover
+    the disk almost everywhere, while the lattice's cover the few spots of its two alternating layers. The particle
+    count (so the mass emitted) does not depend on the jitter, and no jittered particle leaves the disk's
+    cylinder or starts back inside the nozzle."""
+    radius, h = 0.005, DX / 2
+    lattice, m0 = emitted(0.0)
+    jittered, m1 = emitted(1.0)
+    assert len(jittered) == len(lattice) and m1 == m0
+    r = np.hypot(jittered[:, 0] - 0.032, jittered[:, 1] - 0.032)
+    assert r.max() <= radius + 1e-12 and jittered[:, 2].max() <= 0.06 + 1e-12
+
+    def covered(x):  # fraction of the h/4 pixels (centred on the lattice's points) within radius - h hit
+        pix = np.floor((x[:, :2] - 0.032) / (h / 4) + 0.5).astype(int)
+        inside = [(i, j) for i in range(-40, 41) for j in range(-40, 41) if np.hypot(i, j) * h / 4 < radius - h]
+        hit = set(map(tuple, pix))
+        return sum(p in hit for p in inside) / len(inside)
+    assert len(np.unique(np.round(lattice[:, 2] / h))) >= 24  # 25 layers of 0.125 s x 0.2 m/s / h
+    assert covered(lattice) < 0.15   # 2 spots of 16 per lattice cell
+    assert covered(jittered) > 0.7   # 25 random points per cell cover most of its 16 pixels (1 - e^(-25/16) = 0.79)
 
 
 def test_flow_rate_sets_the_speed():

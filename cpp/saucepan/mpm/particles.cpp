@@ -153,6 +153,8 @@ void Simulation::addEmitter(Emitter e)
     if (!(e.radius > 0)) throw DomainError("emitter: radius must be > 0 [m], got " + fmt(e.radius));
     if (!(e.speed > 0)) throw DomainError("emitter: speed must be > 0 [m/s], got " + fmt(e.speed));
     if (!(e.direction.norm() > 0)) throw DomainError("emitter: direction must not be zero");
+    if (!(e.jitter >= 0 && e.jitter <= 1))
+        throw DomainError("emitter: jitter must be from 0 to 1 [-], got " + fmt(e.jitter));
     e.direction.normalize();
     e.layersEmitted = 0;
     mEmitters.push_back(std::move(e));
@@ -176,9 +178,25 @@ void Simulation::emit(double t)
             const double along = travelled - (k + 0.5) * h;
             for (int a = -r; a <= r; ++a)
                 for (int b = -r; b <= r; ++b) {
-                    const double pa = (a + 0.5 * ((k & 1) ? 1 : 0)) * h, pb = b * h;
+                    double pa = (a + 0.5 * ((k & 1) ? 1 : 0)) * h, pb = b * h;
                     if (pa * pa + pb * pb > e.radius * e.radius) continue;
-                    const Vec3 x = e.center + pa * u + pb * w + along * e.direction;
+                    // Stratified jitter: each particle anywhere in its own h x h x h cell of the lattice (e.jitter
+                    // 1), so the layers' points do not line up. An unjittered lattice extrudes straight columns of
+                    // particles, which a spreading pile stretches into radial streaks with empty cells between
+                    // them: grooves in the surface. A point jittered off the disk, or back into the nozzle, keeps
+                    // its lattice place, so every layer holds the same particles whatever the jitter.
+                    double da = 0, db = 0, dc = 0;
+                    if (e.jitter > 0) {
+                        da = e.jitter * h * (uniform(mRandomState) - 0.5);
+                        db = e.jitter * h * (uniform(mRandomState) - 0.5);
+                        dc = e.jitter * h * (uniform(mRandomState) - 0.5);
+                    }
+                    if ((pa + da) * (pa + da) + (pb + db) * (pb + db) <= e.radius * e.radius) {
+                        pa += da;
+                        pb += db;
+                    }
+                    const double al = along + dc >= 0 ? along + dc : along;
+                    const Vec3 x = e.center + pa * u + pb * w + al * e.direction;
                     bool inside = true;
                     for (int ax = 0; ax < 3; ++ax)
                         inside = inside && x[ax] > mDomain.lo[ax] && x[ax] < mDomain.hi[ax];

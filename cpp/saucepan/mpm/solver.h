@@ -129,6 +129,8 @@ struct Emitter {
     double speed = 0.1;                  ///< [m/s]
     double start = 0.0, stop = 1e30;     ///< [s]
     std::vector<double> mixture;         ///< mass weights per constituent
+    double jitter = 1.0;                 ///< random offset of each particle in its lattice cell, per axis, as a
+                                         ///< fraction of the particle spacing dx/2 [-] (1: anywhere in the cell)
     std::int64_t layersEmitted = 0;      ///< emission state: layers placed so far
 };
 
