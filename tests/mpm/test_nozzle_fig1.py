@@ -123,6 +123,10 @@ def check_default_scene_surfaces(bake):
         print(f"    stream 1 mm below the nozzle: radius {1e3 * r.mean():.2f} mm ({1e3 * r.min():.2f} to "
               f"{1e3 * r.max():.2f}), edge in {len(turns)} of 36 directions")
         assert 0.0020 <= r.mean() <= 0.0036, (f, r.mean())  # the 2.5 mm nozzle's stream, swelling a little
-        if f <= 60:  # by frame 100 (2 s) the heap on the plate has risen to this height beside the stream
+        # round while the ring cuts the stream alone: 1 mm below the nozzle the 45 degree plate is 0.5 mm lower on the
+        # uphill side, and the pile climbing it there widens the ring from about frame 50 (ratio 2.0 at frame 50,
+        # 2.3 at 60 with the nozzle's jittered particles; the unjittered lattice's pile spread less sideways: 1.31
+        # and 1.41), not a tear in the stream
+        if f <= 40:
             assert r.max() <= 1.6 * r.min(), (f, r.min(), r.max())  # round, no hole or tear inside it
         assert len(turns) == 36, (f, len(turns))  # unbroken: its edge goes all the way round
