@@ -199,7 +199,7 @@ def build_scene(context, domain):
                    "walls": {"default": "separate", "z-": "sticky"}},
         "materials": materials,
         "blending": s.blending,
-        "solver": {"moduli_scale": s.moduli_scale},
+        "solver": {"moduli_scale": s.moduli_scale, "integrator": s.integrator},
         "fills": fills,
         "emitters": emitters,
         "colliders": colliders,

@@ -20,6 +20,11 @@ BLENDING = [
     ("linear", "Linear", "Linear blending of h, eta and sigma_Y, eq. (16)"),
     ("labels", "Random labels", "Standard MPM: each particle is one pure constituent"),
 ]
+INTEGRATORS = [  # the scene's solver.integrator (docs/solver.md)
+    ("explicit", "Explicit", "The whole stress in the particles' force; the substep follows the bulk wave speed"),
+    ("projection", "Projection", "The volumetric stress by a pressure solve on the grid; the substep follows the "
+                                 "shear wave speed (about 3.5 times fewer substeps)"),
+]
 LOOKS = [  # shading.LOOKS has their Principled settings
     ("clear", "Clear", "Translucent, like honey and syrups"),
     ("creamy", "Creamy", "Opaque with subsurface scattering, like mayonnaise"),
@@ -65,6 +70,8 @@ class SAUCEPAN_PG_object(bpy.types.PropertyGroup):
     blending: EnumProperty(name="Blending", items=BLENDING, default="nonlinear", update=_changed)
     moduli_scale: FloatProperty(name="Moduli Scale", description="Factor on every bulk and shear modulus [-]",
                                 default=0.1, min=1e-4, max=10.0)
+    integrator: EnumProperty(name="Integrator", items=INTEGRATORS, default="explicit",
+                             description="How the solver integrates the sauce's volume change (solver.integrator)")
     cache_dir: StringProperty(name="Cache", subtype="DIR_PATH", default="//saucepan_cache/",
                               description="Bake folder (// is relative to the .blend file)")
     voxel_size: FloatProperty(name="Voxel Size", description="Surface voxel size; 0 is a quarter cell",

@@ -244,6 +244,7 @@ class SAUCEPAN_PT_physics(bpy.types.Panel):
                 r.prop(s, "frame_end")
             col.prop(s, "blending")
             col.prop(s, "moduli_scale")
+            col.prop(s, "integrator")
             col.prop(s, "voxel_size")
             col.prop(s, "smoothing_radius")
             col.prop(s, "checkpoint_every")

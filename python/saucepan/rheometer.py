@@ -37,8 +37,10 @@ class Reading:
 
 def measure(materials: Sequence[Material], weights: Sequence[float], rates: Sequence[float],
             model: str = "nonlinear", cell_size: float = 5e-4, cells: int = 8, tolerance: float = 2e-3,
-            max_strain: float = 2.0, calibration: str = "measured", threads: int | None = None) -> list[Reading]:
-    """Shear the mixture at each rate [1/s]; return the steady wall shear stress [Pa] per rate."""
+            max_strain: float = 2.0, calibration: str = "measured", threads: int | None = None,
+            integrator: str = "explicit") -> list[Reading]:
+    """Shear the mixture at each rate [1/s]; return the steady wall shear stress [Pa] per rate. ``integrator``: the
+    scene's solver.integrator (docs/solver.md)."""
     if not rates:
         raise InputError("--rates: give at least one shear rate [1/s]")
     for r in rates:
@@ -63,7 +65,7 @@ def measure(materials: Sequence[Material], weights: Sequence[float], rates: Sequ
             "materials": [m.label for m in materials],
             "blending": model,
             "calibration": calibration,
-            "solver": {"moduli_scale": scale, "threads": threads, "seed": 7},
+            "solver": {"moduli_scale": scale, "threads": threads, "seed": 7, "integrator": integrator},
             "fills": [{"shape": "box", "min": [0, 0, 0], "max": [L, H, L], "mixture": mixture, "jitter": 0.0}],
         }
         from .presets import Library

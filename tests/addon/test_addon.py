@@ -137,7 +137,10 @@ def check_results(out, env_cli=None):
     # the panel: each type shows its settings; with a bake in the cache they are locked, and the read-out is there
     panels = check["panels"]
     dom = {x[1]: x[2] for x in panels["Domain"] if x[0] == "prop"}
-    assert {"type", "cell_size", "blending", "moduli_scale", "cache_dir", "smoothing_radius"} <= set(dom)
+    assert {"type", "cell_size", "blending", "moduli_scale", "integrator", "cache_dir", "smoothing_radius"} <= set(dom)
+    assert dom["integrator"] is False  # locked with the other solver settings
+    # the Domain's integrator reaches the scene file (the default, explicit, here)
+    assert json.loads((out / "cache" / "scene.json").read_text())["solver"]["integrator"] == "explicit"
     assert dom["cell_size"] is False and dom["blending"] is False  # locked while a bake exists
     assert any(x[0] == "operator" and x[1] == "saucepan.bake" for x in panels["Domain"])
     check_panel_words(check, want)

@@ -206,3 +206,96 @@ def test_a_pressure_solve_that_does_not_converge_names_the_field(tmp_path):
 def test_bad_integrator_is_refused():
     with pytest.raises(InputError, match=r"solver\.integrator.*'explicit', 'projection'|solver\.integrator.*explicit"):
         column(1e6, integrator="implicit")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("labels", [["Ho_b"], ["My_b"], ["Ho_b", "My_b"]], ids=["Ho_b", "My_b", "50:50"])
+def test_rheometer_reproduces_the_flow_curve(labels, library):
+    """The virtual rheometer (planar Couette, saucepan.rheometer) on the projection path: within 2% of
+    sigma_Y + eta rate^h at 2-100 /s (measured: 0.21%, 0.05% and 0.14%, as on the explicit path), in fewer
+    substeps."""
+    from saucepan import blend, rheometer
+
+    mats = [library.resolve(m) for m in labels]
+    w = [1.0 / len(labels)] * len(labels)
+    b = blend(mats, w)
+    rates = [2, 5, 10, 30, 100]
+    rows = rheometer.measure(mats, w, rates, threads=1, integrator="projection")
+    for row in rows:
+        assert row.stress == pytest.approx(b.sigma_y + b.eta * row.rate ** b.h, rel=0.02), row
+    explicit = rheometer.measure(mats, w, rates[-1:], threads=1)[0]
+    assert rows[-1].substeps < explicit.substeps
+
+
+@pytest.mark.slow
+def test_kill_9_then_resume_gives_the_frames_of_an_uninterrupted_bake(tmp_path):
+    """The projection keeps no state between substeps (CG starts from p = 0), so a bake killed mid-way and resumed
+    from its checkpoint writes the states of an uninterrupted one (bake.json's state hashes)."""
+    import signal
+
+    from tests.bake.test_bake import _bake_proc, _wait_for_frames, scene, states
+
+    d = scene(solver={"moduli_scale": 0.1, "integrator": "projection"})
+    ref = tmp_path / "reference"
+    r = run_cli("bake", write_scene(tmp_path, d, "ref.json"), "--out", ref)
+    assert r.returncode == 0, r.stderr
+    p = write_scene(tmp_path, d)
+    out = tmp_path / "out"
+    proc = _bake_proc(p, out)
+    _wait_for_frames(out, 5, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate()
+    done = json.loads((out / "bake.json").read_text())["completed"]
+    assert 5 <= len(done) < 12
+    r = run_cli("bake", p, "--out", out, "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "resuming from the checkpoint of frame" in r.stderr
+    assert states(out) == states(ref) and len(states(ref)) == 12
+
+
+def _slanted_film(integrator, alpha_deg=30.0, T=0.3):
+    """A Newtonian film 5 cells thick on a sticky plane collider tilted alpha about x (cut cells: the plane is not a
+    grid plane), driven along x (periodic) by g_x = 2 m/s^2, gravity's rest pressing it onto the plane: per layer
+    of distance d from the plane, the mean x velocity and the analytic (rho g_x / eta) (H d - d^2 / 2), both over
+    the surface speed rho g_x H^2 / (2 eta)."""
+    dx, H, eta, gx = 1e-3, 5e-3, 1.0, 2.0  # [m], [m], [Pa s], [m/s^2]
+    a = np.radians(alpha_deg)
+    n = np.array([0.0, np.sin(a), np.cos(a)])  # the plane's normal, out of the solid
+    t = np.cross(n, [1.0, 0.0, 0.0])  # in the plane, across the flow
+    Lx, Ly, Lz = 8 * dx, 24 * dx, 24 * dx
+    p0 = np.array([0.0, Ly / 2, Lz / 2 - 3 * dx])
+    c0 = p0 + n * H / 2
+    verts = [list(c0 + ((i & 1) * 2 - 1) * 1.2 * Lx * np.array([1.0, 0, 0]) + ((i >> 1 & 1) * 2 - 1) * Ly * t
+                  + ((i >> 2 & 1) * 2 - 1) * H / 2 * n) for i in range(8)]
+    tris = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2],
+            [2, 4, 6], [1, 3, 5], [3, 7, 5]]
+    sim = simulation([material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO)],
+                     {"min": [0, 0, 0], "max": [Lx, Ly, Lz], "cell_size": dx,
+                      "gravity": list(np.array([gx, 0, 0]) - G * n),
+                      "walls": {"default": "slip", "x-": "periodic", "x+": "periodic"}},
+                     fills=[{"shape": "mesh", "vertices": verts, "triangles": tris, "mixture": {"N": 1},
+                             "jitter": 0.0}],
+                     colliders=[{"shape": "plane", "point": list(p0), "normal": list(n), "boundary": "sticky"}],
+                     solver={"moduli_scale": 0.1, "integrator": integrator})
+    sim.advance(T)
+    x, v = sim.positions, sim.velocities
+    d = (x - p0) @ n
+    mid = np.abs((x - p0) @ t) < 6 * dx  # away from the side walls
+    us = RHO * gx * H ** 2 / (2 * eta)
+    layer = np.digitize(d, np.linspace(0, H, 6)) - 1
+    exact = RHO * gx / eta * (H * d - d ** 2 / 2)
+    sim_u = np.array([v[mid & (layer == i), 0].mean() for i in range(5)]) / us
+    exact_u = np.array([exact[mid & (layer == i)].mean() for i in range(5)]) / us
+    return sim_u, exact_u
+
+
+@pytest.mark.slow
+def test_newtonian_film_on_a_slanted_sticky_plane_against_its_profile():
+    """Across the film's 5 layers within 0.15 of the surface speed, its top within 10%. A sticky collider acts on the
+    nodes inside it, so on a tilted plane the no-slip surface lies up to a cell inside the solid and the film slides
+    a little (measured at 30 degrees and 0.3 s: top 1.048 against 0.982, bottom layer 0.28 against 0.16, slowly
+    settling: 1.138 at 0.05 s). The explicit path slides more: top 1.363 at 0.25 s (docs/solver.md)."""
+    sim_u, exact_u = _slanted_film("projection")
+    assert np.abs(sim_u - exact_u).max() < 0.15, (sim_u, exact_u)
+    assert sim_u[-1] == pytest.approx(exact_u[-1], rel=0.10)
+    assert np.all(np.diff(sim_u) > 0)  # a shear profile, fastest at the top
