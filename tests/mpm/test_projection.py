@@ -299,3 +299,24 @@ def test_newtonian_film_on_a_slanted_sticky_plane_against_its_profile():
     assert np.abs(sim_u - exact_u).max() < 0.15, (sim_u, exact_u)
     assert sim_u[-1] == pytest.approx(exact_u[-1], rel=0.10)
     assert np.all(np.diff(sim_u) > 0)  # a shear profile, fastest at the top
+
+
+def test_bit_identical_for_1_and_2_threads_when_the_solve_runs_in_parallel():
+    """From 4096 cells on the pressure solve runs in parallel (below, on the calling thread): a 16 x 16 x 17-cell
+    block splashing in a box, 4352 cells, a few substeps with 1 and with 2 threads."""
+    dx = 0.002
+    runs = []
+    for threads in (1, 2):
+        m = material("W", h=1.0, eta=0.1, sigma_y=0.0, density=RHO)
+        sim = simulation([m], {"min": [0, 0, 0], "max": [0.04, 0.04, 0.04], "cell_size": dx, "gravity": [0, 0, -G],
+                               "walls": {"default": "slip", "z-": "sticky"}},
+                         fills=[{"shape": "box", "min": [0.004, 0.004, 0.0], "max": [0.036, 0.036, 0.034],
+                                 "mixture": {"W": 1}}],
+                         solver={"moduli_scale": 0.1, "integrator": "projection", "threads": threads})
+        sim.velocities[:, 0] = 0.1 * np.sin(200 * sim.positions[:, 2])  # something to project
+        for _ in range(4):
+            sim.core.substep()
+        assert sim.core.pressure_cells >= 4096 and sim.core.pressure_iterations > 2
+        runs.append((sim.positions.copy(), sim.velocities.copy(), np.array(sim.J), sim.core.pressure_at(sim.positions)))
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)

@@ -32,14 +32,18 @@ using saucepan::internal::fmt;
 namespace {
 
 constexpr long long kDotChunk = 1024; // cells per partial sum of a dot product (fixed: determinism)
+// Below this many cells the solve runs on the calling thread: a CG iteration is 5 parallel loops, and with a few
+// hundred cells (the default scene) waking the team for each cost more than the loop (2-3 ms a substep measured
+// on 2 cores beside other work, against 0.2 ms serial). The results are the same either way.
+constexpr long long kParallelCells = 4096;
 
-/// sum_i a_i b_i over @a n entries in fixed chunks, the same for any thread count.
-double dot(const std::vector<double>& a, const std::vector<double>& b, std::vector<double>& partial)
+/// sum_i a_i b_i over @a n entries in fixed chunks, the same for any thread count; in parallel if @a par.
+double dot(const std::vector<double>& a, const std::vector<double>& b, std::vector<double>& partial, bool par)
 {
     const long long n = static_cast<long long>(a.size());
     const long long chunks = (n + kDotChunk - 1) / kDotChunk;
     partial.assign(static_cast<std::size_t>(chunks), 0.0);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (par)
     for (long long c = 0; c < chunks; ++c) {
         double s = 0;
         const long long end = std::min(n, (c + 1) * kDotChunk);
@@ -151,7 +155,8 @@ void Simulation::project(double dt)
     // --- the system: S p = b ---------------------------------------------------------------------------------------
     std::vector<double> compliance(nc), diag(nc), b(nc); // W/(kappa dt) [m^3/(Pa s)], S_cc, b [m^3/s]
     const long long lc = static_cast<long long>(nc), ln = static_cast<long long>(nn);
-#pragma omp parallel for schedule(dynamic, kChunk)
+    const bool par = lc >= kParallelCells;
+#pragma omp parallel for schedule(dynamic, kChunk) if (par)
     for (long long s = 0; s < lc; ++s) {
         const double kappa = kV[s] / V0[s];
         compliance[s] = kappa > 0 ? W[s] / (kappa * dt) : 0.0;
@@ -168,7 +173,7 @@ void Simulation::project(double dt)
     std::vector<Vec3> u(nn); // dt M^-1 P D^T W x at the nodes [m/s per Pa]
     // y = S x
     auto apply = [&](const std::vector<double>& x, std::vector<double>& y) {
-#pragma omp parallel for schedule(dynamic, kChunk)
+#pragma omp parallel for schedule(dynamic, kChunk) if (par)
         for (long long j = 0; j < ln; ++j) {
             Vec3 f = Vec3::Zero();
             for (int k = 0; k < 8; ++k) {
@@ -178,7 +183,7 @@ void Simulation::project(double dt)
             const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
             u[j] = (dt * invMass[j]) * freePart(c.kind, c.dir, f);
         }
-#pragma omp parallel for schedule(dynamic, kChunk)
+#pragma omp parallel for schedule(dynamic, kChunk) if (par)
         for (long long s = 0; s < lc; ++s) {
             double div = 0;
             for (int k = 0; k < 8; ++k) div += grad[k].dot(u[corner[8 * s + k]]);
@@ -192,8 +197,10 @@ void Simulation::project(double dt)
     std::vector<double> r = b, z(nc), q(nc), Aq(nc), partial;
     for (std::size_t s = 0; s < nc; ++s) z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
     q = z;
-    double rz = dot(r, z, partial);
-    const double bNorm = std::sqrt(dot(b, b, partial));
+    double rz = dot(r, z, partial, par);
+    const double bNorm = std::sqrt(dot(b, b, partial, par));
+    const long long chunks = (lc + kDotChunk - 1) / kDotChunk;
+    std::vector<double> partialRz(static_cast<std::size_t>(chunks)), partialRr(static_cast<std::size_t>(chunks));
     const double tol = mSettings.pressureTolerance * bNorm;
     double rNorm = bNorm;
     int it = 0;
@@ -208,20 +215,30 @@ void Simulation::project(double dt)
             throw PressureSolveError(os.str());
         }
         apply(q, Aq);
-        const double qAq = dot(q, Aq, partial);
+        const double qAq = dot(q, Aq, partial, par);
         if (!(qAq > 0)) break; // q = 0: converged to round-off
         const double alpha = rz / qAq;
-#pragma omp parallel for schedule(static)
-        for (long long s = 0; s < lc; ++s) {
-            x[s] += alpha * q[s];
-            r[s] -= alpha * Aq[s];
-            z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
+        // x += alpha q, r -= alpha A q, z = r / diag, and the chunks' r.z and r.r, in one pass
+#pragma omp parallel for schedule(static) if (par)
+        for (long long c = 0; c < chunks; ++c) {
+            double rzc = 0, rrc = 0;
+            const long long end = std::min(lc, (c + 1) * kDotChunk);
+            for (long long s = c * kDotChunk; s < end; ++s) {
+                x[s] += alpha * q[s];
+                r[s] -= alpha * Aq[s];
+                z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
+                rzc += r[s] * z[s];
+                rrc += r[s] * r[s];
+            }
+            partialRz[c] = rzc;
+            partialRr[c] = rrc;
         }
-        const double rzNew = dot(r, z, partial);
-        rNorm = std::sqrt(dot(r, r, partial));
+        double rzNew = 0, rr = 0;
+        for (long long c = 0; c < chunks; ++c) rzNew += partialRz[c], rr += partialRr[c];
+        rNorm = std::sqrt(rr);
         const double beta = rzNew / rz;
         rz = rzNew;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (par)
         for (long long s = 0; s < lc; ++s) q[s] = z[s] + beta * q[s];
         ++it;
     }
@@ -231,12 +248,12 @@ void Simulation::project(double dt)
 
     // --- the correction: v_j += dt M^-1 P D^T W p ---------------------------------------------------------------
     apply(x, Aq); // fills u for x
-#pragma omp parallel for schedule(dynamic, kChunk)
+#pragma omp parallel for schedule(dynamic, kChunk) if (par)
     for (long long j = 0; j < ln; ++j) mNodeVelocity[mPNodes[j]] += u[j];
     // the cells' divergence after the correction [1/s]: the particles' J follows it (updateParticle), not the trace
     // of their own grad v_p, whose cell-wise zero-mean (hourglass) part the pressure does not see
     mCellDivergence.resize(nc);
-#pragma omp parallel for schedule(dynamic, kChunk)
+#pragma omp parallel for schedule(dynamic, kChunk) if (par)
     for (long long s = 0; s < lc; ++s) {
         double div = 0;
         for (int k = 0; k < 8; ++k) div += grad[k].dot(mNodeVelocity[mPNodes[corner[8 * s + k]]]);
