@@ -2,6 +2,7 @@
 measured in one run.
 
     .venv/bin/python benchmarks/bench_integrators.py [--scene PATH] [--frames 1:31] [--threads N] [--every 5]
+                                                     [--projection-set FIELD=VALUE ...]
 
 Loads the scene (by default the default scene, presets/scenes/nozzle_honey50_mayo50.preview.json) as ``saucepan
 bake`` does, twice, the solver section's integrator set to each, and steps each from the start to the last frame
@@ -9,7 +10,9 @@ of --frames as a bake does (one ``advance`` of 1/fps per frame), without surfaci
 for both. Per frame it records the substeps, the stepping's wall seconds, the particles and the volume ratio
 sum J_p V0_p / sum V0_p [-] (1 at the start: every particle is emitted or seeded at J = 1). It prints every
 --every-th frame and the last one of the range for both, their ratios (explicit / projection), the means over the
-range, and each integrator's largest volume deviation over the whole run. docs/solver.md quotes its figures.
+range, and each integrator's largest volume deviation over the whole run. ``--projection-set`` sets solver fields
+of the projection run only, e.g. ``--projection-set elastic_strain=0.02 --projection-set reference_rate=8`` (the
+shear modulus by a rule, against today's explicit run). docs/solver.md quotes its figures.
 """
 
 from __future__ import annotations
@@ -28,12 +31,14 @@ DEFAULT = ROOT / "presets" / "scenes" / "nozzle_honey50_mayo50.preview.json"
 INTEGRATORS = ("explicit", "projection")
 
 
-def run(scene, integrator: str, last: int, threads: int | None) -> dict[int, dict]:
-    """Step the scene with @a integrator to frame @a last; per frame its figures."""
+def run(scene, integrator: str, last: int, threads: int | None, extra: dict | None = None) -> dict[int, dict]:
+    """Step the scene with @a integrator (and the solver fields @a extra) to frame @a last; per frame its
+    figures."""
     from saucepan.sim import Simulation
 
     data = copy.deepcopy(scene.data)
     data.setdefault("solver", {})["integrator"] = integrator
+    data["solver"].update(extra or {})
     if threads:
         data["solver"]["threads"] = threads
     sim = Simulation(data)
@@ -56,12 +61,16 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", default="1:31", help="frames A:B to report (stepped from the start; default 1:31)")
     ap.add_argument("--threads", type=int, default=None, help="threads of each run (default: all cores)")
     ap.add_argument("--every", type=int, default=5, help="print every N-th frame (default 5)")
+    ap.add_argument("--projection-set", action="append", default=[], metavar="FIELD=VALUE",
+                    help="a solver field of the projection run (a number)")
     a = ap.parse_args(argv)
+    extra = {k: float(v) for k, v in (kv.split("=", 1) for kv in a.projection_set)}
     first, last = (int(x) for x in a.frames.split(":"))
     scene = load_scene(a.scene)
     print(f"scene {Path(a.scene).name}, frames {first}-{last}, threads {a.threads or 'default'}, "
-          f"{os.cpu_count()} CPUs")
-    runs = {integ: run(scene, integ, last, a.threads) for integ in INTEGRATORS}
+          f"{os.cpu_count()} CPUs" + (f", projection with {extra}" if extra else ""))
+    runs = {integ: run(scene, integ, last, a.threads, extra if integ == "projection" else None)
+            for integ in INTEGRATORS}
     ex, pr = runs["explicit"], runs["projection"]
     frames = [f for f in sorted(ex) if f >= first]
     shown = [f for f in frames if f % a.every == 0 or f == frames[-1]]

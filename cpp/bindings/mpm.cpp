@@ -132,7 +132,8 @@ void bindMpm(py::module_& m)
                          std::array<double, 3> gravity, const py::sequence& materials,
                          const std::string& mixing, py::object model, const std::string& calibration, double cfl,
                          double dtMax, double halfWidth, double moduliScale, double maxSpeed, std::uint64_t seed,
-                         const std::string& integrator, double pressureTolerance, int pressureMaxIterations) {
+                         const std::string& integrator, double pressureTolerance, int pressureMaxIterations,
+                         double elasticStrain, double referenceRate) {
                  Domain d;
                  d.lo = vec3(lo);
                  d.hi = vec3(hi);
@@ -166,6 +167,8 @@ void bindMpm(py::module_& m)
                                         "'");
                  s.pressureTolerance = pressureTolerance;
                  s.pressureMaxIterations = pressureMaxIterations;
+                 s.elasticStrain = elasticStrain;
+                 s.referenceRate = referenceRate;
                  auto p = std::make_unique<PySimulation>();
                  p->sim = std::make_unique<Simulation>(d, std::move(ms), s);
                  return p;
@@ -175,7 +178,8 @@ void bindMpm(py::module_& m)
              py::arg("cfl") = 0.5, py::arg("dt_max") = 1e-3, py::arg("particle_half_width") = 0.25,
              py::arg("moduli_scale") = 1.0, py::arg("max_speed") = 100.0, py::arg("seed") = 1,
              py::arg("integrator") = "explicit", py::arg("pressure_tolerance") = 1e-6,
-             py::arg("pressure_max_iterations") = 500,
+             py::arg("pressure_max_iterations") = 500, py::arg("elastic_strain") = 0.0,
+             py::arg("reference_rate") = 10.0,
              "lo, hi: the domain's corners [m]; dx: cell width [m]; walls: 6 (type, friction [-], velocity [m/s]) for "
              "-x, +x, -y, +y, -z, +z, type sticky, slip, separate or periodic; gravity [m/s^2]; materials: "
              "saucepan.materials.Material objects (or any with the attributes label, h [-], eta [Pa s^h], sigma_y "
@@ -184,7 +188,9 @@ void bindMpm(py::module_& m)
              "converted to the model's) or 'paper' (the model's values); cfl [-]; dt_max [s]; particle_half_width "
              "[cells]; moduli_scale [-] (factor on kappa and mu); max_speed [m/s] (faster counts as unstable); seed; "
              "integrator: 'explicit' or 'projection' (the volumetric stress by a pressure solve on the grid); "
-             "pressure_tolerance [-] and pressure_max_iterations of the projection's CG.")
+             "pressure_tolerance [-] and pressure_max_iterations of the projection's CG; elastic_strain [-] (> 0: "
+             "every mu = (sigma_y + eta reference_rate^h) / elastic_strain [Pa], not mu x moduli_scale) and "
+             "reference_rate [1/s].")
         .def("add_fill", [](PySimulation& s, const Sdf& sdf, std::array<double, 4> rotation,
                             std::array<double, 3> translation, const std::vector<double>& mixture,
                             std::array<double, 3> velocity, double jitter, const CancelToken* cancel) {

@@ -205,14 +205,17 @@ class Simulation:
                  calibration: str = "measured", cfl: float = 0.5, dt_max: float = 0.001,
                  particle_half_width: float = 0.25, moduli_scale: float = 1.0, max_speed: float = 100.0,
                  seed: int = 1, integrator: str = "explicit", pressure_tolerance: float = 1e-06,
-                 pressure_max_iterations: int = 500) -> None:
+                 pressure_max_iterations: int = 500, elastic_strain: float = 0.0,
+                 reference_rate: float = 10.0) -> None:
         """Domain lo, hi [m], cell dx [m]; 6 walls (-x, +x, -y, +y, -z, +z) as (boundary, friction [-],
         velocity [m/s]); gravity [m/s^2]; materials: ``saucepan.materials.Material`` objects (or any with their
         attributes), at most MAX_CONSTITUENTS; mixing "blend" or "labels"; model None for the nonlinear one;
         calibration "measured" (rheometer values, converted) or "paper" (the model's own); cfl [-], dt_max [s],
         particle_half_width [cells], moduli_scale [-], max_speed [m/s]; integrator "explicit" or "projection"
         (the volumetric stress by a pressure solve on the grid, docs/solver.md), pressure_tolerance [-] and
-        pressure_max_iterations of its CG."""
+        pressure_max_iterations of its CG; elastic_strain [-] (> 0: every shear modulus is
+        (sigma_y + eta reference_rate^h) / elastic_strain [Pa] instead of mu x moduli_scale) and reference_rate
+        [1/s]."""
     def add_fill(self, sdf: Sdf, rotation: Sequence[float] = [1.0, 0.0, 0.0, 0.0],
                  translation: Sequence[float] = [0.0, 0.0, 0.0], mixture: Sequence[float] = ...,
                  velocity: Sequence[float] = [0.0, 0.0, 0.0], jitter: float = 0.5,
@@ -230,9 +233,11 @@ class Simulation:
         """A collider moved by keyframes: times [s], positions [m], rotations (w, x, y, z); boundary "sticky",
         "slip" or "separate"; Coulomb friction [-]."""
     def add_emitter(self, center: Sequence[float], direction: Sequence[float], radius: float, speed: float,
-                    start: float = 0.0, stop: float = 1e30, mixture: Sequence[float] = ...) -> None:
+                    start: float = 0.0, stop: float = 1e30, mixture: Sequence[float] = ...,
+                    jitter: float = 1.0) -> None:
         """A nozzle: a disk at ``center`` [m] of ``radius`` [m] pouring along ``direction`` at ``speed`` [m/s] from
-        ``start`` to ``stop`` [s]. ``mixture`` (one weight per material) is required."""
+        ``start`` to ``stop`` [s]. ``mixture`` (one weight per material) is required; ``jitter``: each
+        particle's random offset in its lattice cell, a fraction of the cell [-]."""
     def advance(self, seconds: float) -> None:
         """Advance by ``seconds`` [s]; releases the GIL; raises Cancelled if ``cancel()`` was called."""
     def cancel(self) -> None:

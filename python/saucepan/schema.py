@@ -451,6 +451,11 @@ SOLVER: dict[str, Field] = {
     "integrator": Field("string", default="explicit", choices=("explicit", "projection"),
                         doc="how the volumetric stress (the bulk modulus term) is integrated: explicitly in the "
                             "particles' force, or by backward Euler as a pressure solve on the grid (docs/solver.md)"),
+    "elastic_strain": Field("number", default=0.0, lo=0, hi=0.5,
+                            doc="> 0: every shear modulus follows mu = (sigma_y + eta reference_rate^h) / "
+                                "elastic_strain [Pa] instead of the materials' mu x moduli_scale; 0: off [-]"),
+    "reference_rate": Field("number", default=10.0, lo=0, hi=1e4, lo_open=True, unit="1/s",
+                            doc="the shear rate of the elastic_strain rule, one typical of the scene"),
     "pressure_tolerance": Field("number", default=1e-6, lo=0, hi=0.1, lo_open=True,
                                 doc="integrator projection: the pressure solve's relative residual [-]"),
     "pressure_max_iterations": Field("int", default=500, lo=1, hi=100000, one_message=True,

@@ -320,3 +320,29 @@ def test_bit_identical_for_1_and_2_threads_when_the_solve_runs_in_parallel():
         runs.append((sim.positions.copy(), sim.velocities.copy(), np.array(sim.J), sim.core.pressure_at(sim.positions)))
     for a, b in zip(*runs):
         assert np.array_equal(a, b)
+
+
+def test_shear_modulus_by_the_elastic_strain_rule(library):
+    """solver.elastic_strain: every constituent's mu is its measured flow stress at solver.reference_rate over the
+    strain, sigma_y + eta rate^h over elastic_strain [Pa], whatever moduli_scale says (which still scales kappa);
+    a mixture's is the mass-fraction average, and the projection's step follows the new shear wave speed."""
+    def dam(solver):
+        from saucepan.sim import Simulation
+        return Simulation({"domain": {"min": [0, 0, 0], "max": [0.02, 0.02, 0.02], "cell_size": 0.002},
+                           "solver": {"integrator": "projection", "moduli_scale": 0.1, **solver},
+                           "fills": [{"shape": "box", "min": [0, 0, 0], "max": [0.01, 0.02, 0.01],
+                                      "mixture": {"Ho": 1}},
+                                     {"shape": "box", "min": [0.01, 0, 0], "max": [0.02, 0.02, 0.01],
+                                      "mixture": {"My": 1}}]})
+    ho, my = library.resolve("Ho"), library.resolve("My")
+    rule = {m.label: (m.sigma_y + m.eta * 8.0 ** m.h) / 0.02 for m in (ho, my)}  # [Pa]
+    sim = dam({"elastic_strain": 0.02, "reference_rate": 8.0})
+    mu = np.unique(np.asarray(sim.core.parameters)[:, 1])
+    assert mu == pytest.approx(sorted(rule.values()), rel=1e-12)
+    kappa = np.unique(np.asarray(sim.core.parameters)[:, 0])
+    assert kappa == pytest.approx([0.1 * ho.kappa], rel=1e-12)  # kappa keeps moduli_scale
+    c = max(np.sqrt(rule[m.label] / m.density) for m in (ho, my))  # [m/s]
+    assert sim.core.stable_dt() == pytest.approx(0.5 * 0.002 / c, rel=1e-12)
+    assert rule["My"] < 0.1 * my.mu  # mayonnaise: 7.4e3 Pa against the presets' 1e5 x 0.1
+    with pytest.raises(InputError, match=r"solver\.elastic_strain"):
+        dam({"elastic_strain": 0.9})

@@ -39,6 +39,10 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
             throw DomainError("solver.pressure_max_iterations: must be >= 1, got " +
                               std::to_string(mSettings.pressureMaxIterations));
     }
+    if (!(mSettings.elasticStrain >= 0 && mSettings.elasticStrain <= 0.5))
+        throw DomainError("solver.elastic_strain: must be from 0 (off) to 0.5, got " + fmt(mSettings.elasticStrain));
+    if (!(mSettings.referenceRate > 0))
+        throw DomainError("solver.reference_rate: must be > 0 [1/s], got " + fmt(mSettings.referenceRate));
     mNumMaterials = mMaterials.size();
 
     for (int a = 0; a < 3; ++a) {
@@ -71,8 +75,14 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
         if (!(m.mu > 0)) throw DomainError(who + ": mu must be > 0 [Pa], got " + fmt(m.mu));
         if (!(m.measured.h > 0 && m.measured.eta >= 0 && m.measured.sigmaY >= 0))
             throw DomainError(who + ": needs h > 0, eta >= 0, sigma_y >= 0");
-        const EhbParams p = toModel(m.measured, m.kappa * mSettings.moduliScale, m.mu * mSettings.moduliScale,
-                                    mSettings.calibration);
+        double mu = m.mu * mSettings.moduliScale; // [Pa]
+        if (mSettings.elasticStrain > 0) { // the rule: the flow stress at the reference rate over the strain
+            mu = m.measured.stress(mSettings.referenceRate) / mSettings.elasticStrain;
+            if (!(mu > 0))
+                throw DomainError(who + ": has no flow stress at solver.reference_rate = " +
+                                  fmt(mSettings.referenceRate) + " 1/s for the solver.elastic_strain rule");
+        }
+        const EhbParams p = toModel(m.measured, m.kappa * mSettings.moduliScale, mu, mSettings.calibration);
         mPureParameters.push_back(p);
     }
     if (mSettings.mixing == Mixing::Blend && mNumMaterials > 1) {

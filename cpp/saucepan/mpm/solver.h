@@ -109,6 +109,11 @@ struct Settings {
     double maxSpeed = 100.0;       ///< speeds above this [m/s] count as an instability
     double mixTolerance = 1e-5;    ///< reuse a particle's blended parameters while its ratios move less than this [-]
     std::uint64_t seed = 1;        ///< seed of jitter and labels
+    /// > 0: every constituent's shear modulus follows the rule mu = (sigma_Y + eta rate^h) / elasticStrain [Pa],
+    /// its flow stress at referenceRate (the materials' h, eta, sigma_Y as given) over the elastic strain allowed
+    /// there, instead of its mu times moduliScale (docs/solver.md, "Shear modulus by a rule"); 0: off
+    double elasticStrain = 0.0;  ///< [-]
+    double referenceRate = 10.0; ///< the shear rate of the elasticStrain rule [1/s]
     double pressureTolerance = 1e-6; ///< Integrator::Projection: CG stops at ||r|| <= this ||b|| (2-norms) [-]
     int pressureMaxIterations = 500; ///< Integrator::Projection: CG iterations before PressureSolveError
 };
