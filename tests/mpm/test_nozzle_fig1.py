@@ -8,8 +8,8 @@ then ``61:61`` and ``101:101`` with ``--resume``, which continues from the previ
 
 The docs' table (docs/scenes.md, "Nozzle experiments") is at 3 s. The test stops at 2 s to fit CI's time budget:
 the particle count grows with time, so a bake's cost grows with its square, and five bakes to 3 s take over twice
-as long as to 2 s. At 2 s the fronts already stand in the 3 s order and ratios (measured: 50:50 1.40 times honey,
-linear and labels 0.83 and 0.87 times; at 3 s 1.36, 0.80 and 0.83)."""
+as long as to 2 s. At 2 s the fronts already stand in the 3 s order and ratios (measured: 50:50 1.45 times honey,
+linear and labels 0.91 and 0.92 times; at 3 s 1.44, 0.86 and 0.88)."""
 
 import os
 import subprocess
@@ -77,7 +77,7 @@ def test_nonlinear_mixture_flows_farthest(tmp_path):
     assert all(sorted(f) == sorted(FRAMES) for f in fronts.values()), fronts  # each stage's frame is there
     at = {name: f[T] for name, f in fronts.items()}
     pure = max(at["honey"], at["mayo"])
-    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured 1.40 at 2 s and 1.36 at 3 s
+    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured 1.45 at 2 s and 1.44 at 3 s
     # (docs/scenes.md); the 1.5 the footage suggests is more than a slow viscous film of these materials gives
     assert at["nonlinear 50:50"] >= 1.3 * pure, at
     assert at["mayo"] < at["honey"], at  # mayo's yield stress holds it nearest the nozzle
