@@ -10,8 +10,8 @@ RHO = 1000.0  # [kg/m^3]
 
 
 def channel(mat, dx, cells_y, gravity, top="sticky", top_velocity=(0, 0, 0), fill_to=None, height=None,
-            moduli_scale=0.01):
-    """Periodic in x and z (8 cells each), walls at y = 0 (sticky) and y = height."""
+            moduli_scale=0.01, integrator="explicit"):
+    """Periodic in x and z (8 cells each), walls at y = 0 (sticky) and y = height; solver.integrator @a integrator."""
     L = 8 * dx
     H = height if height is not None else cells_y * dx
     wall_top = {"boundary": top, "velocity": list(top_velocity)}
@@ -20,7 +20,7 @@ def channel(mat, dx, cells_y, gravity, top="sticky", top_velocity=(0, 0, 0), fil
                 "walls": {"default": "periodic", "y-": "sticky", "y+": wall_top}},
         fills=[{"shape": "box", "min": [0, 0, 0], "max": [L, fill_to or H, L], "mixture": {mat.label: 1},
                 "jitter": 0.0}],
-        solver={"moduli_scale": moduli_scale, "seed": 3})
+        solver={"moduli_scale": moduli_scale, "seed": 3, "integrator": integrator})
 
 
 def profile(sim, edges):
@@ -60,12 +60,16 @@ def test_elastic_wave_period():
     assert proj.min() < -0.9  # it swings back: elastic, not damped away
 
 
-def test_newtonian_couette_profile_and_stress():
+INTEGRATORS = ("explicit", "projection")  # solver.integrator: both must give the analytic Newtonian flows
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_newtonian_couette_profile_and_stress(integrator):
     dx, n = 5e-4, 16
     H = n * dx
     eta, V = 1.0, 0.08  # [Pa s], top plate speed [m/s]
     sim = channel(material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO), dx, n, (0, 0, 0),
-                  top_velocity=(V, 0, 0))
+                  top_velocity=(V, 0, 0), integrator=integrator)
     sim.advance(0.06)  # ~ 10 momentum-diffusion times rho H^2 / (pi^2 eta)
     y, u = profile(sim, np.linspace(0, H, 9))
     assert np.abs(u - V * y / H).max() < 0.02 * V
@@ -73,11 +77,12 @@ def test_newtonian_couette_profile_and_stress():
     assert tau == pytest.approx(eta * V / H, rel=0.03)  # the measured viscosity, not the model's 2 eta
 
 
-def test_newtonian_poiseuille_profile():
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_newtonian_poiseuille_profile(integrator):
     dx, n = 5e-4, 16
     H = n * dx
     eta, g = 1.0, 2.0
-    sim = channel(material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO), dx, n, (g, 0, 0))
+    sim = channel(material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO), dx, n, (g, 0, 0), integrator=integrator)
     sim.advance(0.08)
     y, u = profile(sim, np.linspace(0, H, 9))
     exact = RHO * g / (2 * eta) * y * (H - y)

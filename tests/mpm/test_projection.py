@@ -1,6 +1,7 @@
 """solver.integrator "projection" (docs/solver.md, The projection integrator): the volumetric stress as a pressure
 solve on the grid. The checks of the explicit path that carry over: a column at rest with its hydrostatic pressure,
-the volume of a falling, splashing block, Newtonian Couette and Poiseuille flow, rigid rotation; and what is its own:
+the volume of a falling, splashing block, rigid rotation (Newtonian Couette and Poiseuille flow run for both
+integrators in test_physics.py); and what is its own:
 the time step follows the shear wave speed, results are bit-identical for 1 and 2 threads and after a resume, and a
 solve that does not converge fails with the field to change."""
 
@@ -15,24 +16,6 @@ from tests.helpers import material, run_cli, simulation, tiny_nozzle_scene, writ
 
 RHO = 1000.0  # [kg/m^3]
 G = 9.81      # [m/s^2]
-
-
-def channel(mat, dx, cells_y, gravity, top_velocity=(0, 0, 0), integrator="projection"):
-    """Periodic in x and z (8 cells each), sticky walls at y = 0 and y = H (the top one moving), full of sauce."""
-    L, H = 8 * dx, cells_y * dx
-    return simulation(
-        [mat], {"min": [0, 0, 0], "max": [L, H, L], "cell_size": dx, "gravity": list(gravity),
-                "walls": {"default": "periodic", "y-": "sticky", "y+": {"boundary": "sticky",
-                                                                         "velocity": list(top_velocity)}}},
-        fills=[{"shape": "box", "min": [0, 0, 0], "max": [L, H, L], "mixture": {mat.label: 1}, "jitter": 0.0}],
-        solver={"moduli_scale": 0.01, "seed": 3, "integrator": integrator})
-
-
-def profile(sim, edges):
-    """Mean x velocity [m/s] of the particles in each y bin."""
-    y, u = sim.positions[:, 1], sim.velocities[:, 0]
-    idx = np.digitize(y, edges) - 1
-    return 0.5 * (edges[1:] + edges[:-1]), np.array([u[idx == i].mean() for i in range(len(edges) - 1)])
 
 
 def column(kappa, integrator="projection", height_cells=10, **solver):
@@ -101,31 +84,6 @@ def test_volume_of_a_falling_splashing_block_within_1_percent():
     assert vmax > 0.5  # it fell (sqrt(2 g 2 cm) = 0.63 m/s at impact) and splashed
     assert np.abs(ratios - 1).max() < 0.01
     assert sim.positions[:, 2].max() < 0.02  # spread on the floor, not bounced back up as a block
-
-
-def test_newtonian_couette_profile_and_stress():
-    dx, n = 5e-4, 16
-    H = n * dx
-    eta, V = 1.0, 0.08  # [Pa s], top plate speed [m/s]
-    sim = channel(material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO), dx, n, (0, 0, 0), top_velocity=(V, 0, 0))
-    sim.advance(0.06)
-    y, u = profile(sim, np.linspace(0, H, 9))
-    assert np.abs(u - V * y / H).max() < 0.02 * V
-    tau = np.mean(sim.kirchhoff_stress[:, 0, 1] / sim.J)
-    assert tau == pytest.approx(eta * V / H, rel=0.03)
-
-
-def test_newtonian_poiseuille_profile():
-    dx, n = 5e-4, 16
-    H = n * dx
-    eta, g = 1.0, 2.0
-    sim = channel(material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO), dx, n, (g, 0, 0))
-    sim.advance(0.08)
-    y, u = profile(sim, np.linspace(0, H, 9))
-    exact = RHO * g / (2 * eta) * y * (H - y)
-    umax = RHO * g * H ** 2 / (8 * eta)
-    assert np.abs(u - exact).max() < 0.04 * umax
-    assert u.max() == pytest.approx(umax, rel=0.05)
 
 
 def test_stable_dt_follows_the_shear_wave_speed():
