@@ -882,7 +882,9 @@ class Baker:
             import sys
 
             where = f" frame {frame}" if frame is not None else ""
-            sys.stderr.write(f"saucepan: trace: {name}{where} starts at {time.monotonic():.3f}\n")
+            # microseconds: a stop's own step starts well within a millisecond of its signal, and the stop tests
+            # order the steps against the moment they sent it
+            sys.stderr.write(f"saucepan: trace: {name}{where} starts at {time.monotonic():.6f}\n")
             sys.stderr.flush()
 
     def _call(self, phase: str, frame: int | None, fn: Callable, *args, **kw):
