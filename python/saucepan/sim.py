@@ -31,7 +31,7 @@ from . import _core
 from .errors import InputError
 from .materials import Material
 from .presets import Library, load_library
-from .schema import check_number, check_simulation
+from .schema import SCENE, check_known, check_number, check_object, check_simulation
 
 
 @dataclass
@@ -89,6 +89,8 @@ def _sdf(shape: tuple[str, tuple], cancel: _core.CancelToken | None = None) -> _
 def build(description: dict, library: Library | None = None, cancel: _core.CancelToken | None = None) -> Built:
     """Check ``description`` in full, then build the core simulation (fills seeded, colliders and emitters added).
     ``cancel`` stops the long parts, voxelising meshes and seeding fills, with ``_core.Cancelled``."""
+    # a scene's fields (a whole scene file's data builds its simulation); a misspelt one is an error, as in a file
+    check_known(check_object(description, ""), "", tuple(SCENE))
     c = check_simulation(description, library or load_library())
     d = c.domain
     sim = _core.Simulation(d["min"], d["max"], d["cell_size"], c.walls, d["gravity"],

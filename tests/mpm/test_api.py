@@ -174,6 +174,7 @@ BAD = [
     ({"colliders": [{"shape": "sphere", "center": [0, 0, 0], "radius": 0.01,
                      "motion": {"times": [0, 0], "positions": [[0, 0, 0]] * 2}}]},
      "colliders[0].motion.times[1]: must exceed the previous time"),
+    ({"mixing": "labels"}, "mixing: unknown field; allowed: format, name"),  # a misspelt field is not ignored
     ({"solver": {"cfl": 2}}, "solver.cfl: must be <= 1, got 2"),
     ({"solver": {"threads": 0}}, "solver.threads: must be a whole number from 1 to 1024, got 0"),
     ({"fills": [{"shape": "box", "min": [1, 1, 1], "max": [2, 2, 2], "mixture": {"Ho": 1}}]},
