@@ -301,7 +301,44 @@ def test_shear_modulus_by_the_elastic_strain_rule(library):
     kappa = np.unique(np.asarray(sim.core.parameters)[:, 0])
     assert kappa == pytest.approx([0.1 * ho.kappa], rel=1e-6)  # kappa keeps moduli_scale
     c = max(np.sqrt(rule[m.label] / m.density) for m in (ho, my))  # [m/s]
-    assert sim.core.stable_dt() == pytest.approx(0.5 * 0.002 / c, rel=1e-12)
+    assert sim.core.stable_dt() == pytest.approx(0.5 * 0.002 / c, rel=1e-7)  # from the particles' float mu
     assert rule["My"] < 0.1 * my.mu  # mayonnaise: 7.4e3 Pa against the presets' 1e5 x 0.1
     with pytest.raises(InputError, match=r"solver\.elastic_strain"):
         dam({"elastic_strain": 0.9})
+
+
+def test_projection_step_follows_the_particles_own_shear_wave_speed(library):
+    """'projection': c is the fastest shear wave of the sauce there is, sqrt(mu_p / rho_p) over the particles (a
+    blend's mu is the mass-fraction average, its density the mixture's), and of the sauce the emitters add; not the
+    stiffest constituent's of the scene. With labels each particle is pure, so the stiffer constituent's counts.
+    The explicit path keeps its bound over the constituents."""
+    from saucepan.sim import Simulation
+
+    dx = 0.002  # [m]
+    ho, my = library.resolve("Ho"), library.resolve("My")
+    mu = 0.1 * my.mu  # [Pa]: both presets carry the paper's mu = 1e5 Pa, times moduli_scale
+    assert ho.mu == my.mu
+
+    def sim(blending="nonlinear", fills=(), emitters=(), integrator="projection"):
+        return Simulation({"domain": {"min": [0, 0, 0], "max": [0.02, 0.02, 0.02], "cell_size": dx},
+                           "blending": blending,
+                           "solver": {"integrator": integrator, "moduli_scale": 0.1},
+                           "materials": ["Ho", "My"], "fills": list(fills), "emitters": list(emitters)})
+
+    mix = {"Ho": 0.5, "My": 0.5}
+    fill = {"shape": "box", "min": [0, 0, 0], "max": [0.02, 0.02, 0.006], "mixture": mix}
+    rho_blend = 1.0 / (0.5 / ho.density + 0.5 / my.density)  # [kg/m^3], the mixture's (mass fractions)
+    c_blend, c_my = np.sqrt(mu / rho_blend), np.sqrt(mu / my.density)  # [m/s]
+    assert c_blend < 0.95 * c_my  # 0.91
+    assert sim(fills=[fill]).core.stable_dt() == pytest.approx(0.5 * dx / c_blend, rel=1e-7)
+    # random labels: pure honey and pure mayo particles, the mayo's wave is the fastest
+    assert sim("labels", fills=[fill]).core.stable_dt() == pytest.approx(0.5 * dx / c_my, rel=1e-12)
+    # no particle yet: the emitters' sauce sets c (and their speed is in max |v|)
+    nozzle = {"center": [0.01, 0.01, 0.015], "direction": [0, 0, -1], "radius": 0.003, "speed": 0.1}
+    for m, c in ((mix, c_blend), ({"My": 1}, c_my)):
+        s = sim(emitters=[dict(nozzle, mixture=m)])
+        assert s.num_particles == 0
+        assert s.core.stable_dt() == pytest.approx(0.5 * dx / (c + 0.1), rel=1e-12)
+    # explicit: over the constituents, as before
+    c_exp = np.sqrt((0.1 * my.kappa + 4.0 / 3.0 * mu) / my.density)
+    assert sim(fills=[fill], integrator="explicit").core.stable_dt() == pytest.approx(0.5 * dx / c_exp, rel=1e-12)

@@ -188,21 +188,52 @@ void Simulation::advance(double seconds, const std::atomic<bool>* cancel)
     mTime = target;
 }
 
+double Simulation::shearWaveSpeed2(const double* weights) const
+{
+    const std::size_t K = mNumMaterials;
+    if (mBlender) { // the blend's mu (the mass-fraction average, updateParameters) over its density
+        double sum = 0, mu = 0, v = 0;
+        for (std::size_t i = 0; i < K; ++i) sum += std::max(0.0, weights[i]);
+        for (std::size_t i = 0; i < K; ++i) {
+            const double a = std::max(0.0, weights[i]) / sum;
+            mu += a * mPureParameters[i].mu;
+            v += a / mDensities[i];
+        }
+        return mu * v;
+    }
+    double c2 = 0; // pure particles of the constituents with weight (Mixing::Labels draws one of them)
+    for (std::size_t i = 0; i < K; ++i)
+        if (weights[i] > 0) c2 = std::max(c2, mPureParameters[i].mu / mDensities[i]);
+    return c2;
+}
+
 double Simulation::stableDt() const
 {
     double vmax = mStats.maxSpeed, jmax = std::max(1.0, mMaxJ);
-    // elastic wave speed c = sqrt((kappa (1 + J^2)/2 + 4 mu/3) / rho) at the largest J [m/s], docs/physics.md
-    // "Time step"; dt <= C dx / (c + max |v|)
-    double c = 0;
-    const bool projection = mSettings.integrator == Integrator::Projection;
-    for (std::size_t i = 0; i < mPureParameters.size(); ++i) {
-        const EhbParams& q = mPureParameters[i];
-        // Integrator::Projection: the volumetric stress is implicit, the explicit force is the deviatoric one
-        // alone, whose waves are shear waves, c = sqrt(mu / rho) (docs/solver.md, "The projection integrator")
-        if (projection) c = std::max(c, std::sqrt(q.mu / mMaterials[i].density));
-        else c = std::max(c, std::sqrt((0.5 * q.kappa * (1 + jmax * jmax) + 4.0 / 3.0 * q.mu) / mMaterials[i].density));
-    }
     for (const Emitter& e : mEmitters) vmax = std::max(vmax, e.speed);
+    double c = 0; // [m/s]
+    if (mSettings.integrator == Integrator::Projection) {
+        // Integrator::Projection: the volumetric stress is implicit, the explicit force is the deviatoric one
+        // alone, whose waves are shear waves, c = sqrt(mu / rho) (docs/solver.md, "The projection integrator"):
+        // the fastest of the particles' own (a mixture's blended mu over its density) and of the sauce the
+        // emitters add
+        double c2 = 0; // [m^2/s^2]
+        const long long n = static_cast<long long>(mPositions.size());
+#pragma omp parallel for schedule(static) reduction(max : c2)
+        for (long long p = 0; p < n; ++p)
+            c2 = std::max(c2, params(static_cast<std::size_t>(p)).mu * (mV0 / mass(static_cast<std::size_t>(p))));
+        for (const Emitter& e : mEmitters)
+            if (mTime < e.stop) c2 = std::max(c2, shearWaveSpeed2(e.mixture.data()));
+        c = std::sqrt(c2);
+    } else {
+        // elastic wave speed c = sqrt((kappa (1 + J^2)/2 + 4 mu/3) / rho) at the largest J [m/s], docs/physics.md
+        // "Time step", over the constituents
+        for (std::size_t i = 0; i < mPureParameters.size(); ++i) {
+            const EhbParams& q = mPureParameters[i];
+            c = std::max(c, std::sqrt((0.5 * q.kappa * (1 + jmax * jmax) + 4.0 / 3.0 * q.mu) / mMaterials[i].density));
+        }
+    }
+    // dt <= C dx / (c + max |v|)
     return std::min(mSettings.dtMax, mSettings.cfl * mDomain.dx / (c + vmax));
 }
 

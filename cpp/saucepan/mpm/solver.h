@@ -205,6 +205,10 @@ public:
     double substep(double dtLimit);
     /// @brief The substep the CFL and wave-speed bounds allow now [s].
     double stableDt() const;
+    /// @brief mu / rho [m^2/s^2] of the sauce made from constituent @a weights (mass weights, one per constituent):
+    ///        blended as updateParameters blends a particle's, or with labels (or one constituent) the fastest of the
+    ///        pure constituents with weight.
+    double shearWaveSpeed2(const double* weights) const;
     /// @brief Integrator::Projection: the pressure [Pa] (positive in compression) of the last solve in the cell
     ///        holding each of the @a n points @a x [m]; 0 outside the cells that held particles (and always 0 for
     ///        Integrator::Explicit).
