@@ -47,6 +47,16 @@ inline void ugimp(double xi, double l, double& S, double& dS)
     }
 }
 
+/// @brief The constants of axisWeights for one grid and half-width, computed once (no division on the hot path).
+struct KernelScale {
+    double l;     ///< half-width l_p / dx [cells]
+    double invL;  ///< 1 / l [1/cells]
+    double inv4L; ///< 1 / (4 l) [1/cells]
+    double dx;    ///< cell width [m]
+    double invDx; ///< 1 / dx [1/m]
+    KernelScale(double l_, double dx_) : l(l_), invL(1.0 / l_), inv4L(0.25 / l_), dx(dx_), invDx(1.0 / dx_) {}
+};
+
 /// @brief The weights of one axis: @a xr is the particle coordinate relative to node 0, in cells (x - x_0)/dx.
 ///
 /// With t = xr - base in [1 - l, 2 - l), the three nodes fall in one of two cases (the same kernel as ugimp(),
@@ -54,20 +64,21 @@ inline void ugimp(double xi, double l, double& S, double& dS)
 /// - the box straddles node 1 (t < 1 + l): r = 1 + l - t in (0, 2l], S = (r^2/(4l), 1 - ((l - r)^2 + l^2)/(2l),
 ///   (2l - r)^2/(4l)), S' = (-r/(2l), (r - l)/l, (2l - r)/(2l));
 /// - the box lies between nodes 1 and 2 (linear zone): S = (0, 2 - t, t - 1), S' = (0, -1, 1).
-inline AxisWeights axisWeights(double xr, double l, double dx)
+inline AxisWeights axisWeights(double xr, const KernelScale& k)
 {
+    const double l = k.l, inv4l = k.inv4L;
     AxisWeights a;
     a.base = static_cast<int>(std::floor(xr + l)) - 1;
     const double t = xr - a.base;
     const bool straddle = t < 1.0 + l;
-    const double r = 1.0 + l - t, q = 2.0 * l - r, x1 = l - r, inv4l = 0.25 / l;
+    const double r = 1.0 + l - t, q = 2.0 * l - r, x1 = l - r;
     const double s0 = straddle ? r * r * inv4l : 0.0;
     const double s1 = straddle ? 1.0 - (x1 * x1 + l * l) * 2.0 * inv4l : 2.0 - t;
     const double s2 = straddle ? q * q * inv4l : t - 1.0;
     const double g0 = straddle ? -r * 2.0 * inv4l : 0.0;
-    const double g1 = straddle ? -x1 / l : -1.0;
+    const double g1 = straddle ? -x1 * k.invL : -1.0;
     const double g2 = straddle ? q * 2.0 * inv4l : 1.0;
-    const double invdx = 1.0 / dx;
+    const double invdx = k.invDx, dx = k.dx;
     a.w[0] = s0, a.w[1] = s1, a.w[2] = s2;
     a.dw[0] = g0 * invdx, a.dw[1] = g1 * invdx, a.dw[2] = g2 * invdx;
     const double e0 = t, e1 = t - 1.0, e2 = t - 2.0; // xi per node
@@ -75,12 +86,18 @@ inline AxisWeights axisWeights(double xr, double l, double dx)
     return a;
 }
 
-/// @brief One node of a particle's 3x3x3 stencil, as Stencil::forEachNode hands it over.
-struct StencilNode {
-    std::size_t index; ///< storage index of node i
-    double w;          ///< w_ip = S(xi_x) S(xi_y) S(xi_z) [-]
-    double grad[3];    ///< grad w_ip [1/m]
-    double d[3];       ///< x_i - x_p [m]
+/// @brief axisWeights for half-width @a l [cells] and cell width @a dx [m] (the tests' entry point).
+inline AxisWeights axisWeights(double xr, double l, double dx) { return axisWeights(xr, KernelScale(l, dx)); }
+
+/// @brief One row of a particle's 3x3x3 stencil along x (fixed y node j and z node k), as Stencil::forEachRow hands
+///        it over. Node i of the row has w_ip = w[0][i] wyz and grad w_ip = (dw[0][i] wyz, w[0][i] gy, w[0][i] gz),
+///        so a transfer sums over the row's 3 nodes with the x factors alone and applies the row's factors once.
+struct StencilRow {
+    std::size_t index[3]; ///< storage indices of the row's nodes i = 0, 1, 2
+    double wyz;           ///< S(xi_y) S(xi_z) [-]
+    double gy;            ///< dS/dy S(xi_z) [1/m]
+    double gz;            ///< S(xi_y) dS/dz [1/m]
+    double d1, d2;        ///< y_j - y_p and z_k - z_p [m]
 };
 
 /// @brief The 3x3x3 uGIMP stencil of one particle, per axis: weights, gradients, node offsets and storage indices
@@ -103,53 +120,43 @@ struct Stencil {
     bool xWrap;
     double D[3];           ///< the diagonal of the APIC D_p [m^2]
 
-    /// @brief Calls @a node (const StencilNode&) for every node of nonzero weight: z outermost, x innermost. P2G and
-    ///        G2P both visit the stencil through here, so their sums run in one fixed order.
-    /// @param row called (const StencilNode&, with d[1] and d[2] set) before each row of nodes along x, for the
-    ///        terms of a transfer that do not depend on the x node (P2G hoists its affine terms there)
-    template <typename Row, typename Node> void forEachNode(Row&& row, Node&& node) const
+    /// @brief Calls @a row (const StencilRow&) for every row along x whose y and z weights are nonzero, z outer, y
+    ///        inner. A row's x nodes of zero weight (one, in the kernel's linear zone) are part of it: their
+    ///        weight and gradient are exact zeros, so they add nothing. P2G and G2P both visit the stencil through
+    ///        here, so their sums run in one fixed order.
+    template <typename Row> void forEachRow(Row&& row) const
     {
-        if (xWrap) visit<true>(row, node);
-        else visit<false>(row, node);
-    }
-    /// @brief forEachNode without a row hook.
-    template <typename Node> void forEachNode(Node&& node) const
-    {
-        forEachNode([](const StencilNode&) {}, std::forward<Node>(node));
+        if (xWrap) visit<true>(row);
+        else visit<false>(row);
     }
 
 private:
-    /// forEachNode; @a Wrap: the next block along x is looked up per row (xWrap)
-    template <bool Wrap, typename Row, typename Node> void visit(Row& row, Node& node) const
+    /// forEachRow; @a Wrap: the next block along x is looked up per row (xWrap)
+    template <bool Wrap, typename Row> void visit(Row& row) const
     {
-        StencilNode n;
+        StencilRow r;
         for (int k = 0; k < 3; ++k) {
             const double wz = w[2][k];
             if (wz == 0.0) continue;
             const double dwz = dw[2][k];
-            n.d[2] = d[2][k];
+            r.d2 = d[2][k];
             for (int j = 0; j < 3; ++j) {
                 const double wy = w[1][j];
                 if (wy == 0.0) continue;
-                const double dwy = dw[1][j];
-                const double wyz = wy * wz;
+                r.wyz = wy * wz;
+                r.gy = dw[1][j] * wz;
+                r.gz = wy * dwz;
+                r.d1 = d[1][j];
                 const unsigned rowSel = sel[1][j] | sel[2][k], rowLoc = loc[1][j] + loc[2][k];
                 // the row's first node index in the particle's x block; with Wrap, the step to the next
                 const std::size_t rowIndex = static_cast<std::size_t>(base[rowSel]) + rowLoc;
-                const std::size_t rowStep = Wrap ? static_cast<std::size_t>(base[rowSel | 1u]) - base[rowSel] : 0;
-                n.d[1] = d[1][j];
-                row(static_cast<const StencilNode&>(n));
-                for (int i = 0; i < 3; ++i) {
-                    const double wx = w[0][i];
-                    if (wx == 0.0) continue;
-                    n.w = wx * wyz;
-                    n.grad[0] = dw[0][i] * wyz; // grad w_ip: one factor differentiated per axis
-                    n.grad[1] = wx * dwy * wz;
-                    n.grad[2] = wx * wy * dwz;
-                    n.d[0] = d[0][i];
-                    n.index = Wrap ? rowIndex + loc[0][i] + (sel[0][i] ? rowStep : 0) : rowIndex + xo[i];
-                    node(static_cast<const StencilNode&>(n));
+                if (Wrap) {
+                    const std::size_t rowStep = static_cast<std::size_t>(base[rowSel | 1u]) - base[rowSel];
+                    for (int i = 0; i < 3; ++i) r.index[i] = rowIndex + loc[0][i] + (sel[0][i] ? rowStep : 0);
+                } else {
+                    for (int i = 0; i < 3; ++i) r.index[i] = rowIndex + xo[i];
                 }
+                row(static_cast<const StencilRow&>(r));
             }
         }
     }

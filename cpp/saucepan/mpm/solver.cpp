@@ -27,6 +27,7 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
     const double l = mSettings.particleHalfWidth;
     if (!(l > 0 && l <= 0.5))
         throw DomainError("solver.particle_half_width: must be in (0, 0.5] cells, got " + fmt(l));
+    mKernel = KernelScale(l, mDomain.dx);
     if (!(mSettings.cfl > 0 && mSettings.cfl <= 1)) throw DomainError("solver.cfl: must be in (0, 1], got " +
                                                                       fmt(mSettings.cfl));
     if (!(mSettings.moduliScale > 0))

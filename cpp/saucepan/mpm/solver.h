@@ -313,8 +313,9 @@ private:
 
     // transfer.cpp
     /// The uGIMP stencil of particle @a p at its current position, with the grid's storage indices (through its
-    /// block's mNeighbourBase: valid after sortIntoBlocks until the particle moves).
-    void stencilOf(std::size_t p, Stencil& s) const;
+    /// block's mNeighbourBase: valid after sortIntoBlocks until the particle moves). Inlined into P2G and G2P
+    /// (transfer.cpp), which then drop what they do not use.
+    inline void stencilOf(std::size_t p, Stencil& s) const;
     /// The occupied blocks (mOccupied) and each particle's (mParticleBlock), a counting sort over them (mBlockOrder,
     /// mBlockStart), then findActiveBlocks; with @a reorder, every 8th substep or after emission, reorderParticles.
     /// O(particles + occupied blocks log occupied blocks): nothing here visits the domain's empty blocks.
@@ -384,6 +385,7 @@ private:
     Domain mDomain;
     std::vector<MaterialSpec> mMaterials;
     Settings mSettings;
+    KernelScale mKernel{0.25, 1.0}; // the uGIMP constants of this grid (set by the constructor)
     std::unique_ptr<blend::Blender> mBlender;   // null unless blending (Mixing::Blend and 2 or more constituents)
     std::vector<EhbParams> mPureParameters;     // model-space parameters of each pure constituent
     std::vector<Collider> mColliders;

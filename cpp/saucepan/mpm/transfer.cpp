@@ -34,14 +34,14 @@ template <typename T> void permute(std::vector<T>& a, const std::vector<std::uin
 }
 } // namespace
 
-void Simulation::stencilOf(std::size_t p, Stencil& s) const
+__attribute__((always_inline)) inline void Simulation::stencilOf(std::size_t p, Stencil& s) const
 {
-    const double l = mSettings.particleHalfWidth;
-    const double dx = mDomain.dx;
+    const KernelScale& kernel = mKernel;
+    const double dx = kernel.dx;
     s.base = &mNeighbourBase[8 * static_cast<std::size_t>(mParticleBlock[p])];
     for (int a = 0; a < 3; ++a) {
-        const double xr = (mPositions[p][a] - mDomain.lo[a]) / dx;
-        const AxisWeights aw = axisWeights(xr, l, dx);
+        const double xr = (mPositions[p][a] - mDomain.lo[a]) * kernel.invDx; // as in sortIntoBlocks
+        const AxisWeights aw = axisWeights(xr, kernel);
         s.D[a] = aw.d;
         // storage index of the first node; periodic axes wrap (no integer division on the hot path). Its block is
         // the particle's (sortIntoBlocks computes the same base), the other two nodes are in it or the next.
@@ -87,13 +87,13 @@ void Simulation::sortIntoBlocks(bool reorder)
 {
     const std::size_t n = mPositions.size();
     mParticleBlock.resize(n);
-    const double l = mSettings.particleHalfWidth;
+    const double l = mKernel.l, invDx = mKernel.invDx;
     // each particle's block: that of the first node of its stencil (stencilOf), as a key over the domain's blocks
 #pragma omp parallel for schedule(dynamic, kChunk)
     for (long long p = 0; p < static_cast<long long>(n); ++p) {
         int b[3];
         for (int a = 0; a < 3; ++a) {
-            int base = static_cast<int>(std::floor((mPositions[p][a] - mDomain.lo[a]) / mDomain.dx + l)) - 1;
+            int base = static_cast<int>(std::floor((mPositions[p][a] - mDomain.lo[a]) * invDx + l)) - 1;
             base = mPeriodic[a] ? ((base % mNumCells[a]) + mNumCells[a]) % mNumCells[a] : base + mNodeOffset[a];
             b[a] = std::clamp(base, 0, mNumNodes[a] - 1) / 4;
         }
@@ -231,29 +231,38 @@ void Simulation::p2g(double dt, bool withForces)
                 const Mat3 S = withForces ? Mat3(-dt * mV0 * stress(p)) : Mat3::Zero();
                 const float* alpha = &mMixture[p * K];
                 const double V0 = mV0;
-                double a0 = 0, a1 = 0, a2 = 0; // the affine terms that do not depend on the x node
-                W.forEachNode(
-                    [&](const StencilNode& row) {
-                        a0 = mpV[0] + mpC(0, 1) * row.d[1] + mpC(0, 2) * row.d[2];
-                        a1 = mpV[1] + mpC(1, 1) * row.d[1] + mpC(1, 2) * row.d[2];
-                        a2 = mpV[2] + mpC(2, 1) * row.d[1] + mpC(2, 2) * row.d[2];
-                    },
-                    [&](const StencilNode& nd) {
-                        const double w = nd.w, dxo = nd.d[0];
-                        const double g0 = nd.grad[0], g1 = nd.grad[1], g2 = nd.grad[2];
-                        const std::size_t n = nd.index;
-                        mNodeMass[n] += w * mp;
+                const double dx0[3] = {W.d[0][0], W.d[0][1], W.d[0][2]};
+                // Per row, node i's share of momentum component c is
+                //   w_ip (mpV_c + mpC_c. (x_i - x_p)) + S_c. grad w_ip
+                //   = wx_i A_c + (wx_i dx0_i) B_c + dwx_i E_c
+                // with the row's A_c = wyz (mpV_c + mpC_c1 d1 + mpC_c2 d2) + S_c1 gy + S_c2 gz, B_c = wyz mpC_c0 and
+                // E_c = wyz S_c0 (StencilRow): the terms that do not depend on the x node are summed once per row.
+                W.forEachRow([&](const StencilRow& r) {
+                    const double wyz = r.wyz, d1 = r.d1, d2 = r.d2, gy = r.gy, gz = r.gz;
+                    double A[3], B[3], E[3];
+                    for (int c = 0; c < 3; ++c) {
+                        A[c] = wyz * (mpV[c] + mpC(c, 1) * d1 + mpC(c, 2) * d2) + S(c, 1) * gy + S(c, 2) * gz;
+                        B[c] = wyz * mpC(c, 0);
+                        E[c] = wyz * S(c, 0);
+                    }
+                    const double mw = wyz * mp, vwyz = wyz * V0;
+                    for (int i = 0; i < 3; ++i) {
+                        const double wx = W.w[0][i], wd = wx * dx0[i], g = W.dw[0][i];
+                        if (i == 0 && wx == 0.0) continue; // the linear zone's empty node (kernel.h)
+                        const std::size_t n = r.index[i];
+                        mNodeMass[n] += wx * mw;
                         Vec3& momentum = mNodeVelocity[n]; // holds momentum until gridUpdate
-                        momentum[0] += w * (a0 + mpC(0, 0) * dxo) + S(0, 0) * g0 + S(0, 1) * g1 + S(0, 2) * g2;
-                        momentum[1] += w * (a1 + mpC(1, 0) * dxo) + S(1, 0) * g0 + S(1, 1) * g1 + S(1, 2) * g2;
-                        momentum[2] += w * (a2 + mpC(2, 0) * dxo) + S(2, 0) * g0 + S(2, 1) * g1 + S(2, 2) * g2;
+                        momentum[0] += wx * A[0] + wd * B[0] + g * E[0];
+                        momentum[1] += wx * A[1] + wd * B[1] + g * E[1];
+                        momentum[2] += wx * A[2] + wd * B[2] + g * E[2];
                         if (mixing) { // eq. (43), Nagasawa 2019: sum_p V_p w_ip alpha_p and sum_p V_p w_ip
-                            const double vw = w * V0;
+                            const double vw = wx * vwyz;
                             mNodeVolume[n] += vw;
                             float* nodeAlpha = &mNodeMixture[n * K];
                             for (std::size_t c = 0; c < K; ++c) nodeAlpha[c] += static_cast<float>(vw * alpha[c]);
                         }
-                    });
+                    }
+                });
             }
         }
     }
@@ -264,36 +273,48 @@ Mat3 Simulation::g2p(std::size_t p)
     const std::size_t K = mNumMaterials; // constituents
     Stencil W;
     stencilOf(p, W); // recomputed: cheaper than storing P2G's stencils and reading them back
-    double v0 = 0, v1 = 0, v2 = 0;
-    double B[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, G[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}; // row major
+    double v[3] = {0, 0, 0};
+    double B[3][3] = {}, G[3][3] = {}; // B_p and grad v_p, row major
     float alphaHat[kMaxConstituents] = {};
     const bool mixing = mMixingNodes;
-    W.forEachNode([&](const StencilNode& nd) {
-        const double w = nd.w;
-        const double g0 = nd.grad[0], g1 = nd.grad[1], g2 = nd.grad[2];
-        const double e0 = w * nd.d[0], e1 = w * nd.d[1], e2 = w * nd.d[2]; // w (x_i - x_p)
-        const Vec3& vi = mNodeVelocity[nd.index];
-        const double u0 = vi[0], u1 = vi[1], u2 = vi[2];
-        v0 += w * u0, v1 += w * u1, v2 += w * u2;
-        // APIC (Jiang 2015): B_p = sum_i w_ip v_i (x_i - x_p)^T; grad v_p = sum_i v_i grad w_ip^T
-        B[0] += u0 * e0, B[1] += u0 * e1, B[2] += u0 * e2;
-        B[3] += u1 * e0, B[4] += u1 * e1, B[5] += u1 * e2;
-        B[6] += u2 * e0, B[7] += u2 * e1, B[8] += u2 * e2;
-        G[0] += u0 * g0, G[1] += u0 * g1, G[2] += u0 * g2;
-        G[3] += u1 * g0, G[4] += u1 * g1, G[5] += u1 * g2;
-        G[6] += u2 * g0, G[7] += u2 * g1, G[8] += u2 * g2;
+    const double wx[3] = {W.w[0][0], W.w[0][1], W.w[0][2]}, g[3] = {W.dw[0][0], W.dw[0][1], W.dw[0][2]};
+    const double wd[3] = {wx[0] * W.d[0][0], wx[1] * W.d[0][1], wx[2] * W.d[0][2]}; // wx_i (x_i - x_p)
+    const float wxf[3] = {static_cast<float>(wx[0]), static_cast<float>(wx[1]), static_cast<float>(wx[2])};
+    // APIC (Jiang 2015): v_p = sum_i w_ip v_i, B_p = sum_i w_ip v_i (x_i - x_p)^T, grad v_p = sum_i v_i grad w_ip^T.
+    // Per row (StencilRow) the sums over its 3 nodes take the x factors alone, R = sum_i wx_i v_i,
+    // Rd = sum_i wx_i dx0_i v_i, Rg = sum_i dwx_i v_i; the row's factors then apply once.
+    W.forEachRow([&](const StencilRow& r) {
+        double R[3] = {0, 0, 0}, Rd[3] = {0, 0, 0}, Rg[3] = {0, 0, 0};
+        float rowAlpha[kMaxConstituents] = {};
+        for (int i = 0; i < 3; ++i) {
+            const Vec3& vi = mNodeVelocity[r.index[i]];
+            for (int c = 0; c < 3; ++c) {
+                R[c] += wx[i] * vi[c];
+                Rd[c] += wd[i] * vi[c];
+                Rg[c] += g[i] * vi[c];
+            }
+            if (mixing) {
+                const float* nodeAlpha = &mNodeMixture[r.index[i] * K];
+                for (std::size_t c = 0; c < K; ++c) rowAlpha[c] += wxf[i] * nodeAlpha[c]; // eq. (44), Nagasawa 2019
+            }
+        }
+        const double wyz = r.wyz, wd1 = wyz * r.d1, wd2 = wyz * r.d2;
+        for (int c = 0; c < 3; ++c) {
+            v[c] += wyz * R[c];
+            B[c][0] += wyz * Rd[c], B[c][1] += wd1 * R[c], B[c][2] += wd2 * R[c];
+            G[c][0] += wyz * Rg[c], G[c][1] += r.gy * R[c], G[c][2] += r.gz * R[c];
+        }
         if (mixing) {
-            const float* nodeAlpha = &mNodeMixture[nd.index * K];
-            const float wf = static_cast<float>(w);
-            for (std::size_t c = 0; c < K; ++c) alphaHat[c] += wf * nodeAlpha[c]; // eq. (44), Nagasawa 2019
+            const float wyzf = static_cast<float>(wyz);
+            for (std::size_t c = 0; c < K; ++c) alphaHat[c] += wyzf * rowAlpha[c];
         }
     });
-    mVelocities[p] = Vec3(v0, v1, v2);
-    mAffine[p] << B[0], B[1], B[2], B[3], B[4], B[5], B[6], B[7], B[8];
+    mVelocities[p] = Vec3(v[0], v[1], v[2]);
+    mAffine[p] << B[0][0], B[0][1], B[0][2], B[1][0], B[1][1], B[1][2], B[2][0], B[2][1], B[2][2];
     if (mixing)
         for (std::size_t c = 0; c < K; ++c) mDynamicMixture[p * K + c] = alphaHat[c];
     Mat3 gradV;
-    gradV << G[0], G[1], G[2], G[3], G[4], G[5], G[6], G[7], G[8];
+    gradV << G[0][0], G[0][1], G[0][2], G[1][0], G[1][1], G[1][2], G[2][0], G[2][1], G[2][2];
     return gradV;
 }
 

@@ -119,8 +119,9 @@ Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& 
     mExcessStress[p] = s.excess;
     mElasticB[p] = Sym3::pack(s.bbar); // symmetric: f̄ b̄ f̄^T and the return mapping's s / mu + t I
     const double speed = v.norm();
-    const bool stable =
-        ok && std::isfinite(speed) && x.allFinite() && !(speed > mSettings.maxSpeed) && stress(p).allFinite();
+    // the stress (eq. 40) is finite where J^2 and b̄ are (the parameters are)
+    const bool stable = ok && std::isfinite(speed) && x.allFinite() && !(speed > mSettings.maxSpeed) &&
+                        std::isfinite(s.J * s.J) && s.bbar.allFinite();
     return {speed, s.J, stable};
 }
 
