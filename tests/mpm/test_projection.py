@@ -342,3 +342,33 @@ def test_projection_step_follows_the_particles_own_shear_wave_speed(library):
     # explicit: over the constituents, as before
     c_exp = np.sqrt((0.1 * my.kappa + 4.0 / 3.0 * mu) / my.density)
     assert sim(fills=[fill], integrator="explicit").core.stable_dt() == pytest.approx(0.5 * dx / c_exp, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_default_scene_takes_4x_fewer_substeps_at_frame_30_and_keeps_its_volume():
+    """The default scene (nozzle_honey50_mayo50.preview) to frame 30 with both integrators: with the shear modulus
+    rule (elastic_strain 0.02 at 8 /s, docs/solver.md) the projection takes <= 120 substeps at frame 30, at least 4
+    times fewer than the explicit path (measured 102 against 460), and sum J_p V0_p stays within 1% of its start for
+    both (measured 2.5e-4 and 4.4e-4)."""
+    import copy
+    from pathlib import Path
+
+    from saucepan.scene import load_scene
+    from saucepan.sim import Simulation
+
+    scene = load_scene(Path(__file__).resolve().parents[2] / "presets" / "scenes" / "nozzle_honey50_mayo50.preview.json")
+    got = {}
+    for integrator, extra in (("explicit", {}), ("projection", {"elastic_strain": 0.02, "reference_rate": 8.0})):
+        data = copy.deepcopy(scene.data)
+        data["solver"].update(integrator=integrator, **extra)
+        sim = Simulation(data)
+        worst = 0.0
+        for frame in range(scene.frame_start + 1, 31):
+            s0 = sim.core.substeps
+            sim.advance(1.0 / scene.fps)
+            worst = max(worst, abs(float(np.mean(sim.J)) - 1.0))  # every V0 is (dx/2)^3
+        got[integrator] = (sim.core.substeps - s0, worst)
+    (n_exp, v_exp), (n_proj, v_proj) = got["explicit"], got["projection"]
+    assert n_proj <= 120, got
+    assert n_exp >= 4 * n_proj, got
+    assert v_exp < 0.01 and v_proj < 0.01, got
