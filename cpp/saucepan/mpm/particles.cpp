@@ -62,6 +62,8 @@ void Simulation::appendParticle(const Vec3& x, const Vec3& v, const double* weig
     mBlendedMixture.insert(mBlendedMixture.end(), K, -1.0f);
     if (mBlender) mParameters.push_back(StoredParams{}); // set by updateParameters below
     updateParameters(mPositions.size() - 1);
+    if (mSettings.integrator == Integrator::Projection)
+        mMaxShearWave2 = std::max(mMaxShearWave2, particleShearWave2(mPositions.size() - 1));
 }
 
 void Simulation::addParticles(const double* x, const double* v, const double* alpha, std::size_t n)

@@ -154,10 +154,11 @@ void Simulation::g2pAndUpdate(double dt)
     // (benchmarks/bench_contention.py). Each particle's update is its own, so the result does not depend on who
     // runs it.
     const long long n = static_cast<long long>(mPositions.size());
-    double maxSpeed = 0, maxJ = 0;
+    double maxSpeed = 0, maxJ = 0, maxWave2 = 0;
     long long unstable = 0;
     int team = 1;
-#pragma omp parallel for schedule(dynamic, kChunk) reduction(max : maxSpeed, maxJ, team) reduction(+ : unstable)
+#pragma omp parallel for schedule(dynamic, kChunk) reduction(max : maxSpeed, maxJ, maxWave2, team) \
+    reduction(+ : unstable)
     for (long long p = 0; p < n; ++p) {
 #ifdef _OPENMP
         if (p == 0) team = omp_get_num_threads(); // any thread of the team can say its size; once is enough
@@ -165,10 +166,12 @@ void Simulation::g2pAndUpdate(double dt)
         const Mat3 gradV = g2p(p);                            // G2P: v_p, B_p, eq. (44); returns grad v_p
         const ParticleCheck c = updateParticle(p, gradV, dt); // advect, blend, return map, stress
         maxJ = std::max(maxJ, c.J);
+        maxWave2 = std::max(maxWave2, c.wave2);
         if (c.stable) maxSpeed = std::max(maxSpeed, c.speed);
         else ++unstable;
     }
     mStats.team = team;
+    mMaxShearWave2 = maxWave2;
     checkStability(dt, maxSpeed, maxJ, unstable); // the statistics stableDt() reads, or InstabilityError
 }
 
@@ -216,13 +219,9 @@ double Simulation::stableDt() const
     if (mSettings.integrator == Integrator::Projection) {
         // Integrator::Projection: the volumetric stress is implicit, the explicit force is the deviatoric one
         // alone, whose waves are shear waves, c = sqrt(mu / rho) (docs/solver.md, "The projection integrator"):
-        // the fastest of the particles' own (a mixture's blended mu over its density) and of the sauce the
-        // emitters add
-        double c2 = 0; // [m^2/s^2]
-        const long long n = static_cast<long long>(mPositions.size());
-#pragma omp parallel for schedule(static) reduction(max : c2)
-        for (long long p = 0; p < n; ++p)
-            c2 = std::max(c2, params(static_cast<std::size_t>(p)).mu * (mV0 / mass(static_cast<std::size_t>(p))));
+        // the fastest of the particles' own (a mixture's blended mu over its density, kept by the particle update)
+        // and of the sauce the emitters add
+        double c2 = mMaxShearWave2; // [m^2/s^2]
         for (const Emitter& e : mEmitters)
             if (mTime < e.stop) c2 = std::max(c2, shearWaveSpeed2(e.mixture.data()));
         c = std::sqrt(c2);

@@ -209,6 +209,8 @@ public:
     ///        blended as updateParameters blends a particle's, or with labels (or one constituent) the fastest of the
     ///        pure constituents with weight.
     double shearWaveSpeed2(const double* weights) const;
+    /// @brief mu_p / rho_p [m^2/s^2] of particle @a p: its (blended) shear modulus over its density m_p / V0.
+    double particleShearWave2(std::size_t p) const { return params(p).mu * (mV0 / mass(p)); }
     /// @brief Integrator::Projection: the pressure [Pa] (positive in compression) of the last solve in the cell
     ///        holding each of the @a n points @a x [m]; 0 outside the cells that held particles (and always 0 for
     ///        Integrator::Explicit).
@@ -298,6 +300,7 @@ private:
         double speed; ///< |v_p| [m/s]
         double J;     ///< det F after the step [-]
         bool stable;  ///< not inverted, finite, and no faster than Settings::maxSpeed
+        double wave2; ///< Integrator::Projection: mu_p / rho_p after the step (particleShearWave2) [m^2/s^2]
     };
 
     // solver.cpp
@@ -394,6 +397,9 @@ private:
 
     double mTime = 0;                           // [s]
     double mMaxJ = 1.0;                         // largest J of the last substep (for the wave speed) [-]
+    // Integrator::Projection: the largest particleShearWave2 of the particles there are [m^2/s^2], for stableDt:
+    // the particle update's maximum, raised by each particle added since (appendParticle), recomputed by loadState
+    double mMaxShearWave2 = 0.0;
     StepStats mStats;
     int mThreads = 0;                           // setThreads(); 0: OpenMP's default
     std::uint64_t mRandomState;                 // splitmix64 state: jitter of fills, picks of Mixing::Labels

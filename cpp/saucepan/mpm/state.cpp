@@ -3,6 +3,7 @@
 ///        particles and on the grid, memory figures, and the transfer round trip the conservation tests use.
 #include "solver.h"
 
+#include <algorithm>
 #include <cstring>
 #include <string>
 #include <type_traits>
@@ -126,6 +127,11 @@ void Simulation::loadState(const std::string& bytes)
     mSortedCount = static_cast<std::size_t>(sorted);
     for (std::size_t i = 0; i < ne; ++i) mEmitters[i].layersEmitted = layers[i];
     forEachParticleArray(*this, [&](auto& a, std::size_t) { r.vec(a); });
+    // what the particle update that ended before the save kept: the same particles, so the same maximum
+    mMaxShearWave2 = 0.0;
+    if (mSettings.integrator == Integrator::Projection)
+        for (std::size_t p = 0; p < mPositions.size(); ++p)
+            mMaxShearWave2 = std::max(mMaxShearWave2, particleShearWave2(p));
     mBlockOrder.resize(mPositions.size());
     for (std::size_t q = 0; q < mBlockOrder.size(); ++q) mBlockOrder[q] = static_cast<std::uint32_t>(q);
 }

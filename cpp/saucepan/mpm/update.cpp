@@ -122,7 +122,7 @@ Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& 
     // the stress (eq. 40) is finite where J^2 and b̄ are (the parameters are)
     const bool stable = ok && std::isfinite(speed) && x.allFinite() && !(speed > mSettings.maxSpeed) &&
                         std::isfinite(s.J * s.J) && s.bbar.allFinite();
-    return {speed, s.J, stable};
+    return {speed, s.J, stable, projection ? particleShearWave2(p) : 0.0};
 }
 
 Mat3 Simulation::stress(std::size_t p) const
