@@ -84,6 +84,11 @@ void Simulation::gridUpdate(double dt)
     // Integrator::Projection: record at each node the boundary conditions applied, as the normals the pressure must
     // not change the velocity along (pressure.cpp). The explicit path does none of this.
     const bool record = mSettings.integrator == Integrator::Projection;
+    // A node inside a collider, or on its surface to round-off, takes its condition, as a node on a domain wall
+    // does. Without the surface's own nodes a sticky plane laid through a plane of nodes (a floor at z = 0.02 m
+    // with 1 mm cells) would touch no node the sauce reaches, since a particle's stencil ends 1 + l cells from it:
+    // a film on it slid freely with "explicit" and sank into it with "projection".
+    const double onSurface = 1e-6 * dx; // [m]
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
         forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
@@ -109,7 +114,7 @@ void Simulation::gridUpdate(double dt)
                 if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
                 const Vec3 local = pc.Rinv * (xi - pc.T);
                 const Sdf& sdf = *pc.collider->sdf;
-                if (sdf.phi(local) >= 0) continue;
+                if (sdf.phi(local) >= onSurface) continue;
                 const Vec3 normal = pc.R * sdf.gradient(local);
                 const Vec3 vc = pc.v + pc.omega.cross(xi - pc.T); // the collider's velocity at the node
                 note(v, normal, vc, pc.collider->type);
