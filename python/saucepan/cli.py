@@ -446,14 +446,19 @@ def _main_render(out: Path, blender: str | None, printer) -> int:
         print(f"render: not rendered, the bake above is complete: {e}. Install Blender 3.4+ (Debian: apt-get "
               f"install blender), then: saucepan render {out}")
         return 0
-    printer.log(f"rendering {out} with Blender (Cycles, CPU)")
+    printer.log(f"rendering {out} with Blender (Cycles, CPU), unless its last render is up to date")
     try:
         r = render_bake(out, out=out / "render", blender=blender, samples=MAIN_RENDER["samples"],
-                        resolution=MAIN_RENDER["resolution"], count=MAIN_RENDER["count"], log=printer.log)
+                        resolution=MAIN_RENDER["resolution"], count=MAIN_RENDER["count"], log=printer.log,
+                        reuse=True)
     except InputError as e:
         print(f"saucepan: error: render: {e}; the bake above is complete", file=sys.stderr)
         return 1
-    print(_render_summary(r, MAIN_RENDER["samples"], MAIN_RENDER["resolution"]))
+    if r.reused:
+        print(f"render: up to date, not rendered again: the bake's surfaces and the render's settings are those of "
+              f"the last render ({len(r.frames)} frame(s), Blender {r.version})")
+    else:
+        print(_render_summary(r, MAIN_RENDER["samples"], MAIN_RENDER["resolution"]))
     print(f"render: {r.sheet.resolve()}")
     return 0
 

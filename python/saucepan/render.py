@@ -63,6 +63,7 @@ class RenderResult:
     version: str = ""                    # its version
     denoiser: str = ""
     log: Path | None = None              # Blender's output
+    reused: bool = False                 # render_bake(reuse=True) found these images up to date and ran no Blender
 
 
 # ------------------------------------------------------------------------------------------------ command-line values
@@ -500,9 +501,12 @@ def render_bake(bake_dir: str | Path, frames: Sequence[int] | None = None, out: 
                 blender: str | None = None, samples: int = DEFAULT_SAMPLES,
                 resolution: tuple[int, int] = DEFAULT_RESOLUTION, transparent: bool = False,
                 threads: int | None = None, sheet: bool = True, log: Callable[[str], None] | None = None,
-                count: int = DEFAULT_COUNT) -> RenderResult:
+                count: int = DEFAULT_COUNT, reuse: bool = False) -> RenderResult:
     """Render ``frames`` of the bake in ``bake_dir`` (default: ``count`` evenly spread, the last included) to PNGs
-    in the folder ``out`` (default ``bake_dir/render``; a .png path for one frame), and a contact sheet."""
+    in the folder ``out`` (default ``bake_dir/render``; a .png path for one frame), and a contact sheet.
+
+    A render into a folder records what it rendered in ``render.json`` there (:func:`render_key`). With ``reuse``,
+    when that record matches and every image is there, nothing is rendered again: the result says ``reused``."""
     from .blender import find_blender
 
     t0 = time.perf_counter()
@@ -529,6 +533,20 @@ def render_bake(bake_dir: str | Path, frames: Sequence[int] | None = None, out: 
     job.update(addon=ADDON_MODULE, bake=str(bake_dir.resolve()), frames=list(frames),
                outputs=[str(p.resolve()) for p in images], samples=samples, threads=threads or 0)
     log_path = (sheet_path.parent if sheet_path else images[0].parent) / "blender.log"
+    record = sheet_path.parent / RENDER_RECORD if sheet_path is not None else None
+    key = render_key(job, exe, [frame_path(bake_dir, "surface", f) for f in frames])
+    if reuse and record is not None and all(p.is_file() for p in [*images, sheet_path]):
+        try:
+            old = json.loads(record.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            old = {}
+        if isinstance(old, dict) and old.get("key") == key:
+            return RenderResult(frames=list(frames), images=images, sheet=sheet_path,
+                                seconds=time.perf_counter() - t0, frame_seconds=list(old.get("frame_seconds", [])),
+                                blender=exe, version=str(old.get("version", "?")),
+                                denoiser=str(old.get("denoiser", "?")), log=log_path, reused=True)
+    if record is not None:  # a render that stops half way must not leave the old record behind
+        record.unlink(missing_ok=True)
     done: list[dict] = []
 
     def on_frame(rec):
@@ -546,8 +564,35 @@ def render_bake(bake_dir: str | Path, frames: Sequence[int] | None = None, out: 
                           denoiser=info.get("denoiser", "?"), log=log_path)
     if sheet_path is not None:
         result.sheet = render_sheet(images, frames, sheet_path, m)
+    if record is not None:
+        record.write_text(json.dumps({"key": key, "version": result.version, "denoiser": result.denoiser,
+                                      "frame_seconds": result.frame_seconds}, indent=1) + "\n", encoding="utf-8")
     result.seconds = time.perf_counter() - t0
     return result
+
+
+#: The record of a render into a folder, beside its images (render_bake).
+RENDER_RECORD = "render.json"
+
+
+def render_key(job: dict, exe: str, surfaces: Sequence[Path]) -> str:
+    """What a render's images follow from, as a SHA-256: the job Blender is given (frames, camera, materials, image
+    size, samples, outputs), the Blender program (its path, size and modification time), this package's version,
+    and each surface file's size and modification time (a re-bake rewrites them)."""
+    import hashlib
+
+    from . import __version__
+
+    def stat(p: Path) -> list:
+        try:
+            st = Path(p).stat()
+            return [str(p), st.st_size, st.st_mtime_ns]
+        except OSError:
+            return [str(p), None, None]
+
+    blob = json.dumps({"job": job, "blender": stat(Path(exe).resolve()), "saucepan": __version__,
+                       "surfaces": [stat(p) for p in surfaces]}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode("utf-8")).hexdigest()
 
 
 def render_sheet(images: Sequence[Path], frames: Sequence[int], out: Path, m: dict, columns: int = 3) -> Path:

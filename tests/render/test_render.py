@@ -289,6 +289,29 @@ def test_render_reports_a_blender_that_fails(bake, tmp_path):
     assert "Traceback" not in line
 
 
+@pytest.mark.slow
+def test_a_render_is_reused_while_the_bake_and_its_settings_are_unchanged(bake, tmp_path):
+    """saucepan main renders with reuse: its second run renders nothing while the surfaces and the settings are
+    those of the last render (render.json beside the images records them), and renders again when either moves."""
+    out = tmp_path / "r"
+    kw = dict(frames=[FRAME], out=out, blender=BLENDER, samples=1, resolution=(32, 24), reuse=True)
+    png = out / f"frame_{FRAME:04d}.png"
+    first = render_bake(bake, **kw)
+    assert not first.reused and (out / "render.json").is_file() and png.is_file()
+    t0 = png.stat().st_mtime_ns
+    again = render_bake(bake, **kw)
+    assert again.reused and png.stat().st_mtime_ns == t0 and again.sheet == out / "contact_sheet.png"
+    other = render_bake(bake, **dict(kw, samples=2))  # another setting
+    assert not other.reused and png.stat().st_mtime_ns > t0
+    t1 = png.stat().st_mtime_ns
+    surface = bake / f"surface_{FRAME:04d}.vdb"  # a re-bake rewrites it
+    st = surface.stat()
+    os.utime(surface, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+    rebaked = render_bake(bake, **dict(kw, samples=2))
+    assert not rebaked.reused and png.stat().st_mtime_ns > t1
+    assert render_bake(bake, **dict(kw, samples=2)).reused
+
+
 def test_main_without_blender_says_why_and_succeeds(tmp_path, monkeypatch, capsys):
     from saucepan.cli import _ProgressPrinter, _main_render
 
