@@ -19,6 +19,7 @@ as a cup does, the camera looks 60 degrees down, over the rim. docs/render.md ha
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -579,8 +580,6 @@ def render_key(job: dict, exe: str, surfaces: Sequence[Path]) -> str:
     """What a render's images follow from, as a SHA-256: the job Blender is given (frames, camera, materials, image
     size, samples, outputs), the Blender program (its path, size and modification time), this package's version,
     and each surface file's size and modification time (a re-bake rewrites them)."""
-    import hashlib
-
     from . import __version__
 
     def stat(p: Path) -> list:

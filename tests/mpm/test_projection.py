@@ -211,12 +211,15 @@ def test_kill_9_then_resume_gives_the_frames_of_an_uninterrupted_bake(tmp_path):
     assert states(out) == states(ref) and len(states(ref)) == 12
 
 
+FILM = (1e-3, 5e-3, 1.0, 2.0)  # the film tests' cell [m], thickness H [m], viscosity eta [Pa s], drive g_x [m/s^2]
+
+
 def _film(integrator, alpha_deg):
     """A Newtonian film 5 cells thick on a sticky plane collider tilted alpha about x through the grid nodes at
     y = 12, z = 9 mm (at 0 degrees a plane of nodes; else the plane cuts cells), driven along x (periodic) by
     g_x = 2 m/s^2, gravity's rest pressing it onto the plane. Returns the simulation, a point of the plane [m], its
     normal and the direction in it across the flow."""
-    dx, H, eta, gx = 1e-3, 5e-3, 1.0, 2.0  # [m], [m], [Pa s], [m/s^2]
+    dx, H, eta, gx = FILM
     a = np.radians(alpha_deg)
     n = np.array([0.0, np.sin(a), np.cos(a)])  # the plane's normal, out of the solid
     t = np.cross(n, [1.0, 0.0, 0.0])  # in the plane, across the flow
@@ -241,7 +244,7 @@ def _film(integrator, alpha_deg):
 def _slanted_film(integrator, alpha_deg=30.0, T=0.3):
     """The film of _film after @a T [s]: per layer of distance d from the plane, the mean x velocity and the
     analytic (rho g_x / eta) (H d - d^2 / 2), both over the surface speed rho g_x H^2 / (2 eta)."""
-    dx, H, eta, gx = 1e-3, 5e-3, 1.0, 2.0  # [m], [m], [Pa s], [m/s^2], as in _film
+    dx, H, eta, gx = FILM
     sim, p0, n, t = _film(integrator, alpha_deg)
     sim.advance(T)
     x, v = sim.positions, sim.velocities
@@ -287,8 +290,8 @@ def test_a_sticky_plane_through_a_plane_of_nodes_holds_the_film(integrator):
 @pytest.mark.slow
 def test_the_projection_keeps_the_film_off_a_sticky_plane_through_grid_nodes():
     """At 45 degrees the plane passes through a diagonal plane of grid nodes (y + z = 21 mm). The particles within
-    0.05 mm of it
-    (the fill's bottom layer) stay as many from 0.01 s to 0.25 s, as with "explicit" (672 of 8864 throughout).
+    0.05 mm of it (the fill's bottom layer) stay as many from 0.01 s to 0.25 s, as with "explicit" (672 of 8864
+    throughout).
     When only the nodes strictly inside took the condition, the projection's film sank onto the plane: 1072 lay on
     it at 0.25 s."""
     sim, p0, n, _ = _film("projection", 45.0)
