@@ -1,15 +1,13 @@
 """The paper's headline in the shipped scenes (section 6.1.1, Fig. 1): in the honey-mayo nozzle series the 50:50
 mixture, blended with the nonlinear model, flows down the plate farther than pure honey and pure mayo, while the
-50:50 'linear' and 'labels' mixtures stay stagnant.
+50:50 'linear' and 'labels' mixtures stay stagnant, and the 25:75 and 75:25 mixtures lie between.
 
-Bakes the preview scenes of presets/scenes as a user would, two at a time, one thread each, and measures the fronts
-with ``saucepan.measure.front`` at t = 1, 1.2 and 2 s. Each bake writes only the frames measured: ``--frames 51:51``,
-then ``61:61`` and ``101:101`` with ``--resume``, which continues from the previous stage's checkpoint.
-
-The docs' table (docs/scenes.md, "Nozzle experiments") is at 3 s. The test stops at 2 s to fit CI's time budget:
-the particle count grows with time, so a bake's cost grows with its square, and five bakes to 3 s take over twice
-as long as to 2 s. At 2 s the fronts already stand in the 3 s order and ratios (measured: 50:50 1.45 times honey,
-linear and labels 0.91 and 0.92 times; at 3 s 1.44, 0.86 and 0.88)."""
+Bakes the seven preview scenes of the series in presets/scenes as a user would, one thread each, all at once on the
+machine's cores, and measures the fronts with ``saucepan.measure.front`` at t = 1, 1.2, 2 and 3 s, the times of the
+docs' table (docs/scenes.md, "Nozzle experiments"). Each bake writes only the frames measured: ``--frames 51:51``,
+then ``61:61``, ``101:101`` and ``151:151`` with ``--resume``, which continues from the previous stage's checkpoint.
+A bake to 3 s takes about 3 minutes of one core (9,540 particles at the end); the seven take about 11 minutes on
+two cores."""
 
 import os
 import subprocess
@@ -31,8 +29,10 @@ VARIANTS = {  # name: scene file stem
     "nonlinear 50:50": "nozzle_honey50_mayo50",
     "linear 50:50": "nozzle_honey50_mayo50_linear",
     "labels 50:50": "nozzle_honey50_mayo50_labels",
+    "nonlinear 25:75": "nozzle_honey25_mayo75",
+    "nonlinear 75:25": "nozzle_honey75_mayo25",
 }
-FRAMES = {1.0: 51, 1.2: 61, 2.0: 101}  # t [s]: frame (frame 1 is t = 0, 50 frames per second)
+FRAMES = {1.0: 51, 1.2: 61, 2.0: 101, 3.0: 151}  # t [s]: frame (frame 1 is t = 0, 50 frames per second)
 T = max(FRAMES)  # the time of the ratio checks [s]
 DEFAULT = "nonlinear 50:50"  # the default scene (./run main), whose surfaces are checked too
 SURFACE_FRAMES = (20, 40, 60, 100)
@@ -55,9 +55,10 @@ def bake_stages(out_root, stem):
     return 0
 
 
-def bake_all(out_root, variants, parallel=2):
-    """Bake @a variants (name: scene stem), @a parallel at a time."""
-    with ThreadPoolExecutor(parallel) as pool:
+def bake_all(out_root, variants):
+    """Bake @a variants (name: scene stem), all at once, one thread each: the cores stay busy to the end, where a
+    pool of two would leave one idle while the seventh bake runs alone."""
+    with ThreadPoolExecutor(len(variants)) as pool:
         codes = dict(zip(variants, pool.map(lambda stem: bake_stages(out_root, stem), variants.values())))
     for name, code in codes.items():
         assert code == 0, (name, (out_root / f"{variants[name]}.log").read_text()[-2000:])
@@ -77,17 +78,23 @@ def test_nonlinear_mixture_flows_farthest(tmp_path):
     assert all(sorted(f) == sorted(FRAMES) for f in fronts.values()), fronts  # each stage's frame is there
     at = {name: f[T] for name, f in fronts.items()}
     pure = max(at["honey"], at["mayo"])
-    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured 1.45 at 2 s and 1.44 at 3 s
-    # (docs/scenes.md); the 1.5 the footage suggests is more than a slow viscous film of these materials gives
-    assert at["nonlinear 50:50"] >= 1.3 * pure, at
+    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured at 3 s: 1.45 times honey's
+    # front (32.9 against 22.8 mm). Issue 16 asks for 1.5, which these scenes do not reach (docs/scenes.md, "What
+    # does not appear"); the bound below holds what they do give, so a change that narrows the gap fails here
+    assert at["nonlinear 50:50"] >= 1.4 * pure, at
     assert at["mayo"] < at["honey"], at  # mayo's yield stress holds it nearest the nozzle
     # Fig. 1(b, c): linear blending and random labels stay stagnant, no farther than the farther pure sauce
+    # (measured 0.86 and 0.88 times honey's)
     for name in ("linear 50:50", "labels 50:50"):
         assert at[name] <= 1.15 * pure, (name, at)
+    # 25:75 and 75:25 lie between the farther pure sauce and 50:50, on the mixtures' side: the footage shows the
+    # mixtures flowing "much more smoothly" than the pure sauces (measured 32.2 and 30.2 mm)
+    for name in ("nonlinear 25:75", "nonlinear 75:25"):
+        assert 1.2 * pure <= at[name] <= at["nonlinear 50:50"], (name, at)
     # the mixture leads at every time measured, not just at the end
     for t in FRAMES:
-        assert fronts["nonlinear 50:50"][t] > max(fronts[n][t] for n in fronts if n != "nonlinear 50:50"), \
-            (t, fronts)
+        others = [n for n in fronts if not n.startswith("nonlinear")]
+        assert fronts["nonlinear 50:50"][t] > max(fronts[n][t] for n in others), (t, fronts)
     # the order of the earlier 1.2 s test: 50:50 > honey > labels, linear > mayo (labels and linear lie 0.3 mm
     # apart, about a voxel, so their own order is not asserted)
     at = {name: f[1.2] for name, f in fronts.items()}
