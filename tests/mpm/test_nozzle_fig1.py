@@ -78,7 +78,7 @@ def test_nonlinear_mixture_flows_farthest(tmp_path):
     assert all(sorted(f) == sorted(FRAMES) for f in fronts.values()), fronts  # each stage's frame is there
     at = {name: f[T] for name, f in fronts.items()}
     pure = max(at["honey"], at["mayo"])
-    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured at 3 s: 1.45 times honey's
+    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured at 3 s: 1.44 times honey's
     # front (32.9 against 22.8 mm). Issue 16 asks for 1.5, which these scenes do not reach (docs/scenes.md, "What
     # does not appear"); the bound below holds what they do give, so a change that narrows the gap fails here
     assert at["nonlinear 50:50"] >= 1.4 * pure, at
@@ -92,8 +92,8 @@ def test_nonlinear_mixture_flows_farthest(tmp_path):
     for name in ("nonlinear 25:75", "nonlinear 75:25"):
         assert 1.2 * pure <= at[name] <= at["nonlinear 50:50"], (name, at)
     # the mixture leads at every time measured, not just at the end
+    others = [n for n in fronts if not n.startswith("nonlinear")]  # the pure sauces, linear and labels
     for t in FRAMES:
-        others = [n for n in fronts if not n.startswith("nonlinear")]
         assert fronts["nonlinear 50:50"][t] > max(fronts[n][t] for n in others), (t, fronts)
     # the order of the earlier 1.2 s test: 50:50 > honey > labels, linear > mayo (labels and linear lie 0.3 mm
     # apart, about a voxel, so their own order is not asserted)
