@@ -392,7 +392,8 @@ def test_default_scene_takes_4x_fewer_substeps_at_frame_30_and_keeps_its_volume(
     """The default scene (nozzle_honey50_mayo50.preview) to frame 30 with both integrators: with the shear modulus
     rule (elastic_strain 0.02 at 8 /s, docs/solver.md) the projection takes <= 120 substeps at frame 30, at least 4
     times fewer than the explicit path (measured 102 against 460), and sum J_p V0_p stays within 1% of its start for
-    both (measured 2.5e-4 and 4.4e-4)."""
+    both (measured 2.5e-4 and 4.4e-4). The projection keeps every particle's volume too: J_p within 3% of 1 on every
+    frame (measured 0.987-1.005; the explicit path's, with the presets' kappa, 0.706-1.092)."""
     import copy
     from pathlib import Path
 
@@ -405,13 +406,15 @@ def test_default_scene_takes_4x_fewer_substeps_at_frame_30_and_keeps_its_volume(
         data = copy.deepcopy(scene.data)
         data["solver"].update(integrator=integrator, **extra)
         sim = Simulation(data)
-        worst = 0.0
+        worst = spread = 0.0
         for frame in range(scene.frame_start + 1, 31):
             s0 = sim.core.substeps
             sim.advance(1.0 / scene.fps)
             worst = max(worst, abs(float(np.mean(sim.J)) - 1.0))  # every V0 is (dx/2)^3
-        got[integrator] = (sim.core.substeps - s0, worst)
-    (n_exp, v_exp), (n_proj, v_proj) = got["explicit"], got["projection"]
+            spread = max(spread, float(np.max(np.abs(np.asarray(sim.J) - 1.0))))
+        got[integrator] = (sim.core.substeps - s0, worst, spread)
+    (n_exp, v_exp, _), (n_proj, v_proj, j_proj) = got["explicit"], got["projection"]
     assert n_proj <= 120, got
     assert n_exp >= 4 * n_proj, got
     assert v_exp < 0.01 and v_proj < 0.01, got
+    assert j_proj < 0.03, got
