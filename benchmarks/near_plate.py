@@ -5,7 +5,8 @@ the cells are, how far the particles' J strays from 1 and how fast each layer mo
 
 Steps the scene (by default the 100% honey preview, presets/scenes/nozzle_honey100_mayo0.preview.json) to --time
 [s] with each integrator, as a bake does, and prints per integrator:
-- the front [mm]: the farthest particle down the plate from under the nozzle (the plate's point);
+- the front [mm]: the farthest particle down the plate from under the nozzle (the axis of `saucepan measure front`,
+  saucepan.measure.scene_axis);
 - J_p [-]: its 1st and 99th percentiles and its extremes (1 for an incompressible sauce);
 - per layer of cells by the distance of the cell's centre from the plate [cells], over the tongue from under the
   nozzle to 8 mm down the plate: the cells' fill, sum_p J_p V0_p over the cell's room outside the plate (4^3
@@ -33,16 +34,15 @@ TONGUE = (0.0, 0.008)  # down the plate from under the nozzle [m]
 
 
 def measure(scene, integrator: str, T: float, threads: int | None) -> dict:
+    from saucepan.measure import scene_axis
     from saucepan.sim import Simulation
 
     data = copy.deepcopy(scene.data)
     data.setdefault("solver", {})["integrator"] = integrator
     if threads:
         data["solver"]["threads"] = threads
-    plate = data["colliders"][0]
-    p0, n = np.array(plate["point"], float), np.array(plate["normal"], float)
-    n /= np.linalg.norm(n)
-    down = np.array([n[2], 0.0, -n[0]])  # down the plate in the x-z plane [-]
+    axis = scene_axis(data)  # downhill on the plate, from under the nozzle, as `saucepan measure front`
+    plate = next(i for i, c in enumerate(data["colliders"]) if c.get("shape") == "plane")
     dx = float(data["domain"]["cell_size"])
     sim = Simulation(data)
     t0 = time.perf_counter()
@@ -56,19 +56,21 @@ def measure(scene, integrator: str, T: float, threads: int | None) -> dict:
     volume = np.bincount(inv, weights=J * (dx / 2) ** 3)  # sum J_p V0_p per cell [m^3]
     sub = (np.arange(4) + 0.5) / 4
     samples = np.stack(np.meshgrid(sub, sub, sub, indexing="ij"), -1).reshape(-1, 3)  # in a cell [cells]
-    pts = lo + (keys[:, None, :] + samples[None]) * dx  # cells x 64 x 3 [m]
-    room = ((pts - p0) @ n > 0).mean(axis=1) * dx ** 3  # [m^3]
+    pts = (lo + (keys[:, None, :] + samples[None]) * dx).reshape(-1, 3)  # 64 a cell [m]
+    outside = sim.core.collider_distances(pts)[:, plate] > 0
+    room = outside.reshape(len(keys), -1).mean(axis=1) * dx ** 3  # [m^3]
     fill = volume / np.maximum(room, 1e-30)
     centre = lo + (keys + 0.5) * dx
-    height, along = (centre - p0) @ n / dx, (centre - p0) @ down  # [cells], [m]
-    speed = v @ down  # [m/s]
+    height = sim.core.collider_distances(centre)[:, plate] / dx  # [cells]
+    along = (centre - axis.origin) @ axis.direction  # [m]
+    speed = v @ axis.direction  # [m/s]
     layers = []
     for a, b in LAYERS:
         cells = (height >= a) & (height < b) & (along >= TONGUE[0]) & (along < TONGUE[1])
         parts = cells[inv]
         layers.append({"cells": int(cells.sum()), "fill": float(fill[cells].mean()) if cells.any() else 0.0,
                        "speed": float(speed[parts].mean()) if parts.any() else 0.0})
-    return {"front": float(((x - p0) @ down).max()), "J": np.percentile(J, [0, 1, 99, 100]), "layers": layers,
+    return {"front": float(((x - axis.origin) @ axis.direction).max()), "J": np.percentile(J, [0, 1, 99, 100]), "layers": layers,
             "particles": len(x), "substeps": int(sim.core.substeps), "seconds": seconds}
 
 
