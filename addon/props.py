@@ -69,8 +69,8 @@ class SAUCEPAN_PG_object(bpy.types.PropertyGroup):
     frame_end: IntProperty(name="End", default=50)
     blending: EnumProperty(name="Blending", items=BLENDING, default="nonlinear", update=_changed)
     moduli_scale: FloatProperty(name="Moduli Scale", description="Factor on every bulk and shear modulus [-]",
-                                default=0.1, min=1e-4, max=10.0)
-    integrator: EnumProperty(name="Integrator", items=INTEGRATORS, default="explicit",
+                                default=1.0, min=1e-4, max=10.0)
+    integrator: EnumProperty(name="Integrator", items=INTEGRATORS, default="projection",
                              description="How the solver integrates the sauce's volume change (solver.integrator)")
     cache_dir: StringProperty(name="Cache", subtype="DIR_PATH", default="//saucepan_cache/",
                               description="Bake folder (// is relative to the .blend file)")

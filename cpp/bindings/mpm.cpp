@@ -133,7 +133,7 @@ void bindMpm(py::module_& m)
                          const std::string& mixing, py::object model, const std::string& calibration, double cfl,
                          double dtMax, double halfWidth, double moduliScale, double maxSpeed, std::uint64_t seed,
                          const std::string& integrator, double pressureTolerance, int pressureMaxIterations,
-                         double elasticStrain, double referenceRate) {
+                         double elasticStrain, double referenceRate, const std::string& preconditioner) {
                  Domain d;
                  d.lo = vec3(lo);
                  d.hi = vec3(hi);
@@ -169,6 +169,11 @@ void bindMpm(py::module_& m)
                  s.pressureMaxIterations = pressureMaxIterations;
                  s.elasticStrain = elasticStrain;
                  s.referenceRate = referenceRate;
+                 if (preconditioner == "incomplete_cholesky")
+                     s.pressurePreconditioner = PressurePreconditioner::IncompleteCholesky;
+                 else if (preconditioner == "jacobi") s.pressurePreconditioner = PressurePreconditioner::Jacobi;
+                 else throw DomainError("solver.pressure_preconditioner: must be 'incomplete_cholesky' or 'jacobi', "
+                                        "got '" + preconditioner + "'");
                  auto p = std::make_unique<PySimulation>();
                  p->sim = std::make_unique<Simulation>(d, std::move(ms), s);
                  return p;
@@ -177,9 +182,9 @@ void bindMpm(py::module_& m)
              py::arg("mixing") = "blend", py::arg("model") = py::none(), py::arg("calibration") = "measured",
              py::arg("cfl") = 0.5, py::arg("dt_max") = 1e-3, py::arg("particle_half_width") = 0.25,
              py::arg("moduli_scale") = 1.0, py::arg("max_speed") = 100.0, py::arg("seed") = 1,
-             py::arg("integrator") = "explicit", py::arg("pressure_tolerance") = 1e-6,
-             py::arg("pressure_max_iterations") = 500, py::arg("elastic_strain") = 0.0,
-             py::arg("reference_rate") = 10.0,
+             py::arg("integrator") = "projection", py::arg("pressure_tolerance") = 1e-6,
+             py::arg("pressure_max_iterations") = 500, py::arg("elastic_strain") = 0.02,
+             py::arg("reference_rate") = 10.0, py::arg("pressure_preconditioner") = "incomplete_cholesky",
              "lo, hi: the domain's corners [m]; dx: cell width [m]; walls: 6 (type, friction [-], velocity [m/s]) for "
              "-x, +x, -y, +y, -z, +z, type sticky, slip, separate or periodic; gravity [m/s^2]; materials: "
              "saucepan.materials.Material objects (or any with the attributes label, h [-], eta [Pa s^h], sigma_y "
@@ -190,7 +195,8 @@ void bindMpm(py::module_& m)
              "integrator: 'explicit' or 'projection' (the volumetric stress by a pressure solve on the grid); "
              "pressure_tolerance [-] and pressure_max_iterations of the projection's CG; elastic_strain [-] (> 0: "
              "every mu = (sigma_y + eta reference_rate^h) / elastic_strain [Pa], not mu x moduli_scale) and "
-             "reference_rate [1/s].")
+             "reference_rate [1/s]; pressure_preconditioner: 'incomplete_cholesky' (IC(0)) or 'jacobi', of the "
+             "projection's CG.")
         .def("add_fill", [](PySimulation& s, const Sdf& sdf, std::array<double, 4> rotation,
                             std::array<double, 3> translation, const std::vector<double>& mixture,
                             std::array<double, 3> velocity, double jitter, const CancelToken* cancel) {
@@ -325,6 +331,13 @@ void bindMpm(py::module_& m)
              "each point [m] (n by 3); 0 outside the cells that held particles, and always 0 for 'explicit'")
         .def_property_readonly("pressure_iterations", [](PySimulation& s) { return s.sim->lastPressureIterations(); },
                                "CG iterations of the last pressure solve (integrator 'projection'; else 0)")
+        .def_property_readonly("pressure_iterations_total",
+                               [](PySimulation& s) { return s.sim->pressureIterationsTotal(); },
+                               "CG iterations of every pressure solve since the simulation was built (integrator "
+                               "'projection'; else 0)")
+        .def_property_readonly("pressure_seconds", [](PySimulation& s) { return s.sim->pressureSeconds(); },
+                               "wall seconds [s] spent in the pressure solves since the simulation was built "
+                               "(integrator 'projection'; else 0)")
         .def_property_readonly("pressure_cells", [](PySimulation& s) { return s.sim->lastPressureCells(); },
                                "cells of the last pressure solve (integrator 'projection'; else 0)")
         .def("collider_distances", [](PySimulation& s, py::array_t<double, py::array::c_style | py::array::forcecast> x) {

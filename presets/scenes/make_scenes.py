@@ -177,7 +177,9 @@ def _scene(name, description, res, grid, frames, blending="nonlinear", **parts):
         "time": {"fps": FPS, "frame_start": 1, "frame_end": frames},
         "domain": {"min": lo, "max": hi, "cell_size": cell, "walls": {"default": "separate", "z-": "sticky"}},
         "blending": blending,
-        "solver": {"moduli_scale": 0.1},  # Fig. 7: moduli x0.1 flow alike and allow 3x longer substeps
+        # the projection: kappa no longer bounds the substep, so the paper's moduli (moduli_scale 1, the default);
+        # every mu by the rule at the default reference rate, 10 /s (docs/solver.md, "Shear modulus by a rule")
+        "solver": {"integrator": "projection"},
     }
     d.update(parts)
     d["output"] = {"surface": True, "points": True, "checkpoint_every": 10}
@@ -260,7 +262,9 @@ def nozzle(parts, labels, res, series, blending="nonlinear"):
         "domain": {"min": [0.0, 0.0, 0.0], "max": g["max"], "cell_size": cell,
                    "walls": {"default": "separate", "z-": "sticky"}},
         "blending": blending,
-        "solver": {"moduli_scale": 0.1},  # Fig. 7: moduli x0.1 flow alike and allow 3x longer substeps
+        # the projection with the paper's moduli (moduli_scale 1, the default) and every mu by the rule at the
+        # nozzle's shear rate, its speed over its radius: 0.02 / 0.0025 = 8 /s (docs/solver.md)
+        "solver": {"integrator": "projection", "reference_rate": round(NOZZLE_SPEED / NOZZLE_RADIUS, 9)},
         "emitters": [{"center": g["nozzle"], "direction": [0, 0, -1], "radius": NOZZLE_RADIUS,
                       "speed": NOZZLE_SPEED, "start": 0.0, "stop": NOZZLE_SECONDS, "mixture": mixture}],
         "colliders": [{"shape": "plane", "point": g["below"], "normal": g["normal"], "boundary": "sticky"}],

@@ -428,23 +428,33 @@ def state_digest(sim, fields: tuple[str, ...] = ("positions", "velocities")) -> 
 NODES_PER_SAUCE_CELL = 32
 
 
-def node_bytes(constituents: int, mixing: str = "blend") -> int:
+#: What the projection's pressure solve keeps per grid node (``_core.Simulation.grid_bytes``): its boundary
+#: condition (a direction and a wall velocity in doubles, a kind and a friction, 56 bytes) and a cell slot and a
+#: node slot (ints) [bytes]; and per particle its cell's slot (an int).
+PROJECTION_NODE_BYTES = 64
+PROJECTION_PARTICLE_BYTES = 4
+
+
+def node_bytes(constituents: int, mixing: str = "blend", integrator: str = "projection") -> int:
     """A grid node's bytes (``_core.Simulation.grid_bytes``): a mass and a velocity in doubles, and when two or more
     constituents blend (``mixing`` "blend", not "labels") a volume in a double and a mixing ratio per constituent in
-    a float."""
-    return 32 if constituents == 1 or mixing != "blend" else 40 + 4 * constituents
+    a float; with the projection (the default integrator) its pressure solve's PROJECTION_NODE_BYTES."""
+    own = 32 if constituents == 1 or mixing != "blend" else 40 + 4 * constituents
+    return own + (PROJECTION_NODE_BYTES if integrator == "projection" else 0)
 
 
-def grid_bytes(cells: tuple[int, int, int], constituents: int, particles: int, mixing: str = "blend") -> int:
+def grid_bytes(cells: tuple[int, int, int], constituents: int, particles: int, mixing: str = "blend",
+               integrator: str = "projection") -> int:
     """The solver grid's bytes at its peak, estimated for @a particles: NODES_PER_SAUCE_CELL nodes per cell of sauce
     (8 particles) plus a cube of 2 x 2 x 2 blocks (what a lone drop takes), but never more than the blocks that
-    cover the domain, (nx+3)(ny+3)(nz+3) storage nodes rounded up to whole blocks; the arrays are held with 1/4
-    more room (a growing sauce reallocates now and then)."""
+    cover the domain, (nx+3)(ny+3)(nz+3) storage nodes rounded up to whole blocks, and with the projection a cell
+    slot per particle; the arrays are held with 1/4 more room (a growing sauce reallocates now and then)."""
     blocks = 1
     for n in cells:
         blocks *= (n + 3 + 3) // 4
     nodes = min(64 * blocks, 512 + NODES_PER_SAUCE_CELL * particles / 8)
-    return int(1.25 * nodes * node_bytes(constituents, mixing))
+    slots = PROJECTION_PARTICLE_BYTES * particles if integrator == "projection" else 0
+    return int(1.25 * (nodes * node_bytes(constituents, mixing, integrator) + slots))
 
 
 def particle_bytes(constituents: int, mixing: str = "blend") -> int:
@@ -497,7 +507,8 @@ def estimate_memory(c, seconds: float) -> MemoryEstimate:
         active = max(0.0, min(float(a["stop"]), seconds) - float(a["start"]))
         count += float(a["speed"]) * np.pi * float(a["radius"]) ** 2 * active * per_m3
     m = len(c.materials)
-    return MemoryEstimate(cells=n[0] * n[1] * n[2], grid=grid_bytes(n, m, int(count), c.mixing), particles=int(count),
+    grid = grid_bytes(n, m, int(count), c.mixing, c.solver["integrator"])
+    return MemoryEstimate(cells=n[0] * n[1] * n[2], grid=grid, particles=int(count),
                           particle_bytes=particle_bytes(m, c.mixing))
 
 
@@ -972,7 +983,7 @@ class Baker:
         """A collapsed time step is an error naming its cause, not a silent crawl."""
         dt = sim.core.stable_dt()
         if seconds / dt > MAX_SUBSTEPS_PER_FRAME:
-            why = f"frame {f}: " + time_step_message(dt, seconds, sim.core.max_speed)
+            why = f"frame {f}: " + time_step_message(dt, seconds, sim.core.max_speed, self.scene.data.get("solver"))
             raise BakeError(self._failed(manifest, why, completed))
 
     def _write_frame(self, f: int, sim, labels, sim_s: float, substeps: int, t0: float) -> FrameRecord:

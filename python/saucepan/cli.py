@@ -165,7 +165,7 @@ def cmd_rheometer(args) -> int:
 
     mats, weights = _mixture(args)
     readings = measure(mats, weights, _rates(args.rates), model=args.model or DEFAULT_MODEL,
-                       calibration=args.calibration, threads=args.threads)
+                       calibration=args.calibration, threads=args.threads, integrator=args.integrator)
     if args.json:
         _print_json([r.to_json() for r in readings])
     else:
@@ -557,6 +557,8 @@ def build_parser() -> argparse.ArgumentParser:
     rh.add_argument("--calibration", choices=("measured", "paper"), default="measured",
                     help="measured: rheometer values converted to the 3D model (default); paper: raw values")
     rh.add_argument("--threads", type=int, default=None, help="OpenMP threads (default: all cores)")
+    rh.add_argument("--integrator", choices=("projection", "explicit"), default="projection",
+                    help="the solver's integrator, a scene's solver.integrator (default projection)")
     rh.add_argument("--json", action="store_true")
     rh.set_defaults(func=cmd_rheometer)
 

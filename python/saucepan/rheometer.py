@@ -38,7 +38,7 @@ class Reading:
 def measure(materials: Sequence[Material], weights: Sequence[float], rates: Sequence[float],
             model: str = "nonlinear", cell_size: float = 5e-4, cells: int = 8, tolerance: float = 2e-3,
             max_strain: float = 2.0, calibration: str = "measured", threads: int | None = None,
-            integrator: str = "explicit") -> list[Reading]:
+            integrator: str = "projection") -> list[Reading]:
     """Shear the mixture at each rate [1/s]; return the steady wall shear stress [Pa] per rate. ``integrator``: the
     scene's solver.integrator (docs/solver.md)."""
     if not rates:
@@ -53,11 +53,16 @@ def measure(materials: Sequence[Material], weights: Sequence[float], rates: Sequ
     for rate in rates:
         H = cells * cell_size                    # gap [m]
         L = 8 * cell_size                        # periodic extent [m]
-        # only to pick a stiffness with tau/mu ~ 0.02 [-], where the finite-strain deviation from the flow curve is
-        # 0.03% (docs/physics.md, Simple shear)
+        # a stiffness with tau/mu ~ 0.02 [-], where the finite-strain deviation from the flow curve is 0.03%
+        # (docs/physics.md, Simple shear). The projection: the shear modulus rule at the measured rate itself
+        # (mu = (sigma_y + eta rate^h) / 0.02 per constituent) and the paper's kappa; explicit: one factor on both
+        # moduli, which bounds its substep
         tau = float(expected_curve.stress(rate))  # [Pa]
-        mu = max(m.mu for m in materials)
-        scale = min(1.0, 50 * tau / mu)
+        if integrator == "projection":
+            stiffness = {"moduli_scale": 1.0, "elastic_strain": 0.02, "reference_rate": rate}
+        else:
+            mu = max(m.mu for m in materials)
+            stiffness = {"moduli_scale": min(1.0, 50 * tau / mu), "elastic_strain": 0.0}
         scene = {
             "domain": {"min": [0, 0, 0], "max": [L, H, L], "cell_size": cell_size, "gravity": [0, 0, 0],
                        "walls": {"default": "periodic", "y-": "sticky",
@@ -65,7 +70,7 @@ def measure(materials: Sequence[Material], weights: Sequence[float], rates: Sequ
             "materials": [m.label for m in materials],
             "blending": model,
             "calibration": calibration,
-            "solver": {"moduli_scale": scale, "threads": threads, "seed": 7, "integrator": integrator},
+            "solver": {**stiffness, "threads": threads, "seed": 7, "integrator": integrator},
             "fills": [{"shape": "box", "min": [0, 0, 0], "max": [L, H, L], "mixture": mixture, "jitter": 0.0}],
         }
         from .presets import Library

@@ -53,13 +53,25 @@ MAX_FRAMES = 100_000
 MAX_SUBSTEPS_PER_FRAME = 100_000
 
 
-def time_step_message(dt: float, seconds: float, max_speed: float) -> str:
-    """Why a stable time step @a dt [s] is too short for a frame of @a seconds, and what to change."""
+def time_step_message(dt: float, seconds: float, max_speed: float, solver: Mapping[str, Any] | None = None) -> str:
+    """Why a stable time step @a dt [s] is too short for a frame of @a seconds, and what to change; @a solver: the
+    scene's solver section as given (its integrator and elastic_strain name the stiffness that sets the step)."""
+    solver = solver if isinstance(solver, Mapping) else {}
+    integrator = solver.get("integrator", SOLVER["integrator"].default)
+    if integrator == "projection":
+        rule = solver.get("elastic_strain", DEFAULT_ELASTIC_STRAIN["projection"])
+        wave = "shear wave speed c = sqrt(mu / rho) of the stiffest sauce"
+        fix = ("Lower the shear modulus: raise solver.elastic_strain (now " + f"{rule:g}" + ", every mu by the rule)"
+               if isinstance(rule, (int, float)) and rule > 0 else
+               "Lower the shear modulus (a material's mu, solver.moduli_scale, or solver.elastic_strain > 0 for mu "
+               "by the rule)")
+    else:
+        wave = "elastic wave speed c of the stiffest material (its kappa and mu)"
+        fix = "Lower the stiffness (solver.moduli_scale, or a material's kappa and mu)"
     return (f"the stable time step is {dt:.3g} s, {seconds / dt:.3g} substeps for this frame (at most "
-            f"{MAX_SUBSTEPS_PER_FRAME:,}). It is dt <= cfl dx / (c + max |v|) (docs/physics.md, 'Time step'): the "
-            f"stiffest material's elastic wave speed c, the fastest particle ({max_speed:.3g} m/s) and the cell size "
-            "dx set it. Lower the stiffness (solver.moduli_scale, or a material's kappa and mu), or use a larger "
-            "domain.cell_size")
+            f"{MAX_SUBSTEPS_PER_FRAME:,}). It is dt <= cfl dx / (c + max |v|) (docs/physics.md, 'Time step'; "
+            f"solver.integrator {integrator}): the {wave}, the fastest particle ({max_speed:.3g} m/s) and the cell "
+            f"size dx set it. {fix}, or use a larger domain.cell_size")
 
 
 #: The largest coordinate of any point of a scene [m] (domain corners, shapes, emitters, keyframe positions): a
@@ -439,6 +451,10 @@ MATERIAL: dict[str, Field] = {  # an inline material of a scene (a preset file i
     "color": Field("any", default="#c8c8c8", doc="display colour #RRGGBB"),
 }
 
+#: solver.elastic_strain by integrator [-]: the projection's default takes every shear modulus from the flow curve
+#: (docs/solver.md, "Shear modulus by a rule"); the explicit one keeps the materials' mu, as in every earlier build.
+DEFAULT_ELASTIC_STRAIN = {"projection": 0.02, "explicit": 0.0}
+
 SOLVER: dict[str, Field] = {
     "cfl": Field("number", default=0.5, lo=0, hi=1, lo_open=True, doc="CFL safety factor [-]"),
     "dt_max": Field("number", default=1e-3, lo=0, hi=1.0, lo_open=True, unit="s", doc="largest substep"),
@@ -449,18 +465,23 @@ SOLVER: dict[str, Field] = {
                        doc="speeds above this count as an instability"),
     "seed": Field("int", default=1, lo=0, hi=2 ** 32 - 1, one_message=True, doc="seed of the particles' jitter"),
     "threads": Field("int", default=None, lo=1, hi=MAX_THREADS, one_message=True, doc="OpenMP threads (default: all cores)"),
-    "integrator": Field("string", default="explicit", choices=("explicit", "projection"),
+    "integrator": Field("string", default="projection", choices=("explicit", "projection"),
                         doc="how the volumetric stress (the bulk modulus term) is integrated: explicitly in the "
                             "particles' force, or by backward Euler as a pressure solve on the grid (docs/solver.md)"),
-    "elastic_strain": Field("number", default=0.0, lo=0, hi=0.5,
+    "elastic_strain": Field("number", default=lambda got: DEFAULT_ELASTIC_STRAIN[got["integrator"]], lo=0, hi=0.5,
                             doc="> 0: every shear modulus follows mu = (sigma_y + eta reference_rate^h) / "
-                                "elastic_strain [Pa] instead of the materials' mu x moduli_scale; 0: off [-]"),
+                                "elastic_strain [Pa] instead of the materials' mu x moduli_scale; 0: off "
+                                "(default 0.02 with integrator projection, 0 with explicit) [-]"),
     "reference_rate": Field("number", default=10.0, lo=0, hi=1e4, lo_open=True, unit="1/s",
                             doc="the shear rate of the elastic_strain rule, one typical of the scene"),
     "pressure_tolerance": Field("number", default=1e-6, lo=0, hi=0.1, lo_open=True,
                                 doc="integrator projection: the pressure solve's relative residual [-]"),
     "pressure_max_iterations": Field("int", default=500, lo=1, hi=100000, one_message=True,
                                      doc="integrator projection: CG iterations before the bake fails"),
+    "pressure_preconditioner": Field("string", default="incomplete_cholesky",
+                                     choices=("incomplete_cholesky", "jacobi"),
+                                     doc="integrator projection: the CG's preconditioner, the incomplete Cholesky "
+                                         "factor IC(0) of the cell matrix or its diagonal (docs/solver.md)"),
 }
 
 #: The fields of each shape, in the order the core's SDF constructors take them.

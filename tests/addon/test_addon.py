@@ -139,8 +139,10 @@ def check_results(out, env_cli=None):
     dom = {x[1]: x[2] for x in panels["Domain"] if x[0] == "prop"}
     assert {"type", "cell_size", "blending", "moduli_scale", "integrator", "cache_dir", "smoothing_radius"} <= set(dom)
     assert dom["integrator"] is False  # locked with the other solver settings
-    # the Domain's integrator reaches the scene file (the default, explicit, here)
-    assert json.loads((out / "cache" / "scene.json").read_text())["solver"]["integrator"] == "explicit"
+    # the Domain's integrator and moduli scale reach the scene file (the defaults, the projection with the paper's
+    # moduli, here)
+    solver = json.loads((out / "cache" / "scene.json").read_text())["solver"]
+    assert solver["integrator"] == "projection" and solver["moduli_scale"] == 1.0, solver
     assert dom["cell_size"] is False and dom["blending"] is False  # locked while a bake exists
     assert any(x[0] == "operator" and x[1] == "saucepan.bake" for x in panels["Domain"])
     check_panel_words(check, want)

@@ -686,20 +686,25 @@ def test_a_huge_frame_range_is_refused_before_anything_is_held(tmp_path):
 
 def test_a_collapsed_time_step_is_an_error_naming_its_cause(tmp_path):
     """A material a million times stiffer than a sauce needs about 700,000 substeps a frame: refused with the
-    cause, not baked at a crawl. The first frame (the initial state) is kept."""
+    cause, not baked at a crawl. The first frame (the initial state) is kept. With the projection (the default) the
+    shear modulus sets the step: mu = 1e12 Pa, given as is (elastic_strain 0); with explicit kappa does too."""
     d = scene(frames=3, emitters=[])
-    d["materials"] = [{"label": "Stiff", "h": 1, "eta": 1, "sigma_y": 0, "density": 1000, "kappa": 1e12, "mu": 1e9}]
     d["fills"][0]["mixture"] = {"Stiff": 1}
-    d["solver"] = {"moduli_scale": 1}
-    p = write_scene(tmp_path, d)
-    r = run_cli("bake", p, "--out", tmp_path / "out")
-    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert "frame 2: the stable time step is" in r.stderr and "(at most 100,000)" in r.stderr
-    assert "solver.moduli_scale" in r.stderr and "finished frames 1-1 are intact" in r.stderr
-    m = read_manifest(tmp_path / "out")
-    assert m["status"] == "failed" and m["completed"] == [1]
-    r = run_cli("scene", "check", p)  # what check accepts, bake runs
-    assert r.returncode == 2 and "the stable time step is" in r.stderr and str(p) in r.stderr, r.stderr
+    for solver, mu, names in (({"moduli_scale": 1, "elastic_strain": 0}, 1e12, ("shear wave speed", "mu")),
+                              ({"moduli_scale": 1, "integrator": "explicit"}, 1e9, ("kappa and mu",))):
+        d["materials"] = [{"label": "Stiff", "h": 1, "eta": 1, "sigma_y": 0, "density": 1000, "kappa": 1e12,
+                           "mu": mu}]
+        d["solver"] = solver
+        p = write_scene(tmp_path, d)
+        r = run_cli("bake", p, "--out", tmp_path / "out", "--overwrite")
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+        assert "frame 2: the stable time step is" in r.stderr and "(at most 100,000)" in r.stderr
+        assert "solver.moduli_scale" in r.stderr and "finished frames 1-1 are intact" in r.stderr
+        assert all(n in r.stderr for n in names), r.stderr
+        m = read_manifest(tmp_path / "out")
+        assert m["status"] == "failed" and m["completed"] == [1]
+        r = run_cli("scene", "check", p)  # what check accepts, bake runs
+        assert r.returncode == 2 and "the stable time step is" in r.stderr and str(p) in r.stderr, r.stderr
 
 
 # --- output.mesh: mesh_####.ply beside the surface files ----------------------------------------------------------

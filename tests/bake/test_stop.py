@@ -217,7 +217,8 @@ def test_a_stop_while_stepping_ends_within_a_substep(tmp_path):
     on an idle machine, so the signal 0.3 s into frame 2 lands in its stepping however fast the machine is; at
     50 fps a frame took 0.28 s on CI and the signal landed in frame 3)."""
     d = soft_scene("stepping", [0.02] * 3, 0.002, [0.005] * 3, [0.015] * 3, frames=3,
-                   materials=[{**SOFT, "kappa": 1e6, "mu": 1e5}], time={"fps": 10})
+                   materials=[{**SOFT, "kappa": 1e6, "mu": 1e5}], time={"fps": 10},
+                   solver={"integrator": "explicit"})  # its substep follows kappa: about 3000 a frame
     p = write_scene(tmp_path, d)
     out = tmp_path / "out"
     b = Bake(p, out)

@@ -5,6 +5,7 @@ allowed. Scene cases run through both ``scene check`` and ``bake``: what check a
 refuses, bake refuses with the same words before it writes anything."""
 
 import copy
+import itertools
 import json
 
 import numpy as np
@@ -244,12 +245,13 @@ def test_bad_command_line_input_is_one_line(files, case):
 @pytest.mark.parametrize("blending", ["nonlinear", "labels"])
 @pytest.mark.parametrize("labels", [["Ho"], ["Ho", "My"], ["Ho", "My", "To", "Oy", "Ms", "Bb", "Wo", "Ke"]])
 def test_the_memory_formulas_are_the_cores(labels, blending):
-    from saucepan.bake import grid_bytes, node_bytes, particle_bytes
+    from saucepan.bake import PROJECTION_PARTICLE_BYTES, grid_bytes, node_bytes, particle_bytes
     from saucepan.sim import Simulation
 
-    for n, dx, fill in ((10, 0.002, 2), (7, 0.003, 2), (16, 0.002, 9)):
+    for (n, dx, fill), integrator in itertools.product(((10, 0.002, 2), (7, 0.003, 2), (16, 0.002, 9)),
+                                                       ("projection", "explicit")):
         d = {"domain": {"min": [0, 0, 0], "max": [n * dx, 2 * n * dx, n * dx], "cell_size": dx},
-             "blending": blending,
+             "blending": blending, "solver": {"integrator": integrator},
              "fills": [{"shape": "box", "min": [0, 0, 0], "max": [fill * dx] * 3, "mixture": {m: 1 for m in labels}}]}
         sim = Simulation(d)
         core = sim.core
@@ -264,10 +266,12 @@ def test_the_memory_formulas_are_the_cores(labels, blending):
         reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
         last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
         active = int(np.all(reach <= last, axis=1).sum())
-        nodes = 64 * active * node_bytes(len(labels), mixing)
+        nodes = 64 * active * node_bytes(len(labels), mixing, integrator)
+        # the projection: each particle's cell slot
+        nodes += PROJECTION_PARTICLE_BYTES * sim.num_particles if integrator == "projection" else 0
         # the node arrays with up to 1/4 more room, and the block lists (a few bytes per block)
         assert nodes <= core.grid_bytes <= 1.25 * nodes + 256 * active
-        assert core.grid_bytes <= grid_bytes((n, 2 * n, n), len(labels), sim.num_particles, mixing)
+        assert core.grid_bytes <= grid_bytes((n, 2 * n, n), len(labels), sim.num_particles, mixing, integrator)
 
 
 def test_the_particle_estimate_counts_fills_and_emitters():
@@ -295,9 +299,9 @@ def test_a_bake_beyond_the_available_memory_is_refused_unless_forced(tmp_path, m
     out = tmp_path / "out"
     assert cli.main(["bake", str(p), "--out", str(out)]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert line.startswith(f"saucepan: error: {p}: domain.cell_size: the bake would need about 0.000948 GB at its "
+    assert line.startswith(f"saucepan: error: {p}: domain.cell_size: the bake would need about 0.00128 GB at its "
                            "peak, more than the 0.0005 GB this machine has available (MemAvailable)"), line
-    assert "the grid over 1,000 cells takes 0.000246 GB" in line and "pass --force" in line
+    assert "the grid over 1,000 cells takes 0.000581 GB" in line and "pass --force" in line
     assert not out.exists()
     assert cli.main(["bake", str(p), "--out", str(out), "--force"]) == 0
     assert (out / "surface_0001.vdb").exists()

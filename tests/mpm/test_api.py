@@ -15,9 +15,9 @@ from tests.helpers import material, simulation
 DOMAIN = {"min": [0, 0, 0], "max": [0.04, 0.04, 0.04], "cell_size": 0.0025}
 
 
-def dam(seed=1, threads=None, blending="nonlinear"):
+def dam(seed=1, threads=None, blending="nonlinear", integrator="projection"):
     return Simulation({
-        "domain": DOMAIN, "blending": blending, "solver": {"seed": seed, "threads": threads},
+        "domain": DOMAIN, "blending": blending, "solver": {"seed": seed, "threads": threads, "integrator": integrator},
         "fills": [{"shape": "box", "min": [0, 0, 0], "max": [0.02, 0.04, 0.02], "mixture": {"Ho_b": 1, "My_b": 1}}],
     })
 
@@ -44,10 +44,17 @@ def test_a_particle_holds_at_most_256_bytes_and_its_stress_and_mass_follow_from_
     J, tau, p = sim.J, sim.kirchhoff_stress, sim.parameters
     kappa, mu = p[:, 0], p[:, 1]
     dev = tau - np.trace(tau, axis1=1, axis2=2)[:, None, None] / 3 * np.eye(3)
-    # the volumetric part is kappa/2 (J^2 - 1); the deviatoric mu dev(b̄^e), a symmetric tensor
-    assert np.allclose(np.trace(tau, axis1=1, axis2=2) / 3, 0.5 * kappa * (J ** 2 - 1), rtol=1e-9, atol=1e-9)
+    # the projection (the default): the stress is the deviatoric mu dev(b̄^e) alone, a symmetric tensor (the
+    # volumetric part is the pressure solve's, pressure_at)
+    assert np.allclose(np.trace(tau, axis1=1, axis2=2) / 3, 0.0, atol=1e-9 * np.abs(tau).max())
     assert np.array_equal(tau, np.transpose(tau, (0, 2, 1)))
     assert np.abs(dev).max() > 0 and np.all(mu > 0)
+    # explicit: the volumetric part kappa/2 (J^2 - 1) is in it too
+    ex = dam(integrator="explicit")
+    ex.advance(0.01)
+    J, tau, kappa = ex.J, ex.kirchhoff_stress, ex.parameters[:, 0]
+    assert np.allclose(np.trace(tau, axis1=1, axis2=2) / 3, 0.5 * kappa * (J ** 2 - 1), rtol=1e-9, atol=1e-9)
+    assert np.abs(J - 1).max() > 1e-6  # a volume change to check it on
     ho, my = sim.materials
     rho = 1 / (sim.mixture[:, 0] / ho.density + sim.mixture[:, 1] / my.density)  # [kg/m^3], 50:50 by mass
     assert np.allclose(sim.mass, (0.5 * DOMAIN["cell_size"]) ** 3 * rho, rtol=1e-12)

@@ -53,7 +53,7 @@ def test_couette_flow_at_finite_strain_reaches_the_shift_fixs_steady_state():
               "walls": {"default": "periodic", "y-": "sticky",
                         "y+": {"boundary": "sticky", "velocity": [rate * H, 0, 0]}}},
         fills=[{"shape": "box", "min": [0, 0, 0], "max": [L, H, L], "mixture": {"F": 1}, "jitter": 0.0}],
-        calibration="paper", solver={"moduli_scale": mu / 1e5, "seed": 7})
+        calibration="paper", solver={"moduli_scale": mu / 1e5, "seed": 7, "elastic_strain": 0})  # mu as given
     sim.velocities[:, 0] = rate * sim.positions[:, 1]
     prev, tau = None, None
     while sim.time < 0.15:

@@ -123,31 +123,35 @@ def test_nonlinear_mixture_flows_farthest(fig1_bakes):
         assert sorted(f) == sorted(times_of(name)), (name, f)
     at = {name: f[T] for name, f in fronts.items() if name not in BETWEEN}
     pure = max(at["honey"], at["mayo"])
-    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured at 3 s: 1.44 times honey's
-    # front (32.9 against 22.8 mm). Issue 16 asks for 1.5, which these scenes do not reach (docs/scenes.md, "What
-    # does not appear"); the bound below holds what they do give, so a change that narrows the gap fails here
-    assert at["nonlinear 50:50"] >= 1.4 * pure, at
+    # Fig. 1(a, d): the mixture flows, the pure sauces stack near the nozzle. Measured at 3 s with the projection
+    # (the default integrator, the paper's moduli, every mu by the shear modulus rule at 8 /s): 1.29 times honey's
+    # front (24.56 against 19.08 mm). Issue 16 asks for 1.5, which these scenes do not reach (docs/scenes.md, "What
+    # does not appear"); the explicit path's preview gave 1.44, inflated by the sliding its compressible sauce and
+    # the staircase of sticky nodes allowed (docs/solver.md). The bound below holds what they do give, so a change
+    # that narrows the gap fails here
+    assert at["nonlinear 50:50"] >= 1.25 * pure, at
     assert at["mayo"] < at["honey"], at  # mayo's yield stress holds it nearest the nozzle
     # Fig. 1(b, c): linear blending and random labels stay stagnant, no farther than the farther pure sauce
-    # (measured 0.86 and 0.88 times honey's)
+    # (measured 0.85 and 0.88 times honey's)
     for name in ("linear 50:50", "labels 50:50"):
-        assert at[name] <= 1.15 * pure, (name, at)
+        assert at[name] <= 1.0 * pure, (name, at)
+    # the order at 3 s: 50:50 > honey > labels > linear > mayo (measured 24.56 > 19.08 > 16.81 > 16.28 > 14.86 mm)
+    assert at["nonlinear 50:50"] > at["honey"] > at["labels 50:50"] > at["linear 50:50"] > at["mayo"], at
     # 25:75 and 75:25 lie between the farther pure sauce and 50:50, on the mixtures' side: the footage shows the
-    # mixtures flowing "much more smoothly" than the pure sauces. Checked at 1.2 s (measured 16.10 and 15.05 mm,
-    # 1.34 and 1.25 times honey's 12.00, 50:50 16.59; at 3 s, in the docs' table, 32.2 and 30.2 mm)
+    # mixtures flowing "much more smoothly" than the pure sauces. Checked at 1.2 s (measured 12.57 and 12.10 mm,
+    # 1.23 and 1.18 times honey's 10.22, 50:50 12.92; at 3 s, in the docs' table, 23.07 and 23.21 mm)
     at_between = {name: f[T_BETWEEN] for name, f in fronts.items()}
     pure_between = max(at_between["honey"], at_between["mayo"])
     for name in BETWEEN:
-        assert 1.2 * pure_between <= at_between[name] <= at_between["nonlinear 50:50"], (name, at_between)
+        assert 1.15 * pure_between <= at_between[name] <= at_between["nonlinear 50:50"], (name, at_between)
     # the mixture leads at every time measured, not just at the end
     others = [n for n in fronts if not n.startswith("nonlinear")]  # the pure sauces, linear and labels
     for t in FRAMES:  # (the measured times of all but BETWEEN)
         assert fronts["nonlinear 50:50"][t] > max(fronts[n][t] for n in others), (t, fronts)
-    # the order of the earlier 1.2 s test: 50:50 > honey > labels, linear > mayo (labels and linear lie 0.3 mm
-    # apart, about a voxel, so their own order is not asserted)
+    # at 1.2 s, the time of the earlier test: 50:50 > honey > labels, linear (measured 12.92 > 10.22 > 9.86, 9.68;
+    # mayo 9.65, a thirtieth of a cell behind linear there, is checked at 3 s above)
     at = at_between
     assert at["nonlinear 50:50"] > at["honey"] > max(at["labels 50:50"], at["linear 50:50"]), at
-    assert min(at["labels 50:50"], at["linear 50:50"]) > at["mayo"], at
     check_default_scene_surfaces(root / VARIANTS[DEFAULT])
 
 

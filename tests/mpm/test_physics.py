@@ -33,14 +33,16 @@ def profile(sim, edges):
 
 
 def test_elastic_wave_period():
-    """A standing P wave in a periodic elastic block oscillates with period L / c, c = sqrt((kappa + 4mu/3)/rho)."""
+    """A standing P wave in a periodic elastic block oscillates with period L / c, c = sqrt((kappa + 4mu/3)/rho):
+    the explicit integrator's elastic waves (the projection integrates the kappa term by backward Euler, which damps
+    them by design)."""
     dx, n = 0.002, 32
     L = n * dx
     m = material("E", sigma_y=1e9, eta=1.0, density=RHO)  # never yields: purely elastic
     sim = simulation([m], {"min": [0, 0, 0], "max": [L, 8 * dx, 8 * dx], "cell_size": dx, "gravity": [0, 0, 0],
                            "walls": {"default": "periodic"}},
                      fills=[{"shape": "box", "min": [0, 0, 0], "max": [L, 8 * dx, 8 * dx], "mixture": {"E": 1},
-                             "jitter": 0.0}])
+                             "jitter": 0.0}], solver={"integrator": "explicit"})
     k = 2 * np.pi / L
     sim.velocities[:, 0] = 1e-3 * np.sin(k * sim.positions[:, 0])
     c = np.sqrt((1e6 + 4e5 / 3) / RHO)

@@ -27,10 +27,14 @@ def digest(sim):
 
 
 def dense_bytes(data, constituents):
-    """What the dense grid held: (nx+3)(ny+3)(nz+3) nodes of 40 + 4 K bytes (mass, volume, velocity, ratios)."""
+    """What a dense grid would hold: (nx+3)(ny+3)(nz+3) nodes of 40 + 4 K bytes (mass, volume, velocity, ratios),
+    and with the projection (the default integrator) its pressure solve's bytes per node too."""
+    from saucepan.bake import PROJECTION_NODE_BYTES
+
     d = data["domain"]
     n = [round((d["max"][a] - d["min"][a]) / d["cell_size"]) + 3 for a in range(3)]
-    return n[0] * n[1] * n[2] * (40 + 4 * constituents)
+    projection = data.get("solver", {}).get("integrator", "projection") == "projection"
+    return n[0] * n[1] * n[2] * (40 + 4 * constituents + (PROJECTION_NODE_BYTES if projection else 0))
 
 
 def nozzle(integrator):

@@ -97,12 +97,15 @@ void Simulation::gridUpdate(double dt)
             Vec3 normals[4];
             int numNormals = 0;
             bool fixed = false;
+            Vec3 firstWall = Vec3::Zero(); // the first slip condition's wall velocity [m/s] and friction [-]
+            double firstFriction = 0;
             // a condition that acts on the velocity @a v now: sticky fixes it, slip (and separate moving in)
             // fixes its normal part
-            auto note = [&](const Vec3& v, const Vec3& nrm, const Vec3& vWall, Boundary type) {
+            auto note = [&](const Vec3& v, const Vec3& nrm, const Vec3& vWall, Boundary type, double friction) {
                 if (!record) return;
                 if (type == Boundary::Sticky) fixed = true;
                 else if (type == Boundary::Slip || (v - vWall).dot(nrm) < 0) {
+                    if (numNormals == 0) firstWall = vWall, firstFriction = friction;
                     if (numNormals < 4) normals[numNormals++] = nrm;
                     else fixed = true;
                 }
@@ -117,7 +120,7 @@ void Simulation::gridUpdate(double dt)
                 if (sdf.phi(local) >= onSurface) continue;
                 const Vec3 normal = pc.R * sdf.gradient(local);
                 const Vec3 vc = pc.v + pc.omega.cross(xi - pc.T); // the collider's velocity at the node
-                note(v, normal, vc, pc.collider->type);
+                note(v, normal, vc, pc.collider->type, pc.collider->friction);
                 applyBoundary(v, normal, vc, pc.collider->type, pc.collider->friction);
             }
             for (const Bore& b : bores) { // the nozzle drives the material in its bore
@@ -135,12 +138,12 @@ void Simulation::gridUpdate(double dt)
                 if (idx[a] <= 0) {
                     normal[a] = 1;
                     const Wall& w = mDomain.walls[2 * a];
-                    note(v, normal, w.velocity, w.type);
+                    note(v, normal, w.velocity, w.type, w.friction);
                     applyBoundary(v, normal, w.velocity, w.type, w.friction);
                 } else if (idx[a] >= mNumCells[a]) {
                     normal[a] = -1;
                     const Wall& w = mDomain.walls[2 * a + 1];
-                    note(v, normal, w.velocity, w.type);
+                    note(v, normal, w.velocity, w.type, w.friction);
                     applyBoundary(v, normal, w.velocity, w.type, w.friction);
                 }
             }
@@ -157,8 +160,8 @@ void Simulation::gridUpdate(double dt)
                     if (rank == 3) fixed = true;
                 }
                 if (fixed) c.kind = 3;
-                else if (rank == 1) c = {basis[0], 1};
-                else if (rank == 2) c = {basis[0].cross(basis[1]).normalized(), 2};
+                else if (rank == 1) c = {basis[0], firstWall, 1, static_cast<float>(firstFriction)};
+                else if (rank == 2) c = {basis[0].cross(basis[1]).normalized(), Vec3::Zero(), 2, 0.0f};
                 mNodeConstraint[n] = c;
             }
             if (mixing) { // eq. (43), Nagasawa 2019: the nodal dynamic mixing ratios

@@ -13,17 +13,20 @@
 /// them), M the node masses, Jbar_c and kappa_c volume averages over the cell's particles. Multiplied by W/dt it is
 /// symmetric positive definite,
 ///     [dt W D P M^-1 D^T W + W K^-1 / dt] p = W (1 - Jbar) / dt - W D v*,
-/// and CG with a Jacobi preconditioner solves it. The 1 - Jbar term is the volume correction: a cell whose
+/// and preconditioned CG solves it: by default with the incomplete Cholesky factor IC(0) of S assembled on its
+/// 27-cell stencil (in the cells' own order), else with its diagonal (Jacobi). The 1 - Jbar term is the volume correction: a cell whose
 /// particles have expanded gets a negative divergence target, so sum J_p V0_p returns to its start.
 ///
 /// Storage: the cells and their corner nodes get slots through arrays over the sparse grid's nodes (a cell by its
 /// lower corner node), so the solve's memory follows the sauce as the grid's does.
 ///
 /// Determinism: every loop writes its own entries, and the dot products sum fixed chunks of cells in parallel, then
-/// the chunks' sums in order, so results are the same for any thread count.
+/// the chunks' sums in order; the factorisation and its triangular solves run on one thread, in the cells' order
+/// (that of the particles, deterministic), so results are the same for any thread count.
 #include "solver.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 #include <utility>
@@ -111,6 +114,7 @@ std::vector<double> Simulation::pressureAt(const double* x, std::size_t n) const
 
 void Simulation::project(double dt)
 {
+    const auto started = std::chrono::steady_clock::now();
     const double dx = mDomain.dx;
     // --- the cells that hold particles, in the particles' order (deterministic), with W_c, Jbar_c, kappa_c ----------
     // A cell is found by the node index of its lower corner, which lies in its particles' blocks' reach (their
@@ -214,11 +218,120 @@ void Simulation::project(double dt)
         }
     };
 
-    // --- Jacobi-preconditioned CG from p = 0 (no warm start: a resumed bake solves the same systems) ---------------
+    // --- the preconditioner: z = M^-1 r -----------------------------------------------------------------------------
+    // IC(0): S assembled row by row, lower triangle only, as the sum over the nodes a pair of cells shares of
+    // dt W_s W_t g_sj . (P_j g_tj) / m_j, the compliance on the diagonal; then its incomplete Cholesky factor L
+    // (L L^T = S on S's pattern, no fill) in the cells' own order. Jacobi: the diagonal.
+    const bool ic = mSettings.pressurePreconditioner == PressurePreconditioner::IncompleteCholesky;
+    constexpr int kRow = 27; // a row's lower entries: of the 27 cells around it (itself too), those before it
+    std::vector<int> lcol, lcount;
+    std::vector<double> lval;
+    if (ic) {
+        lcol.assign(kRow * nc, 0);
+        lval.assign(kRow * nc, 0.0);
+        lcount.assign(nc, 0);
+#pragma omp parallel for schedule(dynamic, kChunk) if (par)
+        for (long long s = 0; s < lc; ++s) {
+            // corner k of cell s and corner k2 of cell t share a node when t lies at the offset bit(k) - bit(k2)
+            // (-1, 0 or 1 per axis) from s: one of 27 entries, summed over the shared nodes in a fixed order
+            int nb[27];
+            double val[27];
+            std::fill(nb, nb + 27, -1);
+            std::fill(val, val + 27, 0.0);
+            for (int k = 0; k < 8; ++k) {
+                const int j = corner[8 * s + k];
+                const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
+                const Vec3 pg = (dt * W[s] * invMass[j]) * freePart(c.kind, c.dir, grad[k]);
+                for (int k2 = 0; k2 < 8; ++k2) {
+                    const int t = adjacent[8 * j + k2];
+                    if (t < 0 || t > s) continue;
+                    const int o = ((k & 1) - (k2 & 1) + 1) + 3 * ((k >> 1 & 1) - (k2 >> 1 & 1) + 1) +
+                                  9 * ((k >> 2 & 1) - (k2 >> 2 & 1) + 1);
+                    nb[o] = t;
+                    val[o] += W[t] * grad[k2].dot(pg);
+                }
+            }
+            val[13] += compliance[s]; // offset (0, 0, 0): the cell itself
+            nb[13] = static_cast<int>(s);
+            // the row's entries by column (insertion sort of at most 27), merging columns that repeat (a periodic
+            // axis of one or two cells wraps two offsets onto one cell)
+            int* cs = &lcol[kRow * s];
+            double* vs = &lval[kRow * s];
+            int m = 0;
+            for (int o = 0; o < 27; ++o) {
+                if (nb[o] < 0) continue;
+                int i = m;
+                while (i > 0 && cs[i - 1] > nb[o]) {
+                    cs[i] = cs[i - 1];
+                    vs[i] = vs[i - 1];
+                    --i;
+                }
+                if (i > 0 && cs[i - 1] == nb[o]) { // repeated: add to it, close the gap
+                    vs[i - 1] += val[o];
+                    for (; i < m; ++i) cs[i] = cs[i + 1], vs[i] = vs[i + 1];
+                    continue;
+                }
+                cs[i] = nb[o];
+                vs[i] = val[o];
+                ++m;
+            }
+            lcount[s] = m; // the diagonal is the last entry
+        }
+        // IC(0), row by row: L_sk = (S_sk - sum_{m<k} L_sm L_km) / L_kk over the pattern, then
+        // L_ss = sqrt(S_ss - sum_k L_sk^2); a pivot that falls to 1e-6 of S_ss (S is not an M-matrix: the
+        // factorisation may break down) keeps S_ss itself, which leaves M symmetric positive definite.
+        for (std::size_t s = 0; s < nc; ++s) {
+            int* cs = &lcol[kRow * s];
+            double* vs = &lval[kRow * s];
+            const int ns = lcount[s];
+            double d = vs[ns - 1];
+            const double dA = d;
+            for (int a = 0; a < ns - 1; ++a) {
+                const int k = cs[a];
+                const int* ck = &lcol[kRow * k];
+                const double* vk = &lval[kRow * k];
+                const int nk = lcount[k];
+                double sum = vs[a];
+                for (int i = 0, i2 = 0; i < a && i2 < nk - 1;) { // merge rows s and k below column k
+                    if (cs[i] == ck[i2]) sum -= vs[i++] * vk[i2++];
+                    else if (cs[i] < ck[i2]) ++i;
+                    else ++i2;
+                }
+                vs[a] = sum / vk[nk - 1];
+                d -= vs[a] * vs[a];
+            }
+            vs[ns - 1] = std::sqrt(d > 1e-6 * dA ? d : dA);
+        }
+    }
+    std::vector<double> y(ic ? nc : 0);
+    auto precondition = [&](const std::vector<double>& r, std::vector<double>& z) {
+        if (!ic) {
+            for (std::size_t s = 0; s < nc; ++s) z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
+            return;
+        }
+        for (std::size_t s = 0; s < nc; ++s) { // L y = r
+            const int* cs = &lcol[kRow * s];
+            const double* vs = &lval[kRow * s];
+            const int ns = lcount[s];
+            double sum = r[s];
+            for (int a = 0; a < ns - 1; ++a) sum -= vs[a] * y[cs[a]];
+            y[s] = sum / vs[ns - 1];
+        }
+        for (std::size_t s = nc; s-- > 0;) { // L^T z = y, by columns of L^T (the rows of L)
+            const int* cs = &lcol[kRow * s];
+            const double* vs = &lval[kRow * s];
+            const int ns = lcount[s];
+            const double zs = y[s] / vs[ns - 1];
+            z[s] = zs;
+            for (int a = 0; a < ns - 1; ++a) y[cs[a]] -= vs[a] * zs;
+        }
+    };
+
+    // --- preconditioned CG from p = 0 (no warm start: a resumed bake solves the same systems) ----------------------
     std::vector<double>& x = mPressure;
     x.assign(nc, 0.0);
     std::vector<double> r = b, z(nc), q(nc), Aq(nc), partial;
-    for (std::size_t s = 0; s < nc; ++s) z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
+    precondition(r, z);
     q = z;
     double rz = dot(r, z, partial, par);
     const double bNorm = std::sqrt(dot(b, b, partial, par));
@@ -241,7 +354,7 @@ void Simulation::project(double dt)
         const double qAq = dot(q, Aq, partial, par);
         if (!(qAq > 0)) break; // q = 0: converged to round-off
         const double alpha = rz / qAq;
-        // x += alpha q, r -= alpha A q, z = r / diag, and the chunks' r.z and r.r, in one pass
+        // x += alpha q, r -= alpha A q, and the chunks' r.r, in one pass (Jacobi: z = r / diag and r.z too)
 #pragma omp parallel for schedule(static) if (par)
         for (long long c = 0; c < chunks; ++c) {
             double rzc = 0, rrc = 0;
@@ -249,8 +362,10 @@ void Simulation::project(double dt)
             for (long long s = c * kDotChunk; s < end; ++s) {
                 x[s] += alpha * q[s];
                 r[s] -= alpha * Aq[s];
-                z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
-                rzc += r[s] * z[s];
+                if (!ic) {
+                    z[s] = diag[s] > 0 ? r[s] / diag[s] : 0.0;
+                    rzc += r[s] * z[s];
+                }
                 rrc += r[s] * r[s];
             }
             partialRz[c] = rzc;
@@ -258,6 +373,10 @@ void Simulation::project(double dt)
         }
         double rzNew = 0, rr = 0;
         for (long long c = 0; c < chunks; ++c) rzNew += partialRz[c], rr += partialRr[c];
+        if (ic) {
+            precondition(r, z);
+            rzNew = dot(r, z, partial, par);
+        }
         rNorm = std::sqrt(rr);
         const double beta = rzNew / rz;
         rz = rzNew;
@@ -266,13 +385,35 @@ void Simulation::project(double dt)
         ++it;
     }
     mPressureIterations = it;
+    mPressureIterationsTotal += it;
     if (!std::isfinite(rNorm)) throw InstabilityError("the pressure solve produced a non-finite pressure at t = " +
                                                       fmt(mTime) + " s; try a smaller time step (solver.cfl)");
 
     // --- the correction: v_j += dt M^-1 P D^T W p ---------------------------------------------------------------
-    apply(x, Aq); // fills u for x
+    // At a slip node with Coulomb friction the wall also takes the pressure's push into it, the normal part P
+    // removes: the tangential speed relative to the wall drops by friction times that normal speed, as
+    // applyBoundary does for the grid update's (the weight of the sauce above reaches the wall through the
+    // pressure, not through the particles' force as with "explicit").
 #pragma omp parallel for schedule(dynamic, kChunk) if (par)
-    for (long long j = 0; j < ln; ++j) mNodeVelocity[mPNodes[j]] += u[j];
+    for (long long j = 0; j < ln; ++j) {
+        Vec3 f = Vec3::Zero();
+        for (int k = 0; k < 8; ++k) {
+            const int s = adjacent[8 * j + k];
+            if (s >= 0) f += (W[s] * x[s]) * grad[k];
+        }
+        const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
+        Vec3& v = mNodeVelocity[mPNodes[j]];
+        v += (dt * invMass[j]) * freePart(c.kind, c.dir, f);
+        if (c.kind == 1 && c.friction > 0) {
+            const double pushed = -(dt * invMass[j]) * f.dot(c.dir); // [m/s] into the wall, removed by P
+            if (pushed > 0) {
+                const Vec3 rel = v - c.wallVelocity;
+                const Vec3 tangential = rel - rel.dot(c.dir) * c.dir;
+                const double vt = tangential.norm(), drop = c.friction * pushed;
+                v -= vt > drop ? Vec3(tangential * (drop / vt)) : tangential;
+            }
+        }
+    }
     // the cells' divergence after the correction [1/s]: the particles' J follows it (updateParticle), not the trace
     // of their own grad v_p, whose cell-wise zero-mean (hourglass) part the pressure does not see
     mCellDivergence.resize(nc);
@@ -282,6 +423,7 @@ void Simulation::project(double dt)
         for (int k = 0; k < 8; ++k) div += grad[k].dot(mNodeVelocity[mPNodes[corner[8 * s + k]]]);
         mCellDivergence[s] = div;
     }
+    mPressureSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 }
 
 } // namespace mpm

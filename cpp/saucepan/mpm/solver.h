@@ -94,6 +94,13 @@ enum class Integrator {
     Projection, ///< backward Euler on the grid: a pressure Poisson (Helmholtz) solve after the grid update (pressure.cpp)
 };
 
+/// @brief The preconditioner of the projection's conjugate gradients (docs/solver.md, "The pressure solve").
+enum class PressurePreconditioner {
+    IncompleteCholesky, ///< IC(0) of the assembled cell matrix, in the cells' order: serial factorisation and
+                        ///< triangular solves, so the same for any thread count
+    Jacobi,             ///< the diagonal: cheapest per iteration, most iterations
+};
+
 /// @brief Raised when the pressure solve of Integrator::Projection does not converge (an InstabilityError, so that
 ///        a bake reports it the same way).
 class PressureSolveError : public InstabilityError {
@@ -103,7 +110,7 @@ public:
 
 /// @brief The solver's choices and numerical settings.
 struct Settings {
-    Integrator integrator = Integrator::Explicit;    ///< how the volumetric stress is integrated
+    Integrator integrator = Integrator::Projection;    ///< how the volumetric stress is integrated
     Mixing mixing = Mixing::Blend;                   ///< blended dynamic mixing ratios, or pure labels
     blend::Model model = blend::Model::nonlinear();  ///< the blending model (Mixing::Blend)
     Calibration calibration = Calibration::Measured; ///< what the materials' Herschel-Bulkley values are
@@ -117,10 +124,12 @@ struct Settings {
     /// > 0: every constituent's shear modulus follows the rule mu = (sigma_Y + eta rate^h) / elasticStrain [Pa],
     /// its flow stress at referenceRate (the materials' h, eta, sigma_Y as given) over the elastic strain allowed
     /// there, instead of its mu times moduliScale (docs/solver.md, "Shear modulus by a rule"); 0: off
-    double elasticStrain = 0.0;  ///< [-]
+    double elasticStrain = 0.02; ///< [-]
     double referenceRate = 10.0; ///< the shear rate of the elasticStrain rule [1/s]
     double pressureTolerance = 1e-6; ///< Integrator::Projection: CG stops at ||r|| <= this ||b|| (2-norms) [-]
     int pressureMaxIterations = 500; ///< Integrator::Projection: CG iterations before PressureSolveError
+    /// Integrator::Projection: the CG's preconditioner
+    PressurePreconditioner pressurePreconditioner = PressurePreconditioner::IncompleteCholesky;
 };
 
 /// @brief A collider: an SDF in its local frame, moved by a rigid motion; the boundary uses its velocity.
@@ -217,6 +226,11 @@ public:
     std::vector<double> pressureAt(const double* x, std::size_t n) const;
     /// @brief Integrator::Projection: CG iterations of the last pressure solve (0 for Integrator::Explicit).
     int lastPressureIterations() const { return mPressureIterations; }
+    /// @brief Integrator::Projection: CG iterations of every pressure solve so far (a benchmark's figure).
+    long long pressureIterationsTotal() const { return mPressureIterationsTotal; }
+    /// @brief Integrator::Projection: wall seconds spent in the pressure solves so far [s] (a benchmark's figure; it
+    ///        steers nothing, so results stay deterministic).
+    double pressureSeconds() const { return mPressureSeconds; }
     /// @brief Integrator::Projection: the cells of the last pressure solve (those holding particles).
     std::size_t lastPressureCells() const { return mPCells.size(); }
 
@@ -349,7 +363,8 @@ private:
 
     // pressure.cpp (Integrator::Projection)
     /// The pressure solve after gridUpdate over @a dt [s]: builds the system on the cells that hold particles,
-    /// solves it by Jacobi-preconditioned CG and corrects the node velocities (throws PressureSolveError).
+    /// solves it by preconditioned CG (Settings::pressurePreconditioner) and corrects the node velocities (throws
+    /// PressureSolveError).
     void project(double dt);
     /// Which logical cell (x, y, z) holds the point @a x [m] (clamped into the domain), as a linear index.
     std::size_t cellOf(const Vec3& x) const;
@@ -451,7 +466,9 @@ private:
     // through the node index of the cell's lower corner
     struct NodeConstraint {
         Vec3 dir = Vec3::Zero(); ///< kind 1: the wall normal; kind 2: the free direction
+        Vec3 wallVelocity = Vec3::Zero(); ///< kind 1: the wall's velocity at the node [m/s]
         int kind = 0;            ///< 0 free, 1 a plane (slip), 2 a line (two slip normals), 3 fixed
+        float friction = 0;      ///< kind 1: the wall's Coulomb coefficient [-], applied to the pressure's push too
     };
     std::vector<NodeConstraint> mNodeConstraint; // storage node index
     std::vector<int> mCellSlot;                  // node index of a cell's lower corner -> slot in mPCells
@@ -462,6 +479,8 @@ private:
     std::vector<double> mCellDivergence;         // per pressure cell, after the correction [1/s]
     std::vector<std::size_t> mPNodes;            // node index of each node of the pressure cells
     int mPressureIterations = 0;
+    long long mPressureIterationsTotal = 0; // since construction (or loadState: not part of the state)
+    double mPressureSeconds = 0;            // [s], since construction
     // blocks of 4 x 4 x 4 nodes, named by their linear index over the domain (x fastest, the key); every list
     // below is of the blocks this substep's particles occupy or reach, nothing is per block of the domain
     int mNumBlocks[3];

@@ -55,15 +55,21 @@ void Simulation::pushOut(Vec3& x, Vec3& v) const
 {
     for (const internal::PosedCollider& pc : mPosedColliders) {
         if ((x.array() < pc.lo.array()).any() || (x.array() > pc.hi.array()).any()) continue;
-        const Vec3 local = pc.Rinv * (x - pc.T);
         const Sdf& sdf = *pc.collider->sdf;
-        const double phi = sdf.phi(local); // [m], negative inside
-        if (!(phi < 0)) continue;
-        Vec3 normal = pc.R * sdf.gradient(local);
-        const double len = normal.norm();
-        if (!(len > 0)) continue;
-        normal /= len;
-        x -= phi * normal; // the nearest surface point (exact for a true distance field)
+        Vec3 normal = Vec3::Zero();
+        // to the nearest surface point, x - phi n (exact for a true distance field in one step); a mesh's sampled
+        // field is not one near thin parts (a spoon's bowl), so the step repeats while the point is still inside
+        for (int step = 0; step < 4; ++step) {
+            const Vec3 local = pc.Rinv * (x - pc.T);
+            const double phi = sdf.phi(local); // [m], negative inside
+            if (!(phi < 0)) break;
+            Vec3 n = pc.R * sdf.gradient(local);
+            const double len = n.norm();
+            if (!(len > 0)) break;
+            normal = n / len;
+            x -= phi * normal;
+        }
+        if (normal.isZero()) continue;
         const Vec3 vc = pc.v + pc.omega.cross(x - pc.T); // the collider's velocity there [m/s]
         applyBoundary(v, normal, vc, pc.collider->type, pc.collider->friction);
     }
