@@ -1,0 +1,104 @@
+"""A Newtonian film on a tilted sticky (or slip) plane, against its analytic profile, for every tilt and every offset
+of the plane from the grid nodes: where does the no-slip surface lie?
+
+    .venv/bin/python benchmarks/films.py [--angles 0,15,30,45,60] [--offsets 0,0.25,0.5] [--cells-thick 3]
+                                         [--boundary sticky|slip] [--integrators projection,explicit] [--time 0.3]
+                                         [--set FIELD=VALUE ...]
+
+A film H = --cells-thick cells thick (1 mm cells) of a Newtonian sauce (eta = 1 Pa s, rho = 1000 kg/m^3) on a
+plane collider tilted by the angle about x, the plane moved off the grid nodes by the offset (in cells, along its
+normal; at 0 degrees and offset 0 it is a plane of nodes), driven along x (periodic) by g_x = 2 m/s^2 with gravity
+pressing it onto the plane. After --time seconds (the film is steady after a few H^2 rho / eta = 9 ms), per run:
+- sticky: the film's top speed (its top half-cell layer's mean x velocity) and its flux (sum of v_x J V0 over the
+  band across the middle, per unit width) over the Nusselt profile's, u(d) = (rho g_x / eta) (H d - d^2 / 2) and
+  q = rho g_x H^3 / (3 eta), both taken over the same particles' distances d from the plane;
+- slip: plug flow, whose speed grows as g_x t: the mean speed over g_x t.
+Issue 29's acceptance asks 3% for both at every angle and offset. docs/solver.md quotes the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+DX, ETA, RHO, GX, G = 1e-3, 1.0, 1000.0, 2.0, 9.81
+
+
+def film(angle, offset, cells, boundary, integrator, T, extra=None):
+    from saucepan.materials import Material
+    from saucepan.presets import Library
+    from saucepan.sim import Simulation
+
+    H = cells * DX
+    a = np.radians(angle)
+    n = np.array([0.0, np.sin(a), np.cos(a)])  # the plane's normal, out of the solid
+    t = np.cross(n, [1.0, 0.0, 0.0])  # in the plane, across the flow
+    Lx, Ly, Lz = 8 * DX, 24 * DX, 24 * DX
+    p0 = np.array([0.0, Ly / 2, Lz / 2 - 3 * DX]) + offset * DX * n
+    c0 = p0 + n * H / 2
+    verts = [list(c0 + ((i & 1) * 2 - 1) * 1.2 * Lx * np.array([1.0, 0, 0]) + ((i >> 1 & 1) * 2 - 1) * Ly * t
+                  + ((i >> 2 & 1) * 2 - 1) * H / 2 * n) for i in range(8)]
+    tris = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2],
+            [2, 4, 6], [1, 3, 5], [3, 7, 5]]
+    m = Material(label="N", name="N", h=1.0, eta=ETA, sigma_y=0.0, density=RHO)
+    solver = {"integrator": integrator, **({"moduli_scale": 0.1} if integrator == "explicit" else {}), **(extra or {})}
+    sim = Simulation({"domain": {"min": [0, 0, 0], "max": [Lx, Ly, Lz], "cell_size": DX,
+                                 "gravity": list(np.array([GX, 0, 0]) - G * n),
+                                 "walls": {"default": "slip", "x-": "periodic", "x+": "periodic"}},
+                      "materials": ["N"],
+                      "fills": [{"shape": "mesh", "vertices": verts, "triangles": tris, "mixture": {"N": 1},
+                                 "jitter": 0.0}],
+                      "colliders": [{"shape": "plane", "point": list(p0), "normal": list(n),
+                                     "boundary": boundary}],
+                      "solver": solver}, Library({"N": m}, {}))
+    sim.advance(T)
+    x, v = sim.positions, sim.velocities
+    d = np.clip((x - p0) @ n, 0, None)
+    mid = np.abs((x - p0) @ t) < 6 * DX  # away from the side walls
+    if boundary == "slip":
+        return float(v[mid, 0].mean() / (GX * T)), None
+    exact = RHO * GX / ETA * (H * d - d ** 2 / 2)
+    top = mid & (d > H - DX / 2)
+    vol = sim.J * (DX / 2) ** 3
+    width = Lx * 12 * DX
+    q_sim = float(np.sum(v[mid, 0] * vol[mid]) / width)
+    q_exact = RHO * GX * H ** 3 / (3 * ETA)
+    return float(v[top, 0].mean() / exact[top].mean()), q_sim / q_exact
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--angles", default="0,15,30,45,60")
+    ap.add_argument("--offsets", default="0,0.25,0.5")
+    ap.add_argument("--cells-thick", type=int, default=3)
+    ap.add_argument("--boundary", default="sticky", choices=("sticky", "slip"))
+    ap.add_argument("--integrators", default="projection,explicit")
+    ap.add_argument("--time", type=float, default=0.3)
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="a solver field of every run")
+    a = ap.parse_args(argv)
+    extra = {}
+    for kv in a.set:
+        k, v = kv.split("=", 1)
+        try:
+            extra[k] = float(v)
+        except ValueError:
+            extra[k] = v
+    offsets = [float(o) for o in a.offsets.split(",")]
+    what = "top speed / Nusselt's, flux / Nusselt's" if a.boundary == "sticky" else "plug speed / g_x t"
+    print(f"{a.boundary} plane, film {a.cells_thick} cells of 1 mm, t = {a.time:g} s: {what}" +
+          (f"; solver {extra}" if extra else ""))
+    for integ in a.integrators.split(","):
+        print(f"{integ:>10} | " + " | ".join(f"offset {o:g} cell" for o in offsets))
+        for ang in (float(x) for x in a.angles.split(",")):
+            cells = []
+            for o in offsets:
+                u, q = film(ang, o, a.cells_thick, a.boundary, integ, a.time, extra)
+                cells.append(f"{u:.3f}" + (f", {q:.3f}" if q is not None else ""))
+            print(f"{ang:8g}°  | " + " | ".join(f"{c:>17}" for c in cells), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
