@@ -21,9 +21,12 @@ BLENDING = [
     ("labels", "Random labels", "Standard MPM: each particle is one pure constituent"),
 ]
 INTEGRATORS = [  # the scene's solver.integrator (docs/solver.md)
-    ("explicit", "Explicit", "The whole stress in the particles' force; the substep follows the bulk wave speed"),
-    ("projection", "Projection", "The volumetric stress by a pressure solve on the grid; the substep follows the "
-                                 "shear wave speed (about 3.5 times fewer substeps)"),
+    ("projection", "Projection", "The default: the volumetric stress by a pressure solve on the grid, every shear "
+                                 "modulus from the flow curve; the substep follows the shear wave speed (4-5 times "
+                                 "fewer substeps)"),
+    ("explicit", "Explicit", "The whole stress in the particles' force; the substep follows the bulk wave speed "
+                             "(use Moduli Scale 0.1 with it: at 1 it takes 3 times the substeps and locks on "
+                             "sticky floors)"),
 ]
 LOOKS = [  # shading.LOOKS has their Principled settings
     ("clear", "Clear", "Translucent, like honey and syrups"),
