@@ -14,8 +14,9 @@
 /// symmetric positive definite,
 ///     [dt W D P M^-1 D^T W + W K^-1 / dt] p = W (1 - Jbar) / dt - W D v*,
 /// and preconditioned CG solves it: by default with the incomplete Cholesky factor IC(0) of S assembled on its
-/// 27-cell stencil (in the cells' own order), else with its diagonal (Jacobi). The 1 - Jbar term is the volume correction: a cell whose
-/// particles have expanded gets a negative divergence target, so sum J_p V0_p returns to its start.
+/// 27-cell stencil (in the cells' own order), else with its diagonal (Jacobi). The 1 - Jbar term is the volume
+/// correction: a cell whose particles have expanded gets a negative divergence target, so sum J_p V0_p returns to
+/// its start.
 ///
 /// Storage: the cells and their corner nodes get slots through arrays over the sparse grid's nodes (a cell by its
 /// lower corner node), so the solve's memory follows the sauce as the grid's does.
