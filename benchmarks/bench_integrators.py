@@ -95,7 +95,9 @@ def report(path: str, first: int, last: int, runs: dict, every: int) -> None:
     sys.stdout.flush()
 
 
-def _fields(pairs: list[str]) -> dict:
+def solver_fields(pairs) -> dict:
+    """Solver fields from FIELD=VALUE strings (a number where VALUE reads as one), as the benchmarks' --set flags
+    give them."""
     out = {}
     for kv in pairs:
         k, v = kv.split("=", 1)
@@ -119,7 +121,8 @@ def main(argv=None) -> int:
     ap.add_argument("--projection-set", action="append", default=[], metavar="FIELD=VALUE",
                     help="a solver field of the projection run")
     a = ap.parse_args(argv)
-    extra = {"explicit": {**EXPLICIT_DEFAULTS, **_fields(a.explicit_set)}, "projection": _fields(a.projection_set)}
+    extra = {"explicit": {**EXPLICIT_DEFAULTS, **solver_fields(a.explicit_set)},
+             "projection": solver_fields(a.projection_set)}
     print(f"threads {a.threads or 'default'}, {os.cpu_count()} CPUs; explicit with {extra['explicit']}, projection "
           f"as shipped" + (f" with {extra['projection']}" if extra["projection"] else ""))
     for spec in a.scene or DEFAULT_SCENES:

@@ -78,13 +78,9 @@ def main(argv=None) -> int:
     ap.add_argument("--time", type=float, default=0.3)
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="a solver field of every run")
     a = ap.parse_args(argv)
-    extra = {}
-    for kv in a.set:
-        k, v = kv.split("=", 1)
-        try:
-            extra[k] = float(v)
-        except ValueError:
-            extra[k] = v
+    from bench_integrators import solver_fields  # this folder is on the path of the script run
+
+    extra = solver_fields(a.set)
     offsets = [float(o) for o in a.offsets.split(",")]
     what = "top speed / Nusselt's, flux / Nusselt's" if a.boundary == "sticky" else "plug speed / g_x t"
     print(f"{a.boundary} plane, film {a.cells_thick} cells of 1 mm, t = {a.time:g} s: {what}" +

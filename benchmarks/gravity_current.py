@@ -103,17 +103,12 @@ def main(argv=None) -> int:
           "; Huppert's similarity front: " + ", ".join(f"{1e3 * huppert(t):.2f}" for t in times), flush=True)
     if a.theory_only:
         return 0
+    from bench_integrators import solver_fields  # this folder is on the path of the script run
+
     runs = dict(RUNS)
     for spec in a.run:
         name, _, fields = spec.partition(":")
-        d = {}
-        for kv in filter(None, fields.split(",")):
-            k, v = kv.split("=", 1)
-            try:
-                d[k] = float(v)
-            except ValueError:
-                d[k] = v
-        runs[name] = d
+        runs[name] = solver_fields(filter(None, fields.split(",")))
     if a.only:
         runs = {k: v for k, v in runs.items() if k in a.only.split(",")}
     for mm in (float(c) for c in a.cells.split(",")):

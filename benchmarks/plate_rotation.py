@@ -72,13 +72,10 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="a solver field of every run")
     ap.add_argument("--keep", default=None, help="bake into this folder (default: a temporary one)")
     a = ap.parse_args(argv)
+    from bench_integrators import solver_fields  # this folder is on the path of the script run
+
     data = json.loads(Path(a.scene).read_text())
-    for kv in a.set:
-        k, v = kv.split("=", 1)
-        try:
-            data.setdefault("solver", {})[k] = float(v)
-        except ValueError:
-            data.setdefault("solver", {})[k] = v
+    data.setdefault("solver", {}).update(solver_fields(a.set))
     fps = data["time"]["fps"]
     frame = data["time"]["frame_start"] + round(a.time * fps)
     data["time"]["frame_end"] = frame

@@ -19,11 +19,7 @@ void Simulation::applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Bounda
     const double vn = rel.dot(n);
     if (type == Boundary::Separate && vn >= 0) return; // leaving the wall
     rel -= vn * n;
-    if (friction > 0) { // Coulomb: the tangential speed drops by friction * |normal speed removed|
-        const double vt = rel.norm();
-        const double drop = friction * std::abs(vn);
-        rel = vt > drop ? Vec3(rel * (1 - drop / vt)) : Vec3::Zero();
-    }
+    if (friction > 0) rel = internal::coulomb(rel, friction * std::abs(vn)); // by friction * |normal speed removed|
     v = rel + vWall;
 }
 

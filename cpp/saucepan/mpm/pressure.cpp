@@ -199,15 +199,20 @@ void Simulation::project(double dt)
         b[s] = W[s] * (1.0 - JV[s] / V0[s]) / dt - W[s] * div;
     }
     std::vector<Vec3> u(nn); // dt M^-1 P D^T W x at the nodes [m/s per Pa]
+    // (D^T W x)_j: the force of the cell pressures x [Pa] on node j, before its constraint [N]
+    auto nodeForce = [&](long long j, const std::vector<double>& x) {
+        Vec3 f = Vec3::Zero();
+        for (int k = 0; k < 8; ++k) {
+            const int s = adjacent[8 * j + k];
+            if (s >= 0) f += (W[s] * x[s]) * grad[k];
+        }
+        return f;
+    };
     // y = S x
     auto apply = [&](const std::vector<double>& x, std::vector<double>& y) {
 #pragma omp parallel for schedule(dynamic, kChunk) if (par)
         for (long long j = 0; j < ln; ++j) {
-            Vec3 f = Vec3::Zero();
-            for (int k = 0; k < 8; ++k) {
-                const int s = adjacent[8 * j + k];
-                if (s >= 0) f += (W[s] * x[s]) * grad[k];
-            }
+            const Vec3 f = nodeForce(j, x);
             const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
             u[j] = (dt * invMass[j]) * freePart(c.kind, c.dir, f);
         }
@@ -397,11 +402,7 @@ void Simulation::project(double dt)
     // pressure, not through the particles' force as with "explicit").
 #pragma omp parallel for schedule(dynamic, kChunk) if (par)
     for (long long j = 0; j < ln; ++j) {
-        Vec3 f = Vec3::Zero();
-        for (int k = 0; k < 8; ++k) {
-            const int s = adjacent[8 * j + k];
-            if (s >= 0) f += (W[s] * x[s]) * grad[k];
-        }
+        const Vec3 f = nodeForce(j, x);
         const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
         Vec3& v = mNodeVelocity[mPNodes[j]];
         v += (dt * invMass[j]) * freePart(c.kind, c.dir, f);
@@ -410,8 +411,7 @@ void Simulation::project(double dt)
             if (pushed > 0) {
                 const Vec3 rel = v - c.wallVelocity;
                 const Vec3 tangential = rel - rel.dot(c.dir) * c.dir;
-                const double vt = tangential.norm(), drop = c.friction * pushed;
-                v -= vt > drop ? Vec3(tangential * (drop / vt)) : tangential;
+                v += internal::coulomb(tangential, c.friction * pushed) - tangential;
             }
         }
     }

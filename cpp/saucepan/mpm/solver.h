@@ -110,7 +110,7 @@ public:
 
 /// @brief The solver's choices and numerical settings.
 struct Settings {
-    Integrator integrator = Integrator::Projection;    ///< how the volumetric stress is integrated
+    Integrator integrator = Integrator::Projection;  ///< how the volumetric stress is integrated
     Mixing mixing = Mixing::Blend;                   ///< blended dynamic mixing ratios, or pure labels
     blend::Model model = blend::Model::nonlinear();  ///< the blending model (Mixing::Blend)
     Calibration calibration = Calibration::Measured; ///< what the materials' Herschel-Bulkley values are
@@ -174,6 +174,13 @@ template <typename T> void fitGrid(std::vector<T>& a, std::size_t n)
         a.reserve(n + n / 4);
     }
     a.resize(n);
+}
+/// Coulomb friction: the tangential velocity @a tangential [m/s] relative to a wall, slowed by @a drop [m/s] (the
+/// friction coefficient times the normal speed the wall takes), to rest if it is slower than that.
+inline Vec3 coulomb(const Vec3& tangential, double drop)
+{
+    const double vt = tangential.norm();
+    return vt > drop ? Vec3(tangential * (1 - drop / vt)) : Vec3::Zero();
 }
 } // namespace internal
 
