@@ -433,28 +433,41 @@ NODES_PER_SAUCE_CELL = 32
 #: node slot (ints) [bytes]; and per particle its cell's slot (an int).
 PROJECTION_NODE_BYTES = 64
 PROJECTION_PARTICLE_BYTES = 4
+#: What the explicit integrator's F-bar (solver.volume_ratio "cell") keeps: per grid node a cell slot (an int), per
+#: particle its cell's slot (an int) and its J at the substep's start (a double) [bytes].
+FBAR_NODE_BYTES = 4
+FBAR_PARTICLE_BYTES = 12
 
 
-def node_bytes(constituents: int, mixing: str = "blend", integrator: str = "projection") -> int:
+def _cell_bytes(integrator: str, volume_ratio: str) -> tuple[int, int]:
+    """The cell pass's bytes per node and per particle: the projection's, F-bar's, or none."""
+    if integrator == "projection":
+        return PROJECTION_NODE_BYTES, PROJECTION_PARTICLE_BYTES
+    return (FBAR_NODE_BYTES, FBAR_PARTICLE_BYTES) if volume_ratio == "cell" else (0, 0)
+
+
+def node_bytes(constituents: int, mixing: str = "blend", integrator: str = "projection",
+               volume_ratio: str = "cell") -> int:
     """A grid node's bytes (``_core.Simulation.grid_bytes``): a mass and a velocity in doubles, and when two or more
     constituents blend (``mixing`` "blend", not "labels") a volume in a double and a mixing ratio per constituent in
-    a float; with the projection (the default integrator) its pressure solve's PROJECTION_NODE_BYTES."""
+    a float; with the projection (the default integrator) its pressure solve's PROJECTION_NODE_BYTES, with the
+    explicit one and its F-bar (``volume_ratio`` "cell") FBAR_NODE_BYTES."""
     own = 32 if constituents == 1 or mixing != "blend" else 40 + 4 * constituents
-    return own + (PROJECTION_NODE_BYTES if integrator == "projection" else 0)
+    return own + _cell_bytes(integrator, volume_ratio)[0]
 
 
 def grid_bytes(cells: tuple[int, int, int], constituents: int, particles: int, mixing: str = "blend",
-               integrator: str = "projection") -> int:
+               integrator: str = "projection", volume_ratio: str = "cell") -> int:
     """The solver grid's bytes at its peak, estimated for @a particles: NODES_PER_SAUCE_CELL nodes per cell of sauce
     (8 particles) plus a cube of 2 x 2 x 2 blocks (what a lone drop takes), but never more than the blocks that
-    cover the domain, (nx+3)(ny+3)(nz+3) storage nodes rounded up to whole blocks, and with the projection a cell
-    slot per particle; the arrays are held with 1/4 more room (a growing sauce reallocates now and then)."""
+    cover the domain, (nx+3)(ny+3)(nz+3) storage nodes rounded up to whole blocks, and the cell pass's bytes per
+    particle (_cell_bytes); the arrays are held with 1/4 more room (a growing sauce reallocates now and then)."""
     blocks = 1
     for n in cells:
         blocks *= (n + 3 + 3) // 4
     nodes = min(64 * blocks, 512 + NODES_PER_SAUCE_CELL * particles / 8)
-    slots = PROJECTION_PARTICLE_BYTES * particles if integrator == "projection" else 0
-    return int(1.25 * (nodes * node_bytes(constituents, mixing, integrator) + slots))
+    slots = _cell_bytes(integrator, volume_ratio)[1] * particles
+    return int(1.25 * (nodes * node_bytes(constituents, mixing, integrator, volume_ratio) + slots))
 
 
 def particle_bytes(constituents: int, mixing: str = "blend") -> int:
@@ -507,7 +520,7 @@ def estimate_memory(c, seconds: float) -> MemoryEstimate:
         active = max(0.0, min(float(a["stop"]), seconds) - float(a["start"]))
         count += float(a["speed"]) * np.pi * float(a["radius"]) ** 2 * active * per_m3
     m = len(c.materials)
-    grid = grid_bytes(n, m, int(count), c.mixing, c.solver["integrator"])
+    grid = grid_bytes(n, m, int(count), c.mixing, c.solver["integrator"], c.solver["volume_ratio"])
     return MemoryEstimate(cells=n[0] * n[1] * n[2], grid=grid, particles=int(count),
                           particle_bytes=particle_bytes(m, c.mixing))
 

@@ -482,6 +482,10 @@ SOLVER: dict[str, Field] = {
                                      choices=("incomplete_cholesky", "jacobi"),
                                      doc="integrator projection: the CG's preconditioner, the incomplete Cholesky "
                                          "factor IC(0) of the cell matrix or its diagonal (docs/solver.md)"),
+    "volume_ratio": Field("string", default="cell", choices=("cell", "particle"),
+                          doc="integrator explicit: the volume ratio J in the bulk stress: each substep's change "
+                              "averaged over the particles of a cell (F-bar), so that the sauce does not lock at "
+                              "the paper's kappa, or each particle's own (earlier builds; locks) (docs/solver.md)"),
 }
 
 #: The fields of each shape, in the order the core's SDF constructors take them.

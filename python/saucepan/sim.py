@@ -16,7 +16,8 @@ Units are SI: metres, seconds, kilograms, pascals.
                 "Calibration: rheometer to model") or "paper" (used as they are)
     solver:     cfl [-], dt_max [s], particle_half_width [cells], moduli_scale [-], max_speed [m/s], seed, threads,
                 integrator ("explicit" or "projection"), pressure_tolerance [-], pressure_max_iterations,
-                elastic_strain [-], reference_rate [1/s] (the shear modulus by a rule)
+                elastic_strain [-], reference_rate [1/s] (the shear modulus by a rule), volume_ratio ("cell": F-bar,
+                or "particle": the explicit path's J in the bulk stress)
     fills:      [{shape: box|sphere|cylinder|mesh, ..., mixture: {label: weight}, velocity [m/s]}]
     emitters:   [{center [m], direction, radius [m], speed [m/s] or flow_rate [m^3/s], start [s], stop [s], mixture}]
     colliders:  [{shape: plane|box|sphere|cylinder|mesh, ..., boundary, friction,

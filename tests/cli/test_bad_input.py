@@ -245,13 +245,14 @@ def test_bad_command_line_input_is_one_line(files, case):
 @pytest.mark.parametrize("blending", ["nonlinear", "labels"])
 @pytest.mark.parametrize("labels", [["Ho"], ["Ho", "My"], ["Ho", "My", "To", "Oy", "Ms", "Bb", "Wo", "Ke"]])
 def test_the_memory_formulas_are_the_cores(labels, blending):
-    from saucepan.bake import PROJECTION_PARTICLE_BYTES, grid_bytes, node_bytes, particle_bytes
+    from saucepan.bake import FBAR_PARTICLE_BYTES, PROJECTION_PARTICLE_BYTES, grid_bytes, node_bytes, particle_bytes
     from saucepan.sim import Simulation
 
-    for (n, dx, fill), integrator in itertools.product(((10, 0.002, 2), (7, 0.003, 2), (16, 0.002, 9)),
-                                                       ("projection", "explicit")):
+    for (n, dx, fill), (integrator, volume_ratio) in itertools.product(
+            ((10, 0.002, 2), (7, 0.003, 2), (16, 0.002, 9)),
+            (("projection", "cell"), ("explicit", "cell"), ("explicit", "particle"))):
         d = {"domain": {"min": [0, 0, 0], "max": [n * dx, 2 * n * dx, n * dx], "cell_size": dx},
-             "blending": blending, "solver": {"integrator": integrator},
+             "blending": blending, "solver": {"integrator": integrator, "volume_ratio": volume_ratio},
              "fills": [{"shape": "box", "min": [0, 0, 0], "max": [fill * dx] * 3, "mixture": {m: 1 for m in labels}}]}
         sim = Simulation(d)
         core = sim.core
@@ -266,12 +267,14 @@ def test_the_memory_formulas_are_the_cores(labels, blending):
         reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
         last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
         active = int(np.all(reach <= last, axis=1).sum())
-        nodes = 64 * active * node_bytes(len(labels), mixing, integrator)
-        # the projection: each particle's cell slot
-        nodes += PROJECTION_PARTICLE_BYTES * sim.num_particles if integrator == "projection" else 0
+        nodes = 64 * active * node_bytes(len(labels), mixing, integrator, volume_ratio)
+        # the projection: each particle's cell slot; F-bar: that and its J at the substep's start
+        per = PROJECTION_PARTICLE_BYTES if integrator == "projection" else FBAR_PARTICLE_BYTES
+        nodes += per * sim.num_particles if (integrator, volume_ratio) != ("explicit", "particle") else 0
         # the node arrays with up to 1/4 more room, and the block lists (a few bytes per block)
         assert nodes <= core.grid_bytes <= 1.25 * nodes + 256 * active
-        assert core.grid_bytes <= grid_bytes((n, 2 * n, n), len(labels), sim.num_particles, mixing, integrator)
+        assert core.grid_bytes <= grid_bytes((n, 2 * n, n), len(labels), sim.num_particles, mixing, integrator,
+                                             volume_ratio)
 
 
 def test_the_particle_estimate_counts_fills_and_emitters():

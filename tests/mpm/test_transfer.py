@@ -52,12 +52,13 @@ def test_transfer_without_affine_part_loses_angular_momentum():
 
 
 def test_rigidly_rotating_block_stays_rigid():
-    # the transfers alone: the explicit integrator with the material's mu = 1e5 Pa. The projection's pressure
-    # correction moves the spin rate of the block's corner particles by up to 0.9% in 0.02 s (measured), which
-    # tests/mpm/test_projection.py::test_rigid_rotation_is_kept bounds (2%)
+    # the transfers alone: the explicit integrator with the material's mu = 1e5 Pa and each particle's own J. The
+    # projection's pressure correction moves the spin rate of the block's corner particles by up to 0.9% in 0.02 s
+    # (measured), which tests/mpm/test_projection.py::test_rigid_rotation_is_kept bounds (2%); the explicit F-bar
+    # (volume_ratio "cell", its cells' mean J in the bulk stress) by 0.76%
     sim = simulation([material("A", eta=1.0)], DOMAIN,
                      fills=[{"shape": "box", "min": [0.04, 0.04, 0.04], "max": [0.12, 0.12, 0.12],
-                             "mixture": {"A": 1}}], solver={"integrator": "explicit"})
+                             "mixture": {"A": 1}}], solver={"integrator": "explicit", "volume_ratio": "particle"})
     c = np.array([0.08, 0.08, 0.08])
     omega = np.array([0.0, 0.0, 2.0])  # [rad/s]
     W = np.array([[0, -omega[2], omega[1]], [omega[2], 0, -omega[0]], [-omega[1], omega[0], 0]])

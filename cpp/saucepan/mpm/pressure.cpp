@@ -98,6 +98,31 @@ std::size_t Simulation::cellOf(const Vec3& x) const
     return (static_cast<std::size_t>(c[2]) * mNumCells[1] + c[1]) * mNumCells[0] + c[0];
 }
 
+void Simulation::assignCells()
+{
+    // A cell is found by the node index of its lower corner, which lies in its particles' blocks' reach (their
+    // stencils hold every corner): the slot arrays are as sparse as the grid. The cells take slots in the order of
+    // their first particle (deterministic).
+    internal::fitGrid(mCellSlot, mNodeMass.size());
+    std::fill(mCellSlot.begin(), mCellSlot.end(), -1);
+    mPCells.clear();
+    mCellBlock.clear();
+    const std::size_t N = mPositions.size();
+    mParticleCell.resize(N);
+    for (std::size_t p = 0; p < N; ++p) {
+        const std::size_t c = cellOf(mPositions[p]);
+        int g[3];
+        cellCorner(c, 0, g);
+        int& slot = mCellSlot[nodeNear(mParticleBlock[p], g)];
+        if (slot < 0) {
+            slot = static_cast<int>(mPCells.size());
+            mPCells.push_back(c);
+            mCellBlock.push_back(mParticleBlock[p]);
+        }
+        mParticleCell[p] = slot;
+    }
+}
+
 std::vector<double> Simulation::pressureAt(const double* x, std::size_t n) const
 {
     std::vector<double> out(n, 0.0);
@@ -117,34 +142,15 @@ void Simulation::project(double dt)
 {
     const auto started = std::chrono::steady_clock::now();
     const double dx = mDomain.dx;
-    // --- the cells that hold particles, in the particles' order (deterministic), with W_c, Jbar_c, kappa_c ----------
-    // A cell is found by the node index of its lower corner, which lies in its particles' blocks' reach (their
-    // stencils hold every corner): the slot arrays are as sparse as the grid.
-    internal::fitGrid(mCellSlot, mNodeMass.size());
+    // --- the cells that hold particles (assignCells), with W_c, Jbar_c, kappa_c --------------------------------------
+    assignCells();
+    const std::vector<std::uint32_t>& cellBlock = mCellBlock;
     internal::fitGrid(mNodeSlot, mNodeMass.size());
-    std::fill(mCellSlot.begin(), mCellSlot.end(), -1);
     std::fill(mNodeSlot.begin(), mNodeSlot.end(), -1);
-    mPCells.clear();
     mPNodes.clear();
-    std::vector<double> W, V0, JV, kV; // [m^3], [m^3], [m^3], [Pa m^3]
-    std::vector<std::uint32_t> cellBlock; // per cell, the block of its first particle (an index into mOccupied)
-    const std::size_t N = mPositions.size();
-    mParticleCell.resize(N);
-    for (std::size_t p = 0; p < N; ++p) {
-        const std::size_t c = cellOf(mPositions[p]);
-        int g[3];
-        cellCorner(c, 0, g);
-        int& slot = mCellSlot[nodeNear(mParticleBlock[p], g)];
-        int s = slot;
-        if (s < 0) {
-            s = slot = static_cast<int>(mPCells.size());
-            mPCells.push_back(c);
-            cellBlock.push_back(mParticleBlock[p]);
-            V0.push_back(0.0);
-            JV.push_back(0.0);
-            kV.push_back(0.0);
-        }
-        mParticleCell[p] = s;
+    std::vector<double> W, V0(mPCells.size(), 0.0), JV(mPCells.size(), 0.0), kV(mPCells.size(), 0.0);
+    for (std::size_t p = 0; p < mPositions.size(); ++p) { // [m^3], [m^3], [m^3], [Pa m^3], in the particles' order
+        const int s = mParticleCell[p];
         V0[s] += mV0;
         JV[s] += mV0 * mJ[p];
         kV[s] += mV0 * params(p).kappa;

@@ -154,6 +154,13 @@ void Simulation::g2pAndUpdate(double dt)
     // (benchmarks/bench_contention.py). Each particle's update is its own, so the result does not depend on who
     // runs it.
     const long long n = static_cast<long long>(mPositions.size());
+    // Integrator::Explicit, VolumeRatio::Cell: the particles' cells (from their positions before the update) and
+    // their J before it, for averageDilatation
+    const bool fbar = mSettings.integrator == Integrator::Explicit && mSettings.volumeRatio == VolumeRatio::Cell;
+    if (fbar) {
+        assignCells();
+        mJStart.assign(mJ.begin(), mJ.end());
+    }
     double maxSpeed = 0, maxJ = 0, maxWave2 = 0;
     long long unstable = 0;
     int team = 1;
@@ -172,6 +179,7 @@ void Simulation::g2pAndUpdate(double dt)
     }
     mStats.team = team;
     mMaxShearWave2 = maxWave2;
+    if (fbar && unstable == 0) maxJ = averageDilatation(); // update.cpp: F-bar
     checkStability(dt, maxSpeed, maxJ, unstable); // the statistics stableDt() reads, or InstabilityError
 }
 

@@ -94,6 +94,13 @@ enum class Integrator {
     Projection, ///< backward Euler on the grid: a pressure Poisson (Helmholtz) solve after the grid update (pressure.cpp)
 };
 
+/// @brief Integrator::Explicit: which volume ratio J the bulk stress (the kappa term of eq. 40) sees.
+enum class VolumeRatio {
+    Cell,     ///< each substep's change of J averaged over the particles of a cell (F-bar, Coombs et al. 2018):
+              ///< one volume constraint a cell, not eight, so nearly incompressible sauce does not lock
+    Particle, ///< each particle's own J (every build before issue 29's item 4): locks at the paper's kappa
+};
+
 /// @brief The preconditioner of the projection's conjugate gradients (docs/solver.md, "The pressure solve").
 enum class PressurePreconditioner {
     IncompleteCholesky, ///< IC(0) of the assembled cell matrix, in the cells' order: serial factorisation and
@@ -130,6 +137,8 @@ struct Settings {
     int pressureMaxIterations = 500; ///< Integrator::Projection: CG iterations before PressureSolveError
     /// Integrator::Projection: the CG's preconditioner
     PressurePreconditioner pressurePreconditioner = PressurePreconditioner::IncompleteCholesky;
+    /// Integrator::Explicit: the volume ratio of the bulk stress (the projection's is the cell's already)
+    VolumeRatio volumeRatio = VolumeRatio::Cell;
 };
 
 /// @brief A collider: an SDF in its local frame, moved by a rigid motion; the boundary uses its velocity.
@@ -373,6 +382,9 @@ private:
     /// solves it by preconditioned CG (Settings::pressurePreconditioner) and corrects the node velocities (throws
     /// PressureSolveError).
     void project(double dt);
+    /// The cells that hold particles: mPCells (in the order of their first particle), mCellBlock, mParticleCell,
+    /// mCellSlot. Positions as at the substep's start (after sortIntoBlocks); both integrators use it.
+    void assignCells();
     /// Which logical cell (x, y, z) holds the point @a x [m] (clamped into the domain), as a linear index.
     std::size_t cellOf(const Vec3& x) const;
     /// The storage node coordinates @a g of corner @a k (x high if k & 1, y if k & 2, z if k & 4) of logical cell
@@ -389,6 +401,9 @@ private:
     /// collider's velocity, slip and separate lose the velocity into it and keep friction); one outside a
     /// non-periodic domain wall likewise.
     void pushOut(Vec3& x, Vec3& v) const;
+    /// Integrator::Explicit with VolumeRatio::Cell, after every particle's update: each particle's J becomes its
+    /// start-of-substep J times its cell's mean change (F-bar); returns the largest J after it.
+    double averageDilatation();
     /// Keeps the statistics stableDt() reads; throws InstabilityError if any particle was unstable.
     void checkStability(double dt, double maxSpeed, double maxJ, long long unstable);
     /// Parameters of particle @a p: its pure constituent, or the blend of its dynamic ratios (reused while they
@@ -469,8 +484,8 @@ private:
     std::vector<double> mNodeVolume;            // sum_p V_p w_ip, eq. (43)'s denominator [m^3]
     std::vector<float> mNodeMixture;            // sum_p V_p w_ip alpha_p, then the nodal ratios of eq. (43) [-]
     // Integrator::Projection only (pressure.cpp): per node the boundary conditions gridUpdate applied, as the
-    // subspace the pressure may change the velocity in; per cell of the last solve its slot (-1: none), found
-    // through the node index of the cell's lower corner
+    // subspace the pressure may change the velocity in. Both integrators (assignCells, for the pressure solve or
+    // VolumeRatio::Cell): per cell its slot (-1: none), found through the node index of the cell's lower corner
     struct NodeConstraint {
         Vec3 dir = Vec3::Zero(); ///< kind 1: the wall normal; kind 2: the free direction
         Vec3 wallVelocity = Vec3::Zero(); ///< kind 1: the wall's velocity at the node [m/s]
@@ -481,6 +496,8 @@ private:
     std::vector<int> mCellSlot;                  // node index of a cell's lower corner -> slot in mPCells
     std::vector<int> mNodeSlot;                  // node index -> slot in mPNodes
     std::vector<int> mParticleCell;              // per particle, the slot in mPCells of its cell
+    std::vector<std::uint32_t> mCellBlock;       // per cell of mPCells, the block of its first particle (mOccupied)
+    std::vector<double> mJStart;                 // VolumeRatio::Cell: per particle, J at the substep's start [-]
     std::vector<std::size_t> mPCells;            // logical cell index of each pressure cell
     std::vector<double> mPressure;               // per pressure cell [Pa]
     std::vector<double> mCellDivergence;         // per pressure cell, after the correction [1/s]

@@ -205,10 +205,11 @@ template <typename T> std::size_t held(const std::vector<T>& a) { return a.capac
 std::size_t Simulation::gridBytes() const
 {
     // what the grid holds now: the node arrays as allocated (their capacity: the most active blocks so far), the
-    // block lists and, for Integrator::Projection, the pressure solve's per-node and per-particle slots
+    // block lists and the cells' per-node and per-particle slots (Integrator::Projection's pressure solve, or the
+    // explicit one's VolumeRatio::Cell with the particles' J at the substep's start)
     return held(mNodeMass) + held(mNodeVelocity) + held(mNodeVolume) + held(mNodeMixture) + held(mNodeConstraint) +
-           held(mCellSlot) + held(mNodeSlot) + held(mParticleCell) + held(mOccupied) + held(mBlockStart) +
-           held(mActiveBlocks) + held(mNeighbourBase);
+           held(mCellSlot) + held(mNodeSlot) + held(mParticleCell) + held(mCellBlock) + held(mJStart) +
+           held(mOccupied) + held(mBlockStart) + held(mActiveBlocks) + held(mNeighbourBase);
 }
 
 } // namespace mpm

@@ -131,6 +131,34 @@ Simulation::ParticleCheck Simulation::updateParticle(std::size_t p, const Mat3& 
     return {speed, s.J, stable, projection ? particleShearWave2(p) : 0.0};
 }
 
+double Simulation::averageDilatation()
+{
+    // F-bar for the volume ratio (Coombs, Charlton, Cortis & Augarde 2018, "Overcoming volumetric locking in
+    // material point methods", Comput. Methods Appl. Mech. Engrg. 333, in its incremental form): the substep's
+    // change of J,
+    // dJ_p = J_p^{n+1} / J_p^n, is replaced by its average over the particles of the cell weighted by their volumes
+    // V_p = V0 J_p^n,
+    //     dJbar_c = sum_{p in c} V0 J_p^{n+1} / sum_{p in c} V0 J_p^n,   J_p^{n+1} <- J_p^n dJbar_c,
+    // so the bulk stress (the kappa term of eq. 40) holds one volume constraint a cell, as the projection's pressure
+    // does, where eight particles a cell each held their own and the sauce locked. b̄^e is isochoric and keeps its
+    // own deformation; the cells' volume sum_p V0 J_p is unchanged by the average. Sums in the particles' order,
+    // one thread: the same for any thread count.
+    const std::size_t N = mPositions.size(), nc = mPCells.size();
+    std::vector<double> before(nc, 0.0), after(nc, 0.0); // [-] (V0 is common to every particle)
+    for (std::size_t p = 0; p < N; ++p) {
+        before[mParticleCell[p]] += mJStart[p];
+        after[mParticleCell[p]] += mJ[p];
+    }
+    for (std::size_t c = 0; c < nc; ++c) after[c] /= before[c];
+    double maxJ = 0;
+#pragma omp parallel for schedule(static) reduction(max : maxJ)
+    for (long long p = 0; p < static_cast<long long>(N); ++p) {
+        mJ[p] = mJStart[p] * after[mParticleCell[p]];
+        maxJ = std::max(maxJ, mJ[p]);
+    }
+    return maxJ;
+}
+
 Mat3 Simulation::stress(std::size_t p) const
 {
     const EhbParams ep = params(p);
