@@ -134,7 +134,7 @@ void bindMpm(py::module_& m)
                          double dtMax, double halfWidth, double moduliScale, double maxSpeed, std::uint64_t seed,
                          const std::string& integrator, double pressureTolerance, int pressureMaxIterations,
                          double elasticStrain, double referenceRate, const std::string& preconditioner,
-                         const std::string& volumeRatio) {
+                         const std::string& volumeRatio, const std::string& boundaryPosition) {
                  Domain d;
                  d.lo = vec3(lo);
                  d.hi = vec3(hi);
@@ -179,6 +179,10 @@ void bindMpm(py::module_& m)
                  else if (volumeRatio == "particle") s.volumeRatio = VolumeRatio::Particle;
                  else throw DomainError("solver.volume_ratio: must be 'cell' or 'particle', got '" + volumeRatio +
                                         "'");
+                 if (boundaryPosition == "nodes") s.boundaryPosition = BoundaryPosition::Nodes;
+                 else if (boundaryPosition == "surface") s.boundaryPosition = BoundaryPosition::Surface;
+                 else throw DomainError("solver.boundary_position: must be 'nodes' or 'surface', got '" +
+                                        boundaryPosition + "'");
                  auto p = std::make_unique<PySimulation>();
                  p->sim = std::make_unique<Simulation>(d, std::move(ms), s);
                  return p;
@@ -190,7 +194,7 @@ void bindMpm(py::module_& m)
              py::arg("integrator") = "projection", py::arg("pressure_tolerance") = 1e-6,
              py::arg("pressure_max_iterations") = 500, py::arg("elastic_strain") = 0.02,
              py::arg("reference_rate") = 10.0, py::arg("pressure_preconditioner") = "incomplete_cholesky",
-             py::arg("volume_ratio") = "cell",
+             py::arg("volume_ratio") = "cell", py::arg("boundary_position") = "nodes",
              "lo, hi: the domain's corners [m]; dx: cell width [m]; walls: 6 (type, friction [-], velocity [m/s]) for "
              "-x, +x, -y, +y, -z, +z, type sticky, slip, separate or periodic; gravity [m/s^2]; materials: "
              "saucepan.materials.Material objects (or any with the attributes label, h [-], eta [Pa s^h], sigma_y "
@@ -202,7 +206,8 @@ void bindMpm(py::module_& m)
              "pressure_tolerance [-] and pressure_max_iterations of the projection's CG; elastic_strain [-] (> 0: "
              "every mu = (sigma_y + eta reference_rate^h) / elastic_strain [Pa], not mu x moduli_scale) and "
              "reference_rate [1/s]; pressure_preconditioner: 'incomplete_cholesky' (IC(0)) or 'jacobi', of the "
-             "projection's CG; volume_ratio: 'cell' (F-bar) or 'particle', the explicit path's J in the bulk stress.")
+             "projection's CG; volume_ratio: 'cell' (F-bar) or 'particle', the explicit path's J in the bulk stress; "
+             "boundary_position: 'nodes' or 'surface' (ghost velocities), where the solids' conditions act.")
         .def("add_fill", [](PySimulation& s, const Sdf& sdf, std::array<double, 4> rotation,
                             std::array<double, 3> translation, const std::vector<double>& mixture,
                             std::array<double, 3> velocity, double jitter, const CancelToken* cancel) {

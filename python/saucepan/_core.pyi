@@ -207,7 +207,7 @@ class Simulation:
                  seed: int = 1, integrator: str = "projection", pressure_tolerance: float = 1e-06,
                  pressure_max_iterations: int = 500, elastic_strain: float = 0.02,
                  reference_rate: float = 10.0, pressure_preconditioner: str = "incomplete_cholesky",
-                 volume_ratio: str = "cell") -> None:
+                 volume_ratio: str = "cell", boundary_position: str = "nodes") -> None:
         """Domain lo, hi [m], cell dx [m]; 6 walls (-x, +x, -y, +y, -z, +z) as (boundary, friction [-],
         velocity [m/s]); gravity [m/s^2]; materials: ``saucepan.materials.Material`` objects (or any with their
         attributes), at most MAX_CONSTITUENTS; mixing "blend" or "labels"; model None for the nonlinear one;
@@ -217,7 +217,8 @@ class Simulation:
         pressure_max_iterations of its CG; elastic_strain [-] (> 0: every shear modulus is
         (sigma_y + eta reference_rate^h) / elastic_strain [Pa] instead of mu x moduli_scale) and reference_rate
         [1/s]; pressure_preconditioner "incomplete_cholesky" (IC(0)) or "jacobi", of the projection's CG;
-        volume_ratio "cell" (F-bar, the default) or "particle": the explicit path's J in the bulk stress."""
+        volume_ratio "cell" (F-bar, the default) or "particle": the explicit path's J in the bulk stress;
+        boundary_position "nodes" (the default) or "surface" (ghost velocities): where the solids' conditions act."""
     def add_fill(self, sdf: Sdf, rotation: Sequence[float] = [1.0, 0.0, 0.0, 0.0],
                  translation: Sequence[float] = [0.0, 0.0, 0.0], mixture: Sequence[float] = ...,
                  velocity: Sequence[float] = [0.0, 0.0, 0.0], jitter: float = 0.5,

@@ -486,6 +486,10 @@ SOLVER: dict[str, Field] = {
                           doc="integrator explicit: the volume ratio J in the bulk stress: each substep's change "
                               "averaged over the particles of a cell (F-bar), so that the sauce does not lock at "
                               "the paper's kappa, or each particle's own (earlier builds; locks) (docs/solver.md)"),
+    "boundary_position": Field("string", default="nodes", choices=("nodes", "surface"),
+                               doc="where the colliders' and walls' conditions act: at the grid nodes inside or on "
+                                   "the solid, or at its surface, through ghost velocities mirrored from the sauce "
+                                   "outside (docs/solver.md)"),
 }
 
 #: The fields of each shape, in the order the core's SDF constructors take them.

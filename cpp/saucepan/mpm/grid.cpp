@@ -3,6 +3,7 @@
 ///        pose after the step, the nozzle bore, the domain walls) and the normalisation of eq. (43), Nagasawa 2019.
 #include "solver.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -54,6 +55,12 @@ PosedCollider poseCollider(const Collider& c, double tPose, double tVelocity)
 
 namespace {
 
+/// BoundaryPosition::Surface: a ghost node's sample lies at least this many times sum_a |n_a| cells outside the
+/// surface, so that its trilinear cell lies outside a plane (the mirror point alone, as far out as the node is in,
+/// made a ghost just inside read the next nodes' velocity as its own: measured unstable; half of this pinned films
+/// on tilted planes, 0.67 of Nusselt's speed at 45 degrees)
+constexpr double kGhostSample = 1.0;
+
 /// The bore of an emitting nozzle: the nodes within 1.5 cells behind its disk move at its speed.
 struct Bore {
     Vec3 center;    // [m]
@@ -80,11 +87,90 @@ void Simulation::gridUpdate(double dt)
     // Integrator::Projection: record at each node the boundary conditions applied, as the normals the pressure must
     // not change the velocity along (pressure.cpp). The explicit path does none of this.
     const bool record = mSettings.integrator == Integrator::Projection;
+    // BoundaryPosition::Surface: a node strictly inside one solid (and no other) is a ghost whose velocity follows
+    // from the sauce outside (ghostCoupling, extrapolateGhosts), so that the condition holds at the surface; every
+    // other node in or on a solid takes its condition, as with BoundaryPosition::Nodes.
+    const bool ghosts = mSettings.boundaryPosition == BoundaryPosition::Surface;
     // A node inside a collider, or on its surface to round-off, takes its condition, as a node on a domain wall
     // does. Without the surface's own nodes a sticky plane laid through a plane of nodes (a floor at z = 0.02 m
     // with 1 mm cells) would touch no node the sauce reaches, since a particle's stencil ends 1 + l cells from it:
     // a film on it slid freely with "explicit" and sank into it with "projection".
     const double onSurface = 1e-6 * dx; // [m]
+
+    // the conditions at a node: colliders first, then the walls (the order they apply in); whether it is in a bore
+    auto conditionsAt = [&](const Vec3& xi, const int idx[3], Condition* conds, int& numColliders, int& numConds,
+                            bool& inBore) {
+        numConds = 0;
+        for (const internal::PosedCollider& pc : posed) {
+            if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
+            const Vec3 local = pc.Rinv * (xi - pc.T);
+            const Sdf& sdf = *pc.collider->sdf;
+            const double phi = sdf.phi(local);
+            if (phi >= onSurface) continue;
+            const Vec3 normal = pc.R * sdf.gradient(local);
+            // the collider's velocity at the node (Nodes) or at the surface point (Surface)
+            const Vec3 at = ghosts ? Vec3(xi - phi * normal) : xi;
+            if (numConds < 13) // more colliders overlapping at one node are not kept
+                conds[numConds++] = {normal, pc.v + pc.omega.cross(at - pc.T), phi, pc.collider->type,
+                                     pc.collider->friction};
+        }
+        numColliders = numConds;
+        for (int a = 0; a < 3; ++a) { // the domain's walls: nodes on or beyond them
+            if (mPeriodic[a]) continue;
+            Vec3 normal = Vec3::Zero();
+            if (idx[a] <= 0) {
+                normal[a] = 1;
+                const Wall& w = mDomain.walls[2 * a];
+                conds[numConds++] = {normal, w.velocity, idx[a] * dx, w.type, w.friction};
+            } else if (idx[a] >= mNumCells[a]) {
+                normal[a] = -1;
+                const Wall& w = mDomain.walls[2 * a + 1];
+                conds[numConds++] = {normal, w.velocity, (mNumCells[a] - idx[a]) * dx, w.type, w.friction};
+            }
+        }
+        inBore = false;
+        for (const Bore& b : bores) {
+            const Vec3 d = xi - b.center;
+            const double along = d.dot(b.direction);
+            if (along > 0 || along < -1.5 * dx) continue;
+            if ((d - along * b.direction).norm() <= b.radius) inBore = true;
+        }
+    };
+
+    if (ghosts) { // the ghost nodes, then their coupling to the sauce outside
+        internal::fitGrid(mNodeGhost, mNodeMass.size());
+        std::fill(mNodeGhost.begin(), mNodeGhost.end(), std::uint8_t(0));
+        mGhosts.clear();
+#pragma omp parallel
+        {
+            std::vector<Ghost> found; // this thread's
+#pragma omp for schedule(dynamic, 4)
+            for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
+                forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
+                    if (!(mNodeMass[n] > 0)) return;
+                    const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]};
+                    const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]);
+                    Condition conds[16];
+                    int numColliders = 0, numConds = 0;
+                    bool inBore = false;
+                    conditionsAt(xi, idx, conds, numColliders, numConds, inBore);
+                    if (numConds == 1 && !inBore && conds[0].phi < -onSurface && conds[0].friction == 0) {
+                        Ghost g{};
+                        g.node = n;
+                        g.idx[0] = idx[0], g.idx[1] = idx[1], g.idx[2] = idx[2];
+                        g.condition = conds[0];
+                        found.push_back(g);
+                        mNodeGhost[n] = 1;
+                    }
+                });
+#pragma omp critical(saucepan_ghosts)
+            mGhosts.insert(mGhosts.end(), found.begin(), found.end());
+        }
+        // in node order, so every sum below runs in the same order for any thread count
+        std::sort(mGhosts.begin(), mGhosts.end(), [](const Ghost& a, const Ghost& b) { return a.node < b.node; });
+        ghostCoupling(dt);
+    }
+
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
         forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
@@ -109,38 +195,38 @@ void Simulation::gridUpdate(double dt)
             Vec3 v = mNodeVelocity[n] / m + dt * mDomain.gravity; // momentum to velocity, plus gravity [m/s]
             const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]}; // logical index
             const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]); // node position [m]
-            for (const internal::PosedCollider& pc : posed) {
-                if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
-                const Vec3 local = pc.Rinv * (xi - pc.T);
-                const Sdf& sdf = *pc.collider->sdf;
-                if (sdf.phi(local) >= onSurface) continue;
-                const Vec3 normal = pc.R * sdf.gradient(local);
-                const Vec3 vc = pc.v + pc.omega.cross(xi - pc.T); // the collider's velocity at the node
-                note(v, normal, vc, pc.collider->type, pc.collider->friction);
-                applyBoundary(v, normal, vc, pc.collider->type, pc.collider->friction);
-            }
-            for (const Bore& b : bores) { // the nozzle drives the material in its bore
-                const Vec3 d = xi - b.center;
-                const double along = d.dot(b.direction);
-                if (along > 0 || along < -1.5 * dx) continue;
-                if ((d - along * b.direction).norm() <= b.radius) {
-                    v = b.velocity;
-                    fixed = true;
+            const bool ghost = ghosts && mNodeGhost[n];
+            if (ghosts && !ghost) { // the ghosts' share of the node's mass and momentum (ghostCoupling)
+                const auto it = mGhostShares.find(n);
+                if (it != mGhostShares.end()) {
+                    const GhostShare& sh = it->second;
+                    v = (m * Mat3::Identity() + sh.mass).ldlt().solve(mNodeVelocity[n] + dt * m * mDomain.gravity +
+                                                                       sh.momentum);
                 }
             }
-            for (int a = 0; a < 3; ++a) { // the domain's walls: nodes on or beyond them
-                if (mPeriodic[a]) continue;
-                Vec3 normal = Vec3::Zero();
-                if (idx[a] <= 0) {
-                    normal[a] = 1;
-                    const Wall& w = mDomain.walls[2 * a];
-                    note(v, normal, w.velocity, w.type, w.friction);
-                    applyBoundary(v, normal, w.velocity, w.type, w.friction);
-                } else if (idx[a] >= mNumCells[a]) {
-                    normal[a] = -1;
-                    const Wall& w = mDomain.walls[2 * a + 1];
-                    note(v, normal, w.velocity, w.type, w.friction);
-                    applyBoundary(v, normal, w.velocity, w.type, w.friction);
+            if (ghost) {
+                fixed = true; // the pressure leaves it to extrapolateGhosts
+            } else {
+                Condition conds[16];
+                int numColliders = 0, numConds = 0;
+                bool inBore = false;
+                conditionsAt(xi, idx, conds, numColliders, numConds, inBore);
+                for (int c = 0; c < numColliders; ++c) {
+                    note(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
+                    applyBoundary(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
+                }
+                for (const Bore& b : bores) { // the nozzle drives the material in its bore
+                    const Vec3 d = xi - b.center;
+                    const double along = d.dot(b.direction);
+                    if (along > 0 || along < -1.5 * dx) continue;
+                    if ((d - along * b.direction).norm() <= b.radius) {
+                        v = b.velocity;
+                        fixed = true;
+                    }
+                }
+                for (int c = numColliders; c < numConds; ++c) {
+                    note(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
+                    applyBoundary(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
                 }
             }
             mNodeVelocity[n] = v;
@@ -166,6 +252,126 @@ void Simulation::gridUpdate(double dt)
                 for (std::size_t c = 0; c < K; ++c) nodeAlpha[c] = static_cast<float>(nodeAlpha[c] * inv);
             }
         });
+    if (ghosts) extrapolateGhosts();
+}
+
+std::size_t Simulation::nodeAt(const int l[3]) const
+{
+    int g[3];
+    for (int a = 0; a < 3; ++a) {
+        if (mPeriodic[a]) g[a] = ((l[a] % mNumCells[a]) + mNumCells[a]) % mNumCells[a];
+        else {
+            g[a] = l[a] + mNodeOffset[a];
+            if (g[a] < 0 || g[a] >= mNumNodes[a]) return kNoNode;
+        }
+    }
+    const std::uint32_t key =
+        static_cast<std::uint32_t>(((g[2] >> 2) * mNumBlocks[1] + (g[1] >> 2)) * mNumBlocks[0] + (g[0] >> 2));
+    const auto it = std::lower_bound(mActiveBlocks.begin(), mActiveBlocks.end(), key);
+    if (it == mActiveBlocks.end() || *it != key) return kNoNode;
+    return 64 * static_cast<std::size_t>(it - mActiveBlocks.begin()) +
+           static_cast<std::size_t>(((g[2] & 3) << 4) | ((g[1] & 3) << 2) | (g[0] & 3));
+}
+
+void Simulation::ghostCoupling(double dt)
+{
+    // A ghost node's velocity is an affine function of the nodes around its sample point outside the solid,
+    //     v_g = a_g + sum_j C_gj v_j,    C_gj = w_gj (T - r_n N) (slip) or -w_gj (r T + r_n N) (sticky),
+    // with w_gj the trilinear weights of the sample (renormalised over the nodes outside every solid that hold
+    // mass), N = n n^T, T = I - N, r = depth / reach, r_n = r (explicit) or 0 (projection: the normal part is the
+    // wall's, the pressure's business) and a_g the wall's share: the linear profile from the sample through the
+    // condition at the surface (extrapolateGhosts). The
+    // ghost's basis function is thereby folded into its neighbours' (the extended B-splines of Höllig, Reif and
+    // Wipper 2001, in MPM Yamaguchi, Moriguchi and Terada 2021), so the grid's momentum balance must be taken on
+    // that basis: each node j gets C_gj^T of the ghost's momentum and gravity less m_g a_g, and the row sum of
+    // C^T m_g C as extra (lumped) mass. Discarding them instead, as for a node fixed by a condition, leaves the wall's
+    // traction out of the sauce's balance: a film slides (measured: 3.4 times Nusselt's top speed half a cell off).
+    // Serial, in node order: the same sums for any thread count.
+    const double dx = mDomain.dx;
+    mGhostShares.clear();
+    for (Ghost& g : mGhosts) {
+        const Condition& c = g.condition;
+        // the sample's trilinear cell lies outside a plane when it is sum_a |n_a| cells or more off it
+        const double spread = c.normal.cwiseAbs().sum(); // 1 (axis-aligned) to sqrt(3) [-]
+        const double depth = -c.phi, reach = std::max(depth, kGhostSample * spread * dx); // [m]
+        const Vec3 xi = mDomain.lo + dx * Vec3(g.idx[0], g.idx[1], g.idx[2]);
+        const Vec3 r = (xi + (depth + reach) * c.normal - mDomain.lo) / dx; // the sample, in cells
+        int base[3];
+        double f[3];
+        for (int a = 0; a < 3; ++a) {
+            base[a] = static_cast<int>(std::floor(r[a]));
+            f[a] = r[a] - base[a];
+        }
+        g.count = 0;
+        double wsum = 0;
+        for (int k = 0; k < 8; ++k) {
+            const int l[3] = {base[0] + (k & 1), base[1] + (k >> 1 & 1), base[2] + (k >> 2 & 1)};
+            const std::size_t j = nodeAt(l);
+            if (j == kNoNode || mNodeGhost[j] || !(mNodeMass[j] > 0)) continue;
+            const double w = ((k & 1) ? f[0] : 1 - f[0]) * ((k >> 1 & 1) ? f[1] : 1 - f[1]) *
+                             ((k >> 2 & 1) ? f[2] : 1 - f[2]);
+            if (w <= 0) continue;
+            g.nodes[g.count] = j;
+            g.w[g.count++] = w;
+            wsum += w;
+        }
+        g.ratio = depth / reach;
+        const Mat3 N = c.normal * c.normal.transpose(), T = Mat3::Identity() - N;
+        // the predicted sample velocity decides whether a separate ghost holds (moving in) or is free
+        Vec3 vs = Vec3::Zero();
+        for (int q = 0; q < g.count; ++q)
+            vs += g.w[q] * (mNodeVelocity[g.nodes[q]] / mNodeMass[g.nodes[q]] + dt * mDomain.gravity);
+        if (wsum < 0.5) { // too little sauce to extrapolate from: the condition at the node, as with Nodes
+            g.mode = Ghost::AtNode;
+            continue;
+        }
+        for (int q = 0; q < g.count; ++q) g.w[q] /= wsum;
+        vs /= wsum;
+        if (c.type == Boundary::Sticky) g.mode = Ghost::Sticky;
+        else if (c.type == Boundary::Slip || (vs - c.vWall).dot(c.normal) < 0) g.mode = Ghost::Slip;
+        else {
+            g.mode = Ghost::Free;
+            continue;
+        }
+        // the normal part: reflected (explicit), or the wall's (projection: its pressure holds the sauce's
+        // normal velocity, and a reflected ghost held fixed in the solve pumped the sauce off the wall)
+        const double rn = mSettings.integrator == Integrator::Projection ? 0.0 : g.ratio;
+        g.normalRatio = rn;
+        const Mat3 C = g.mode == Ghost::Sticky ? Mat3(-g.ratio * T - rn * N) : Mat3(T - rn * N);
+        g.a = g.mode == Ghost::Sticky ? Vec3((1.0 + g.ratio) * (T * c.vWall) + (1.0 + rn) * (N * c.vWall))
+                                      : Vec3((1.0 + rn) * (N * c.vWall));
+        const double mg = mNodeMass[g.node];
+        const Vec3 own = mNodeVelocity[g.node] + dt * mg * mDomain.gravity - mg * g.a; // [kg m/s]
+        const Mat3 rowMass = mg * C.transpose() * C; // sum_k C_gk = C (the weights sum to 1)
+        for (int q = 0; q < g.count; ++q) {
+            GhostShare& sh = mGhostShares[g.nodes[q]];
+            sh.mass += g.w[q] * rowMass;
+            sh.momentum += g.w[q] * (C.transpose() * own);
+        }
+    }
+}
+
+void Simulation::extrapolateGhosts()
+{
+    // v_g = a_g + sum_j C_gj v_j (ghostCoupling) from the nodes' velocities now; a ghost with too little sauce at
+    // its sample takes the condition at the node (BoundaryPosition::Nodes), a separate one whose sauce leaves the
+    // wall keeps its own velocity.
+    for (const Ghost& g : mGhosts) {
+        const Condition& c = g.condition;
+        Vec3& v = mNodeVelocity[g.node];
+        if (g.mode == Ghost::AtNode) {
+            applyBoundary(v, c.normal, c.vWall, c.type, c.friction);
+            continue;
+        }
+        if (g.mode == Ghost::Free) continue;
+        Vec3 vs = Vec3::Zero();
+        for (int q = 0; q < g.count; ++q) vs += g.w[q] * mNodeVelocity[g.nodes[q]];
+        const Vec3 rel = vs - c.vWall;
+        const double vn = rel.dot(c.normal);
+        const Vec3 tangential = rel - vn * c.normal;
+        if (g.mode == Ghost::Sticky) v = c.vWall - g.ratio * tangential - g.normalRatio * vn * c.normal;
+        else v = c.vWall + tangential - g.normalRatio * vn * c.normal;
+    }
 }
 
 } // namespace mpm

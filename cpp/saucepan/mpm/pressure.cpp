@@ -430,6 +430,8 @@ void Simulation::project(double dt)
         for (int k = 0; k < 8; ++k) div += grad[k].dot(mNodeVelocity[mPNodes[corner[8 * s + k]]]);
         mCellDivergence[s] = div;
     }
+    // BoundaryPosition::Surface: the ghost nodes, held fixed in the solve, follow the corrected sauce (grid.cpp)
+    if (mSettings.boundaryPosition == BoundaryPosition::Surface) extrapolateGhosts();
     mPressureSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 }
 

@@ -34,6 +34,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace saucepan {
@@ -94,6 +95,12 @@ enum class Integrator {
     Projection, ///< backward Euler on the grid: a pressure Poisson (Helmholtz) solve after the grid update (pressure.cpp)
 };
 
+/// @brief Where the colliders' and the domain walls' conditions act (docs/solver.md, "Boundaries at the surface").
+enum class BoundaryPosition {
+    Nodes,   ///< at every node inside or on a solid: the no-slip surface lies up to a cell inside it
+    Surface, ///< at the surface: a node inside one solid takes a ghost velocity mirrored from the sauce outside
+};
+
 /// @brief Integrator::Explicit: which volume ratio J the bulk stress (the kappa term of eq. 40) sees.
 enum class VolumeRatio {
     Cell,     ///< each substep's change of J averaged over the particles of a cell (F-bar, Coombs et al. 2018):
@@ -139,6 +146,8 @@ struct Settings {
     PressurePreconditioner pressurePreconditioner = PressurePreconditioner::IncompleteCholesky;
     /// Integrator::Explicit: the volume ratio of the bulk stress (the projection's is the cell's already)
     VolumeRatio volumeRatio = VolumeRatio::Cell;
+    /// where the boundary conditions act: at the nodes in the solids, or at their surfaces (ghost velocities)
+    BoundaryPosition boundaryPosition = BoundaryPosition::Nodes;
 };
 
 /// @brief A collider: an SDF in its local frame, moved by a rigid motion; the boundary uses its velocity.
@@ -376,6 +385,15 @@ private:
     void gridUpdate(double dt);
     /// One boundary condition on node velocity @a v [m/s]: wall normal @a n, wall velocity @a vWall [m/s].
     void applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Boundary type, double friction) const;
+    /// BoundaryPosition::Surface: each ghost's sample stencil and mode, and the shares of their mass and momentum
+    /// the nodes around their samples take (mGhostShares), before the node velocities are solved.
+    void ghostCoupling(double dt);
+    /// BoundaryPosition::Surface: the ghost nodes' velocities from the nodes outside the solids (after gridUpdate,
+    /// and again after the pressure correction).
+    void extrapolateGhosts();
+    /// The storage index of logical node @a l (periodic axes wrap), or kNoNode if its block is not active.
+    std::size_t nodeAt(const int l[3]) const;
+    static constexpr std::size_t kNoNode = ~std::size_t(0);
 
     // pressure.cpp (Integrator::Projection)
     /// The pressure solve after gridUpdate over @a dt [s]: builds the system on the cells that hold particles,
@@ -493,6 +511,34 @@ private:
         float friction = 0;      ///< kind 1: the wall's Coulomb coefficient [-], applied to the pressure's push too
     };
     std::vector<NodeConstraint> mNodeConstraint; // storage node index
+    // BoundaryPosition::Surface (grid.cpp): one solid's condition at a node, and the nodes that take ghost velocities
+    struct Condition {
+        Vec3 normal;     ///< the solid's outward unit normal
+        Vec3 vWall;      ///< its velocity [m/s]
+        double phi;      ///< the node's signed distance to it [m], negative inside
+        Boundary type;
+        double friction; ///< [-]
+    };
+    struct Ghost {
+        enum Mode : std::uint8_t { Sticky, Slip, Free, AtNode };
+        std::size_t node; ///< storage index
+        int idx[3];       ///< logical node index
+        Condition condition;
+        Mode mode;
+        int count;               ///< nodes of the sample's stencil outside the solids
+        std::size_t nodes[8];    ///< their storage indices
+        double w[8];             ///< their weights (summing to 1)
+        double ratio;            ///< depth / reach [-]: the tangential profile's
+        double normalRatio;      ///< the normal part's (ratio, or 0: the wall's normal velocity)
+        Vec3 a;                  ///< the wall's share of the ghost's velocity [m/s]
+    };
+    struct GhostShare {
+        Mat3 mass = Mat3::Zero();     ///< [kg]
+        Vec3 momentum = Vec3::Zero(); ///< [kg m/s]
+    };
+    std::vector<Ghost> mGhosts;             // in node order
+    std::vector<std::uint8_t> mNodeGhost;   // storage node index: 1 if a ghost
+    std::unordered_map<std::size_t, GhostShare> mGhostShares; // per node next to ghosts: their shares
     std::vector<int> mCellSlot;                  // node index of a cell's lower corner -> slot in mPCells
     std::vector<int> mNodeSlot;                  // node index -> slot in mPNodes
     std::vector<int> mParticleCell;              // per particle, the slot in mPCells of its cell

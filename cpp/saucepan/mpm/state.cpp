@@ -208,7 +208,7 @@ std::size_t Simulation::gridBytes() const
     // block lists and the cells' per-node and per-particle slots (Integrator::Projection's pressure solve, or the
     // explicit one's VolumeRatio::Cell with the particles' J at the substep's start)
     return held(mNodeMass) + held(mNodeVelocity) + held(mNodeVolume) + held(mNodeMixture) + held(mNodeConstraint) +
-           held(mCellSlot) + held(mNodeSlot) + held(mParticleCell) + held(mCellBlock) + held(mJStart) +
+           held(mCellSlot) + held(mNodeSlot) + held(mParticleCell) + held(mCellBlock) + held(mJStart) + held(mNodeGhost) + held(mGhosts) +
            held(mOccupied) + held(mBlockStart) + held(mActiveBlocks) + held(mNeighbourBase);
 }
 
