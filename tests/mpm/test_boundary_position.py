@@ -88,3 +88,39 @@ def test_a_bad_boundary_position_is_refused():
 
     with pytest.raises(InputError, match=r"solver\.boundary_position.*'nodes', 'surface'|solver\.boundary_position"):
         film(0.0, 0.0, "projection", boundary_position="mesh")
+
+
+@pytest.mark.parametrize("integrator", ["projection", "explicit"])
+def test_couette_flow_between_a_box_and_a_moving_plane_off_the_nodes(integrator):
+    """Plane Couette flow: a sticky box's top face half a cell off the nodes below, a sticky plane moving along x at
+    U a quarter cell off them above, 4.25 cells apart, no gravity. Its steady profile is v = U d / H. Measured at
+    0.2 s (about 11 viscous times H^2 rho / eta), the largest layer's |v / U - d / H|: "nodes" 0.156 (both
+    integrators: each wall's no-slip a fraction of a cell inside its solid), "surface" 0.074 (projection) and 0.080
+    (explicit). What is left is the one-sidedness of the near-wall nodes' quadrature, which the ghosts do not mend
+    (docs/solver.md)."""
+    U, zf, zt = 0.01, 2.5 * DX, 6.75 * DX  # [m/s], [m], [m]
+    H = zt - zf
+    errors = {}
+    for where in ("nodes", "surface"):
+        s = {"integrator": integrator, "boundary_position": where,
+             **({"moduli_scale": 0.1} if integrator == "explicit" else {})}
+        sim = simulation([material("N", h=1.0, eta=ETA, sigma_y=0.0, density=RHO)],
+                         {"min": [0, 0, 0], "max": [8 * DX, 8 * DX, 10 * DX], "cell_size": DX,
+                          "gravity": [0, 0, 0],
+                          "walls": {"default": "slip", "x-": "periodic", "x+": "periodic", "y-": "periodic",
+                                    "y+": "periodic"}},
+                         fills=[{"shape": "box", "min": [0, 0, zf], "max": [8 * DX, 8 * DX, zt], "mixture": {"N": 1},
+                                 "jitter": 0.0}],
+                         colliders=[{"shape": "box", "min": [-1, -1, -1], "max": [1, 1, zf], "boundary": "sticky"},
+                                    {"shape": "plane", "point": [0, 0, zt], "normal": [0, 0, -1],
+                                     "boundary": "sticky",
+                                     "motion": {"times": [0, 10], "positions": [[0, 0, 0], [10 * U, 0, 0]]}}],
+                         solver=s)
+        sim.advance(0.2)
+        d = sim.positions[:, 2] - zf
+        layers = [(d >= lo * DX) & (d < (lo + 0.5) * DX) for lo in np.arange(0, H / DX, 0.5)]
+        errors[where] = max(abs(float(sim.velocities[m, 0].mean()) / U - float(d[m].mean()) / H)
+                            for m in layers if m.any())
+    assert errors["nodes"] > 0.12, errors  # the test can fail
+    assert errors["surface"] < 0.1, errors
+    assert errors["surface"] < 0.6 * errors["nodes"], errors
