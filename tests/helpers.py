@@ -46,6 +46,22 @@ def simulation(mats, domain, fills=(), **extra):
     return Simulation(scene, lib)
 
 
+def film_fill(p0, n, thickness, length_x, width):
+    """A mesh fill (a closed box of 12 triangles) of a film @a thickness [m] thick on the plane through @a p0 [m]
+    with unit normal @a n (no x part), @a length_x [m] along x (1.2 times each way, so that a periodic x is full) and
+    @a width [m] each way across it: the films on tilted planes of tests/mpm."""
+    import numpy as np
+
+    n = np.asarray(n, float)
+    t = np.cross(n, [1.0, 0.0, 0.0])  # in the plane, across the flow
+    c0 = np.asarray(p0, float) + n * thickness / 2
+    verts = [list(c0 + ((i & 1) * 2 - 1) * 1.2 * length_x * np.array([1.0, 0, 0]) + ((i >> 1 & 1) * 2 - 1) * width * t
+                  + ((i >> 2 & 1) * 2 - 1) * thickness / 2 * n) for i in range(8)]
+    tris = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2],
+            [2, 4, 6], [1, 3, 5], [3, 7, 5]]
+    return {"shape": "mesh", "vertices": verts, "triangles": tris, "jitter": 0.0}
+
+
 def tiny_nozzle_scene(frame_end=40, checkpoint_every=2, mixture=None):
     """A nozzle scene small enough for wedge tests (tests/wedge/): 2 mm cells, a 4 mm nozzle 4 mm above a sticky 45
     degree plate, about 0.1 s of wall time a frame on one core; frames 1 to @a frame_end at 50 fps, a checkpoint

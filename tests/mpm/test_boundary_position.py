@@ -8,7 +8,7 @@ on a slip plane still slides freely, and the same bits for any thread count."""
 import numpy as np
 import pytest
 
-from tests.helpers import material, simulation
+from tests.helpers import film_fill, material, simulation
 
 DX, H, ETA, RHO, GX, G = 1e-3, 3e-3, 1.0, 1000.0, 2.0, 9.81  # [m], [m], [Pa s], [kg/m^3], [m/s^2], [m/s^2]
 
@@ -21,11 +21,6 @@ def film(angle, offset, integrator, boundary="sticky", threads=None, **solver):
     t = np.cross(n, [1.0, 0.0, 0.0])
     Lx, Ly, Lz = 8 * DX, 24 * DX, 24 * DX
     p0 = np.array([0.0, Ly / 2, Lz / 2 - 3 * DX]) + offset * DX * n
-    c0 = p0 + n * H / 2
-    verts = [list(c0 + ((i & 1) * 2 - 1) * 1.2 * Lx * np.array([1.0, 0, 0]) + ((i >> 1 & 1) * 2 - 1) * Ly * t
-                  + ((i >> 2 & 1) * 2 - 1) * H / 2 * n) for i in range(8)]
-    tris = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2],
-            [2, 4, 6], [1, 3, 5], [3, 7, 5]]
     s = {"integrator": integrator, **({"moduli_scale": 0.1} if integrator == "explicit" else {}), **solver}
     if threads:
         s["threads"] = threads
@@ -33,8 +28,7 @@ def film(angle, offset, integrator, boundary="sticky", threads=None, **solver):
                      {"min": [0, 0, 0], "max": [Lx, Ly, Lz], "cell_size": DX,
                       "gravity": list(np.array([GX, 0, 0]) - G * n),
                       "walls": {"default": "slip", "x-": "periodic", "x+": "periodic"}},
-                     fills=[{"shape": "mesh", "vertices": verts, "triangles": tris, "mixture": {"N": 1},
-                             "jitter": 0.0}],
+                     fills=[{**film_fill(p0, n, H, Lx, Ly), "mixture": {"N": 1}}],
                      colliders=[{"shape": "plane", "point": list(p0), "normal": list(n), "boundary": boundary}],
                      solver=s)
     return sim, p0, n, t

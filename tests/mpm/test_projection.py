@@ -12,7 +12,7 @@ import pytest
 
 from saucepan import _core
 from saucepan.errors import InputError
-from tests.helpers import material, run_cli, simulation, tiny_nozzle_scene, write_scene
+from tests.helpers import film_fill, material, run_cli, simulation, tiny_nozzle_scene, write_scene
 
 RHO = 1000.0  # [kg/m^3]
 G = 9.81      # [m/s^2]
@@ -230,17 +230,11 @@ def _film(integrator, alpha_deg, **solver):
     t = np.cross(n, [1.0, 0.0, 0.0])  # in the plane, across the flow
     Lx, Ly, Lz = 8 * dx, 24 * dx, 24 * dx
     p0 = np.array([0.0, Ly / 2, Lz / 2 - 3 * dx])
-    c0 = p0 + n * H / 2
-    verts = [list(c0 + ((i & 1) * 2 - 1) * 1.2 * Lx * np.array([1.0, 0, 0]) + ((i >> 1 & 1) * 2 - 1) * Ly * t
-                  + ((i >> 2 & 1) * 2 - 1) * H / 2 * n) for i in range(8)]
-    tris = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2],
-            [2, 4, 6], [1, 3, 5], [3, 7, 5]]
     sim = simulation([material("N", h=1.0, eta=eta, sigma_y=0.0, density=RHO)],
                      {"min": [0, 0, 0], "max": [Lx, Ly, Lz], "cell_size": dx,
                       "gravity": list(np.array([gx, 0, 0]) - G * n),
                       "walls": {"default": "slip", "x-": "periodic", "x+": "periodic"}},
-                     fills=[{"shape": "mesh", "vertices": verts, "triangles": tris, "mixture": {"N": 1},
-                             "jitter": 0.0}],
+                     fills=[{**film_fill(p0, n, H, Lx, Ly), "mixture": {"N": 1}}],
                      colliders=[{"shape": "plane", "point": list(p0), "normal": list(n), "boundary": "sticky"}],
                      solver={"moduli_scale": 0.1, "integrator": integrator, **solver})
     return sim, p0, n, t
