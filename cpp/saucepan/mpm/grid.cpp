@@ -97,9 +97,10 @@ void Simulation::gridUpdate(double dt)
     // a film on it slid freely with "explicit" and sank into it with "projection".
     const double onSurface = 1e-6 * dx; // [m]
 
-    // the conditions at a node: colliders first, then the walls (the order they apply in); whether it is in a bore
+    // the conditions at a node: colliders first, then the walls (the order they apply in); the last nozzle bore
+    // that holds it (or null), whose velocity it takes
     auto conditionsAt = [&](const Vec3& xi, const int idx[3], Condition* conds, int& numColliders, int& numConds,
-                            bool& inBore) {
+                            const Bore*& bore) {
         numConds = 0;
         for (const internal::PosedCollider& pc : posed) {
             if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
@@ -128,12 +129,12 @@ void Simulation::gridUpdate(double dt)
                 conds[numConds++] = {normal, w.velocity, (mNumCells[a] - idx[a]) * dx, w.type, w.friction};
             }
         }
-        inBore = false;
+        bore = nullptr;
         for (const Bore& b : bores) {
             const Vec3 d = xi - b.center;
             const double along = d.dot(b.direction);
             if (along > 0 || along < -1.5 * dx) continue;
-            if ((d - along * b.direction).norm() <= b.radius) inBore = true;
+            if ((d - along * b.direction).norm() <= b.radius) bore = &b;
         }
     };
 
@@ -152,9 +153,9 @@ void Simulation::gridUpdate(double dt)
                     const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]);
                     Condition conds[16];
                     int numColliders = 0, numConds = 0;
-                    bool inBore = false;
-                    conditionsAt(xi, idx, conds, numColliders, numConds, inBore);
-                    if (numConds == 1 && !inBore && conds[0].phi < -onSurface && conds[0].friction == 0) {
+                    const Bore* bore = nullptr;
+                    conditionsAt(xi, idx, conds, numColliders, numConds, bore);
+                    if (numConds == 1 && !bore && conds[0].phi < -onSurface && conds[0].friction == 0) {
                         Ghost g{};
                         g.node = n;
                         g.idx[0] = idx[0], g.idx[1] = idx[1], g.idx[2] = idx[2];
@@ -209,20 +210,15 @@ void Simulation::gridUpdate(double dt)
             } else {
                 Condition conds[16];
                 int numColliders = 0, numConds = 0;
-                bool inBore = false;
-                conditionsAt(xi, idx, conds, numColliders, numConds, inBore);
+                const Bore* bore = nullptr;
+                conditionsAt(xi, idx, conds, numColliders, numConds, bore);
                 for (int c = 0; c < numColliders; ++c) {
                     note(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
                     applyBoundary(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
                 }
-                for (const Bore& b : bores) { // the nozzle drives the material in its bore
-                    const Vec3 d = xi - b.center;
-                    const double along = d.dot(b.direction);
-                    if (along > 0 || along < -1.5 * dx) continue;
-                    if ((d - along * b.direction).norm() <= b.radius) {
-                        v = b.velocity;
-                        fixed = true;
-                    }
+                if (bore) { // the nozzle drives the material in its bore
+                    v = bore->velocity;
+                    fixed = true;
                 }
                 for (int c = numColliders; c < numConds; ++c) {
                     note(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
