@@ -1,23 +1,18 @@
 """Blender objects to a scene file (saucepan.scene/1, docs/scenes.md) and its meshes, in the domain's cache folder.
 
-Lengths are converted to metres with the scene's unit scale. Sauce volumes are written as world-space OBJ meshes at
-the start frame. Colliders are written as OBJ meshes in their local frame (object scale applied); when they move,
-their pose is sampled at every frame of the range. Emitters are nozzles at the object's origin, pointing along its
--Z axis, with the radius of its extent in X and Y.
+This module reads Blender (objects, their evaluated meshes, poses and settings); io_scene.py, which needs no bpy,
+turns what it read into the scene's dict and writes it. Lengths are converted to metres with the scene's unit scale.
+Sauce volumes are written as world-space OBJ meshes at the start frame. Colliders are written as OBJ meshes in their
+local frame (object scale applied); when they move, their pose is sampled at every frame of the range. Emitters are
+nozzles at the object's origin, pointing along its -Z axis, with the radius of its extent in X and Y.
 """
 
-import json
 import os
 
 import bpy
 
-from . import mixture
-
-SCENE_FILE = "scene.json"
-
-
-class ExportError(Exception):
-    """A setting that cannot be baked; the message names the object and the field."""
+from . import io_scene, mixture
+from .io_scene import SCENE_FILE, ExportError  # noqa: F401 (the add-on's names for them)
 
 
 def cache_dir(domain):
@@ -73,7 +68,7 @@ def _export_mesh(obj, depsgraph, out, unit, kind, world):
     """Write the object's mesh to ``out/meshes/<kind>_<name>.obj`` (world or local frame); returns the relative path."""
     if obj.type != "MESH":
         raise ExportError(f"{obj.name}: a {kind.capitalize()} must be a mesh object")
-    rel = f"meshes/{kind}_{_safe(obj.name)}.obj"
+    rel = f"meshes/{kind}_{io_scene.safe_name(obj.name)}.obj"
     verts, tris = _triangles(obj, depsgraph, world=world)
     from saucepan.meshio import write_obj
 
@@ -96,10 +91,6 @@ def _mixture(obj, labels):
     return mix
 
 
-def _safe(name):
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name) or "mesh"
-
-
 def build_scene(context, domain):
     """The scene dict for ``domain`` and the folder it belongs in; writes the mesh files there."""
     scene = context.scene
@@ -111,14 +102,7 @@ def build_scene(context, domain):
     if fe < fs:
         raise ExportError(f"{domain.name}: Frame End: must be >= Frame Start ({fs}), got {fe}")
     fps = scene.render.fps / scene.render.fps_base
-    dx = s.cell_size * unit
-    corners = [domain.matrix_world @ _vec(c) for c in domain.bound_box]
-    lo = [min(c[a] for c in corners) * unit for a in range(3)]
-    hi = [max(c[a] for c in corners) * unit for a in range(3)]
-    import math
-
-    cells = [max(2, math.ceil((hi[a] - lo[a]) / dx - 1e-6)) for a in range(3)]
-    hi = [lo[a] + cells[a] * dx for a in range(3)]  # whole cells: the box grows to the next cell
+    box = io_scene.domain_box([domain.matrix_world @ _vec(c) for c in domain.bound_box], unit, s.cell_size)
 
     frame_now = scene.frame_current
     scene.frame_set(fs)
@@ -139,15 +123,9 @@ def build_scene(context, domain):
                 axis.normalize()
                 dims = obj.dimensions
                 radius = max(dims.x, dims.y) / 2 * unit
-                if radius <= 0:
-                    raise ExportError(f"{obj.name}: an Emitter needs an extent in X and Y (a disk or circle mesh)")
                 es = obj.saucepan
-                if es.emit_end <= es.emit_start:
-                    raise ExportError(f"{obj.name}: Emission End: must be after Start ({es.emit_start}), "
-                                      f"got {es.emit_end}")
-                emitters.append({"center": [c * unit for c in m.translation], "direction": list(axis),
-                                 "radius": radius, "speed": es.speed,
-                                 "start": max(0.0, (es.emit_start - fs) / fps), "stop": (es.emit_end - fs) / fps,
+                emitters.append({**io_scene.emitter(obj.name, [c * unit for c in m.translation], axis, radius,
+                                                    es.speed, es.emit_start, es.emit_end, fs, fps),
                                  "mixture": _mixture(obj, labels)})
             elif t == "COLLIDER":
                 rel = _export_mesh(obj, depsgraph, out, unit, "collider", world=False)
@@ -165,52 +143,21 @@ def build_scene(context, domain):
                 q = m.to_quaternion()
                 poses[obj.name].append(([c * unit for c in m.translation], [q.w, q.x, q.y, q.z]))
         for obj, c in moving:
-            p = poses[obj.name]
-            if all(_same(a, p[0]) for a in p):
-                c["motion"] = {"frames": [fs], "positions": [p[0][0]], "rotations": [p[0][1]]}
-            else:
-                c["motion"] = {"frames": list(range(fs, fe + 1)), "positions": [a[0] for a in p],
-                               "rotations": [a[1] for a in p]}
+            c["motion"] = io_scene.motion(poses[obj.name], fs)
     finally:
         scene.frame_set(frame_now)
     if not fills and not emitters:
         raise ExportError("no sauce: give a mesh the type Sauce or Emitter, with a mixture")
 
-    materials = []
-    for label, m in labels.items():
-        if label in {p.label for p in mixture.library()} and not _is_custom(scene, label):
-            materials.append(label)
-        else:
-            materials.append({"label": m.label, "name": m.name, "h": m.h, "eta": m.eta, "sigma_y": m.sigma_y,
-                              "density": m.density, "color": m.color})
-    surfacing = {}
-    if s.voxel_size > 0:
-        surfacing["voxel_size"] = s.voxel_size * unit
-    if s.smoothing_radius > 0:
-        surfacing["smoothing_radius"] = s.smoothing_radius * unit
-    d = {
-        "format": "saucepan.scene/1",
-        "name": f"{bpy.path.basename(bpy.data.filepath) or 'untitled'}: {domain.name}",
-        "description": "written by the Saucepan Blender add-on",
-        "units": "SI",
-        "time": {"fps": fps, "frame_start": fs, "frame_end": fe},
-        "domain": {"min": lo, "max": hi, "cell_size": dx,
-                   "gravity": [g * 1.0 for g in scene.gravity] if scene.use_gravity else [0.0, 0.0, 0.0],
-                   "walls": {"default": "separate", "z-": "sticky"}},
-        "materials": materials,
-        "blending": s.blending,
-        "solver": {"moduli_scale": s.moduli_scale, "integrator": s.integrator},
-        "fills": fills,
-        "emitters": emitters,
-        "colliders": colliders,
-        "surfacing": surfacing,
-        "output": {"surface": True, "points": True, "checkpoint_every": s.checkpoint_every},
-    }
+    custom = {c.label or "custom" for o in scene.objects for c in o.saucepan.constituents if c.custom}
+    presets = {p.label for p in mixture.library()} if labels else set()
+    d = io_scene.scene_dict(
+        name=f"{bpy.path.basename(bpy.data.filepath) or 'untitled'}: {domain.name}", fps=fps, frames=(fs, fe),
+        box=box, gravity=[g * 1.0 for g in scene.gravity] if scene.use_gravity else [0.0, 0.0, 0.0],
+        materials=io_scene.materials(labels, presets, custom), blending=s.blending, moduli_scale=s.moduli_scale,
+        integrator=s.integrator, fills=fills, emitters=emitters, colliders=colliders,
+        surfacing=io_scene.surfacing(s.voxel_size, s.smoothing_radius, unit), checkpoint_every=s.checkpoint_every)
     return d, out
-
-
-def _is_custom(scene, label):
-    return any(c.custom and (c.label or "custom") == label for o in scene.objects for c in o.saucepan.constituents)
 
 
 def _vec(c):
@@ -219,16 +166,7 @@ def _vec(c):
     return Vector(c)
 
 
-def _same(a, b, tol=1e-9):
-    return all(abs(x - y) <= tol for x, y in zip(a[0] + a[1], b[0] + b[1]))
-
-
 def write_scene(context, domain):
     """Write ``<cache>/scene.json`` (and meshes); returns its path. It re-bakes with ``saucepan bake``."""
     d, out = build_scene(context, domain)
-    path = os.path.join(out, SCENE_FILE)
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(d, f, indent=1)
-    os.replace(tmp, path)
-    return path
+    return io_scene.write_scene_file(out, d)

@@ -31,24 +31,26 @@ class CacheError(Exception):
 
 
 def _manifest(out):
-    """The bake's manifest (bake.json, saucepan.bake/1): its frame range and its materials' colours."""
+    """The bake's manifest (bake.json, saucepan.bake/1), opened as every reader of a bake opens it
+    (saucepan.cache.folder.open_bake), with its frame range checked: what import_cache needs. Errors in the panel's
+    words."""
+    from saucepan.cache.folder import NoBake, open_bake
+    from saucepan.errors import InputError
+
+    from .job import ui_message
+
     path = os.path.join(out, "bake.json")
     try:
-        with open(path, encoding="utf-8") as f:
-            m = json.load(f)
+        _, m = open_bake(out)
         st = m["settings"]
         int(st["frame_start"]), int(st["frame_end"])  # what import_cache needs, checked here
-    except FileNotFoundError:
+    except NoBake:
         raise CacheError(f"Cache folder {out}: no bake yet (no bake.json); press Bake") from None
-    except OSError as e:
-        raise CacheError(f"{path}: cannot read it ({e.strerror or e})") from None
+    except InputError as e:  # unreadable, or not one of ours
+        raise CacheError(ui_message(str(e))) from None
     except (ValueError, KeyError, TypeError) as e:
         raise CacheError(f"{path}: not a Saucepan bake manifest ({e}); Free Bake and bake again") from None
     return m
-
-
-def _srgb_to_linear(c):
-    return [x / 12.92 if x <= 0.04045 else ((x + 0.055) / 1.055) ** 2.4 for x in c]
 
 
 def _link(context, obj):
@@ -151,6 +153,8 @@ def looks(context, labels):
 
 def import_cache(context, domain, out):
     """Create (or recreate) the Volume, surface and particle objects for the bake in ``out``."""
+    from saucepan.cache.folder import frame_path
+
     remove_import(domain)
     m = _manifest(out)
     st = m["settings"]
@@ -159,7 +163,7 @@ def import_cache(context, domain, out):
     surface_name, volume_name, points_name = _names(domain)
 
     vol = bpy.data.volumes.new(volume_name)
-    first = os.path.join(out, f"surface_{fs:04d}.vdb")
+    first = str(frame_path(out, "surface", fs))
     vol.filepath = bpy.path.relpath(first) if bpy.data.filepath else first
     vol.is_sequence = True
     vol.frame_start = fs      # the file numbers are the scene's frame numbers
@@ -228,12 +232,14 @@ def load_particles(pts, frame):
     mixture colours into the helper mesh (empty if the frame has no file); returns the number of points."""
     import numpy as np
 
+    from saucepan import _core
+    from saucepan.cache.folder import frame_path
+    from saucepan.materials import hex_rgb, srgb_to_linear
+
     out = pts.get(TAG)
     mesh = pts.data
-    surface = os.path.join(out, f"surface_{frame:04d}.vdb") if out else ""
-    points = os.path.join(out, f"particles_{frame:04d}.vdb") if out else ""
-    from saucepan import _core
-    from saucepan.materials import hex_rgb
+    surface = str(frame_path(out, "surface", frame)) if out else ""
+    points = str(frame_path(out, "particles", frame)) if out else ""
 
     band = _band_colour_points(surface) if surface and os.path.isfile(surface) else None
     if band is not None:
@@ -247,7 +253,7 @@ def load_particles(pts, frame):
     colors = json.loads(pts.get("saucepan_colors", "{}"))
     rgb = np.zeros((len(x), 3))
     for j, label in enumerate(labels):
-        rgb += mix[:, j:j + 1] * np.array(_srgb_to_linear(hex_rgb(colors.get(label, ""))))
+        rgb += mix[:, j:j + 1] * np.array(srgb_to_linear(hex_rgb(colors.get(label, ""))))
     w = mix.sum(1, keepdims=True)
     rgb /= np.where(w > 0, w, 1)
     mesh.clear_geometry()

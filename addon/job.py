@@ -41,15 +41,11 @@ def ui_message(text):
 
 
 def duration_text(seconds):
-    """A time left [s] as an artist reads it: "45 s", "3 min 20 s", "1 h 05 min"; "-" before it is known."""
-    if seconds is None or seconds != seconds:
-        return "-"
-    s = int(round(max(0.0, seconds)))
-    if s < 60:
-        return f"{s} s"
-    if s < 3600:
-        return f"{s // 60} min {s % 60:02d} s"
-    return f"{s // 3600} h {s % 3600 // 60:02d} min"
+    """A time left [s] as an artist reads it: "45 s", "3 min 20 s", "1 h 05 min"; "-" before it is known. The
+    command line's formatter in words (saucepan.bake.progress.duration_text), imported once saucepan is."""
+    from saucepan.bake.progress import duration_text as text
+
+    return text(seconds, words=True)
 
 
 def progress_lines(job):

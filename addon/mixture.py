@@ -58,10 +58,6 @@ def release_icons():
         _icons = None
 
 
-def _srgb_to_linear(c):
-    return [x / 12.92 if x <= 0.04045 else ((x + 0.055) / 1.055) ** 2.4 for x in c]
-
-
 def hint(m):
     """What a constituent is beyond its name: its Table 1 label, the measurement's temperature and geometry."""
     parts = [m.label]

@@ -42,6 +42,23 @@ def _domain(op, context):
         return None
 
 
+def _on_domain(op, context, action, what, errors=()):
+    """An operator's work on the domain: ``action(domain)`` returns None when done, or a refusal to report as it
+    is; a user's error (a setting, a file, ``errors``) is reported after ``what``. Either cancels."""
+    domain = _domain(op, context)
+    if domain is None:
+        return {"CANCELLED"}
+    try:
+        refusal = action(domain)
+    except (export.ExportError, *errors, *user_errors()) as e:
+        op.report({"ERROR"}, f"{what}: {e}")
+        return {"CANCELLED"}
+    if refusal:
+        op.report({"ERROR"}, refusal)
+        return {"CANCELLED"}
+    return {"FINISHED"}
+
+
 def _start(op, context, resume):
     err = paths.ensure_importable()
     if err:
@@ -186,23 +203,18 @@ class SAUCEPAN_OT_free_bake(bpy.types.Operator):
     bl_label = "Free Bake"
 
     def execute(self, context):
-        domain = _domain(self, context)
-        if domain is None:
-            return {"CANCELLED"}
-        from saucepan.bake import clear_bake
+        def free(domain):
+            from saucepan.cache.folder import clear_bake
 
-        try:
             if domain.name in JOBS and JOBS[domain.name].running:
-                self.report({"ERROR"}, "a bake is running; cancel it first")
-                return {"CANCELLED"}
+                return "a bake is running; cancel it first"
             importer.remove_import(domain)
             out = export.cache_dir(domain)
             if os.path.isdir(out):
                 clear_bake(out)
-        except (export.ExportError, *user_errors()) as e:
-            self.report({"ERROR"}, f"Free Bake: {e}")
-            return {"CANCELLED"}
-        return {"FINISHED"}
+            return None
+
+        return _on_domain(self, context, free, "Free Bake")
 
 
 class SAUCEPAN_OT_import(bpy.types.Operator):
@@ -212,15 +224,10 @@ class SAUCEPAN_OT_import(bpy.types.Operator):
     bl_label = "Import Bake"
 
     def execute(self, context):
-        domain = _domain(self, context)
-        if domain is None:
-            return {"CANCELLED"}
-        try:
+        def load(domain):
             importer.import_cache(context, domain, export.cache_dir(domain))
-        except (export.ExportError, importer.CacheError, *user_errors()) as e:
-            self.report({"ERROR"}, f"Saucepan: nothing to import: {e}")
-            return {"CANCELLED"}
-        return {"FINISHED"}
+
+        return _on_domain(self, context, load, "Saucepan: nothing to import", (importer.CacheError,))
 
 
 def _preset_items(self, context):

@@ -8,12 +8,12 @@ the end of the bake removes it (importer.import_cache calls remove()).
 At most MAX_SHOWN particles are drawn (an even subset of a larger frame); the object's custom properties say how
 many the frame has (``saucepan_particles``), how many it shows and which frame it is."""
 
-import json
 import os
 
 import bpy
 
 from . import shading
+from .errors import user_errors
 
 MAX_SHOWN = 200_000  # particles drawn at most (1.2 M vertices), so the viewport stays responsive
 
@@ -36,23 +36,21 @@ def remove(domain):
 
 
 def _manifest(out):
+    """The bake's bake.json (saucepan.cache.folder.open_bake), or {} while it cannot be read: the preview is drawn
+    in grey rather than not at all."""
+    from saucepan.cache.folder import open_bake
+
     try:
-        with open(os.path.join(out, "bake.json"), encoding="utf-8") as f:
-            return json.load(f)
-    except (OSError, ValueError):
+        return open_bake(out)[1]
+    except user_errors():
         return {}
 
 
 def _material():
     mat = bpy.data.materials.get("Saucepan preview")
     if mat is None:
-        mat = bpy.data.materials.new("Saucepan preview")
-        mat.use_nodes = True
-        nodes = mat.node_tree.nodes
-        bsdf = next(nd for nd in nodes if nd.type == "BSDF_PRINCIPLED")
-        attr = nodes.new("ShaderNodeAttribute")
-        attr.attribute_name = shading.COLOR_ATTR
-        attr.attribute_type = "GEOMETRY"
+        mat, bsdf = shading.principled("Saucepan preview")
+        attr = shading.attribute_node(mat, shading.COLOR_ATTR)
         mat.node_tree.links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
     return mat
 
@@ -62,9 +60,10 @@ def show(context, domain, out, frame):
     None if its particles file is not there (yet, or the bake writes none)."""
     import numpy as np
     from saucepan import _core
-    from saucepan.materials import hex_rgb
+    from saucepan.cache.folder import frame_path
+    from saucepan.materials import hex_rgb, srgb_to_linear
 
-    path = os.path.join(out, f"particles_{frame:04d}.vdb")
+    path = str(frame_path(out, "particles", frame))
     if not os.path.isfile(path):
         return None
     d = _core.read_points(path)
@@ -77,7 +76,7 @@ def show(context, domain, out, frame):
         keep = np.linspace(0, n - 1, MAX_SHOWN).astype(np.int64)
         x, mix = x[keep], mix[keep]
     k = len(x)
-    lin = np.array([_srgb_to_linear(hex_rgb(colors.get(label, ""))) for label in labels], float).reshape(-1, 3)
+    lin = np.array([srgb_to_linear(hex_rgb(colors.get(label, ""))) for label in labels], float).reshape(-1, 3)
     w = mix.sum(1, keepdims=True)
     rgb = (mix @ lin) / np.where(w > 0, w, 1) if len(labels) else np.full((k, 3), 0.6)
     radius = 0.25 * cell if cell > 0 else 0.0005  # [m]: half the particles' spacing (8 a cell: cell / 2 apart)
@@ -121,7 +120,3 @@ def show(context, domain, out, frame):
     obj["saucepan_particles"] = int(n)
     obj["saucepan_shown"] = int(k)
     return n
-
-
-def _srgb_to_linear(c):
-    return [v / 12.92 if v <= 0.04045 else ((v + 0.055) / 1.055) ** 2.4 for v in c]

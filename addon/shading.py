@@ -79,19 +79,27 @@ def _input(bsdf, *names):
     raise RuntimeError(f"Principled BSDF has none of the inputs {names}")
 
 
+def principled(name):
+    """A new node material and its Principled BSDF (the one a new material starts with)."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    return mat, next(nd for nd in mat.node_tree.nodes if nd.type == "BSDF_PRINCIPLED")
+
+
+def attribute_node(mat, attr):
+    """A node of @a mat that reads the geometry's attribute @a attr (the import's ``sauce_color``, ``sauce_look``)."""
+    node = mat.node_tree.nodes.new("ShaderNodeAttribute")
+    node.attribute_name = attr
+    node.attribute_type = "GEOMETRY"
+    return node
+
+
 def sauce_material(name, unit=1.0):
     """A new material that reads ``sauce_color`` and ``sauce_look``; ``unit`` is the scene's metres per Blender
     unit (the subsurface radius is in Blender units)."""
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    mat, bsdf = principled(name)
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
-    bsdf = next(nd for nd in nodes if nd.type == "BSDF_PRINCIPLED")
-    color = nodes.new("ShaderNodeAttribute")
-    color.attribute_name = COLOR_ATTR
-    color.attribute_type = "GEOMETRY"
-    look = nodes.new("ShaderNodeAttribute")
-    look.attribute_name = LOOK_ATTR
-    look.attribute_type = "GEOMETRY"
+    color, look = attribute_node(mat, COLOR_ATTR), attribute_node(mat, LOOK_ATTR)
     split = nodes.new("ShaderNodeSeparateXYZ")  # x transmission, y roughness, z subsurface
     links.new(color.outputs["Color"], bsdf.inputs["Base Color"])
     links.new(look.outputs["Vector"], split.inputs[0])

@@ -20,7 +20,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from saucepan.bake import Baker, frame_path, parse_frames
+from saucepan.bake import Baker, frame_path
+from saucepan.cli.args import parse_frames
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ROOT / "presets" / "scenes" / "nozzle_honey50_mayo50.preview.json"

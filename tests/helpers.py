@@ -84,3 +84,21 @@ def box_mesh(lo, size):
     t = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2],
          [2, 4, 6], [1, 3, 5], [3, 7, 5]]
     return v, t
+
+
+R, DX, CENTRE = 0.005, 0.002, [0.01, 0.01, 0.008]  # bake_scene's sphere radius [m], cell size [m], centre [m]
+
+
+def bake_scene(frames=12, checkpoint_every=3, **extra):
+    """The bake tests' scene: a sphere of honey-mayo dropped on a sticky floor while honey pours onto it."""
+    d = {
+        "format": "saucepan.scene/1", "name": "drop and pour", "units": "SI",
+        "time": {"fps": 50, "frame_start": 1, "frame_end": frames},
+        "domain": {"min": [0, 0, 0], "max": [0.02, 0.02, 0.02], "cell_size": DX, "walls": {"z-": "sticky"}},
+        "solver": {"moduli_scale": 0.1},
+        "fills": [{"shape": "sphere", "center": CENTRE, "radius": R, "mixture": {"Ho": 1, "My": 1}}],
+        "emitters": [{"center": [0.01, 0.01, 0.018], "radius": 0.002, "speed": 0.2, "mixture": {"Ho": 1}}],
+        "output": {"checkpoint_every": checkpoint_every},
+    }
+    d.update(extra)
+    return d

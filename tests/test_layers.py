@@ -16,8 +16,9 @@ class NoBpy:
             raise ImportError("bpy is not available here")
 sys.meta_path.insert(0, NoBpy())
 import saucepan
-for m in pkgutil.iter_modules(saucepan.__path__):
-    importlib.import_module("saucepan." + m.name)
+for m in pkgutil.walk_packages(saucepan.__path__, "saucepan."):
+    if m.name != "saucepan.__main__":
+        importlib.import_module(m.name)
 assert "bpy" not in sys.modules
 from saucepan.cli import main
 assert main(["blend", "Ho_b=1", "My_b=1", "--json"]) == 0

@@ -32,6 +32,10 @@ if "--crop" in sys.argv:
 
 import bpy  # noqa: E402
 
+# the scripts that drive the add-on in a real Blender share their set-up (the add-on enabled, an empty scene, boxes)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests", "addon", "blender"))
+from addon_kit import box, empty_scene, enable  # noqa: E402
+
 WORK = sys.argv[sys.argv.index("--") + 1]
 ADDON = "saucepan_blender"
 
@@ -59,32 +63,17 @@ def shoot(name, kind=None):
     print("SHOT", name, flush=True)
 
 
-def cube(name, size, location):
-    bpy.ops.mesh.primitive_cube_add(size=1.0, location=location)
-    o = bpy.context.object
-    o.name = name
-    o.scale = size
-    bpy.ops.object.transform_apply(location=False, rotation=False, scale=True)
-    return o
-
-
 def build():
-    import addon_utils
-
-    if not addon_utils.check(ADDON)[1]:
-        addon_utils.enable(ADDON, default_set=True)
-    addon = sys.modules[ADDON]
-    for o in list(bpy.data.objects):
-        bpy.data.objects.remove(o)
-    scene = bpy.context.scene
+    addon = enable(ADDON)
+    scene = empty_scene()
     scene.frame_start, scene.frame_end = 1, 16
     scene.render.fps = 50
-    dom = cube("Domain", (0.05, 0.05, 0.05), (0.0, 0.0, 0.025))
+    dom = box("Domain", (0.05, 0.05, 0.05), (0.0, 0.0, 0.025))
     dom.saucepan.type = "DOMAIN"
     dom.saucepan.cell_size = 0.0025
-    plate = cube("Plate", (0.04, 0.04, 0.004), (0.0, 0.0, 0.004))
+    plate = box("Plate", (0.04, 0.04, 0.004), (0.0, 0.0, 0.004))
     plate.saucepan.type = "COLLIDER"
-    sauce = cube("Sauce", (0.016, 0.016, 0.016), (-0.008, 0.0, 0.016))
+    sauce = box("Sauce", (0.016, 0.016, 0.016), (-0.008, 0.0, 0.016))
     sauce.saucepan.type = "SAUCE"
     for label, w in (("Ho", 0.5), ("My", 0.5)):
         c = sauce.saucepan.constituents.add()

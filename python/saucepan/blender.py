@@ -22,6 +22,7 @@ import sysconfig
 import zipfile
 from pathlib import Path
 
+from .cache.atomic import atomic_file
 from .errors import InputError
 from .schema import check_output_file
 
@@ -225,8 +226,8 @@ def build_extension(out: str | Path, wheels: str | Path | None = None, log=lambd
             raise InputError(f"--wheels {wheels}: must hold exactly one repaired saucepan wheel "
                              f"(saucepan-*-manylinux_*.whl), found {[w.name for w in ours] or 'none'}")
         src = addon_source()
-        try:
-            with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+        try:  # under a temporary name until it is whole: a stopped build leaves no zip that Blender would take
+            with atomic_file(out, suffix=".zip") as part, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
                 for p in sorted(src.rglob("*")):
                     if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc" and p.name not in (
                             "README.md", "blender_manifest.toml", PATHS_FILE):

@@ -21,3 +21,17 @@ class InputError(SaucepanError, ValueError):
 
 #: Errors that are the user's to fix, not bugs: shown without a traceback.
 USER_ERRORS: tuple[type[BaseException], ...] = (SaucepanError, _core.Error, _core.DomainError, _core.IoError)
+
+
+def io_message(e: OSError, what) -> str:
+    """A failed write as one line naming @a what (a file or folder) and the reason in plain words."""
+    import errno
+
+    if isinstance(e, _core.IoError):  # the core's message names the file and the reason
+        return str(e)
+    why = e.strerror or str(e)
+    if e.errno in (errno.ENOSPC, errno.EDQUOT):
+        why = "no space left on the disk"
+    elif e.errno == errno.EFBIG:
+        why = "file too large (a size limit or a full disk)"
+    return f"{what}: cannot write ({why})"

@@ -83,3 +83,9 @@ def hex_rgb(color: str, default: tuple[float, float, float] = (0.78, 0.78, 0.78)
         return (int(c[0:2], 16) / 255, int(c[2:4], 16) / 255, int(c[4:6], 16) / 255)
     except ValueError:
         return default
+
+
+def srgb_to_linear(rgb) -> tuple[float, ...]:
+    """sRGB components in [0, 1] (a display colour, as :func:`hex_rgb` gives it) as linear RGB, the piecewise sRGB
+    transfer curve undone: what a renderer's colour attributes and materials hold (the Blender add-on's)."""
+    return tuple(c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgb)

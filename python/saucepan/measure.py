@@ -30,8 +30,9 @@ from typing import Sequence
 import numpy as np
 
 from . import _core
-from .bake import MANIFEST, frame_path, read_manifest
+from .cache.folder import MANIFEST, frame_path, open_bake
 from .errors import InputError
+from .geometry import rotate
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # [m/s^2], as in the scene format
 
@@ -45,31 +46,12 @@ class Axis:
     why: str               # e.g. "downhill on colliders[0] (plane), from under emitters[0]"
 
 
-def parse_vector(text: str, option: str) -> np.ndarray:
-    """``"X,Y,Z"`` as three finite numbers (an option's value, named in the error)."""
-    parts = [p.strip() for p in str(text).split(",")]
-    try:
-        v = np.array([float(p) for p in parts], dtype=float)
-    except ValueError:
-        v = None
-    if v is None or v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise InputError(f"{option}: must be three numbers X,Y,Z, got {text!r}")
-    return v
-
-
 def _unit(v: Sequence[float], what: str) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     n = float(np.linalg.norm(v))
     if not (n > 0) or not math.isfinite(n):
         raise InputError(f"{what}: must not be zero, got {list(map(float, v))}")
     return v / n
-
-
-def _rotate(q: Sequence[float], v: np.ndarray) -> np.ndarray:
-    """Rotate @a v by the quaternion q = [w, x, y, z] (normalised here)."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    u = np.array([x, y, z])
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
 def scene_axis(data: dict, source: str = "scene") -> Axis:
@@ -86,7 +68,7 @@ def scene_axis(data: dict, source: str = "scene") -> Axis:
     motion = plane.get("motion")
     if isinstance(motion, dict) and motion.get("positions") and motion.get("rotations"):
         q, t = motion["rotations"][0], np.asarray(motion["positions"][0], dtype=float)
-        point, normal = _rotate(q, point) + t, _rotate(q, normal)
+        point, normal = rotate(q, point) + t, rotate(q, normal)
     g = np.asarray((data.get("domain") or {}).get("gravity", DEFAULT_GRAVITY), dtype=float)
     downhill = g - (g @ normal) * normal  # gravity's component along the plane [m/s^2]
     if float(np.linalg.norm(downhill)) <= 1e-9 * max(1.0, float(np.linalg.norm(g))):
@@ -110,8 +92,7 @@ def bake_axis(bake_dir: str | Path) -> Axis:
     """The default axis of a bake: that of the scene its bake.json names (which must be unchanged since)."""
     from .scene import load_scene
 
-    bake_dir = Path(bake_dir)
-    m = _manifest(bake_dir)
+    bake_dir, m = open_bake(bake_dir)
     info = m.get("scene") or {}
     path = info.get("path")
     if not path or path == "<scene>" or not Path(path).is_file():
@@ -122,15 +103,6 @@ def bake_axis(bake_dir: str | Path) -> Axis:
         raise InputError(f"{path}: changed since it was baked into {bake_dir}; give --direction X,Y,Z and "
                          "--origin X,Y,Z")
     return scene_axis(scene.data, str(path))
-
-
-def _manifest(bake_dir: Path) -> dict:
-    if not bake_dir.is_dir():
-        raise InputError(f"{bake_dir}: no such bake folder")
-    m = read_manifest(bake_dir)
-    if m is None:
-        raise InputError(f"{bake_dir}: not a bake folder (no {MANIFEST})")
-    return m
 
 
 def _finished_frames(manifest: dict, frames: Sequence[int] | None) -> list[int]:
@@ -182,8 +154,7 @@ def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None
     "points" (particles_####.vdb, :func:`front_of_points`)."""
     if source not in FRONT_SOURCES:
         raise InputError(f"source: must be one of {', '.join(FRONT_SOURCES)}, got {source!r}")
-    bake_dir = Path(bake_dir)
-    m = _manifest(bake_dir)
+    bake_dir, m = open_bake(bake_dir)
     if direction is None or origin is None:
         scene = bake_axis(bake_dir)
         axis = Axis(scene.origin if origin is None else np.asarray(origin, dtype=float),
@@ -322,8 +293,7 @@ def arrangement_of_points(x: np.ndarray, spacing: float, frame: int = 0) -> Arra
 
 def arrangement(bake_dir: str | Path, frames: Sequence[int] | None = None) -> list[Arrangement]:
     """:class:`Arrangement` of each finished frame of a bake that has a particle file (``output.points``)."""
-    bake_dir = Path(bake_dir)
-    m = _manifest(bake_dir)
+    bake_dir, m = open_bake(bake_dir)
     settings = m.get("settings") or {}
     spacing = (settings.get("surfacing") or {}).get("particle_spacing")
     if not spacing:

@@ -1,5 +1,6 @@
 """Flow-curve plots (matplotlib): stress and effective viscosity against shear rate, log-log, 1-200 /s (the range of
-the paper's measurements, section 3.1), for the constituents and their blend under one or more models."""
+the paper's measurements, section 3.1), for the constituents and their blend under one or more models; and the one
+way a figure is saved (:func:`save_png`: whole or not at all), which the contact sheets use too."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from typing import Sequence
 import numpy as np
 
 from .blending import Blend
-from .errors import InputError
+from .cache.atomic import atomic_file
+from .errors import InputError, io_message
 from .materials import Material, hex_rgb
 
 RATE_MIN, RATE_MAX = 1.0, 200.0  # shear rate range [1/s]
@@ -27,6 +29,10 @@ def plot_flow_curves(materials: Sequence[Material], blends: Sequence[Blend], out
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise InputError(f"--out {out}: must be a .png file")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(io_message(e, f"--out {out}")) from None
     rate = np.geomspace(RATE_MIN, RATE_MAX, 200)
     fig, (ax_s, ax_v) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     for m in materials:
@@ -52,16 +58,23 @@ def plot_flow_curves(materials: Sequence[Material], blends: Sequence[Blend], out
         ax.grid(True, which="both", alpha=0.3)
     ax_s.legend(fontsize=7, loc="best")
     fig.suptitle(title or "Herschel-Bulkley flow curves, eq. (1)")
+    return save_png(fig, out, f"--out {out}", dpi=110)
+
+
+def save_png(fig, out: str | os.PathLike, what: str, dpi: float) -> Path:
+    """Write the matplotlib figure @a fig to the PNG @a out at @a dpi [pixels per inch] and close it. The file goes
+    to a temporary name and is renamed when whole, so a stopped or failed write leaves the old file or none; the
+    InputError of a failed one names @a what (the flag and the path)."""
+    import matplotlib.pyplot as plt
+
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(out.name + ".tmp.png")
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, out)
+        with atomic_file(out, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=dpi)
     except OSError as e:
-        raise InputError(f"--out {out}: cannot write: {e.strerror}") from None
+        raise InputError(io_message(e, what)) from None
     finally:
         plt.close(fig)
-    return out
+    return Path(out)
 
 
 def flow_curve_image(curves: Sequence[tuple[object, str]], width: int = 256, height: int = 160,

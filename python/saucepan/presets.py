@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
+from .cache.atomic import write_atomic
 from .errors import InputError
 from .materials import Material
 from .schema import PRESET_FORMAT, PRESET_SCHEMA, read_json_file, validate
@@ -182,10 +183,8 @@ def save_user_preset(m: Material, folder: str | os.PathLike | None = None, overw
         raise InputError(f"--save-preset {m.label}: {path} exists; remove it first or choose another name")
     data = material_to_json(m)
     validate({**data}, PRESET_SCHEMA, str(path))  # the same schema as every preset file
-    tmp = path.with_suffix(".json.tmp")
     try:
-        tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
+        write_atomic(path, json.dumps(data, indent=2) + "\n")
     except OSError as e:
         raise InputError(f"cannot write {path}: {e.strerror}") from None
     return path

@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
-from .bake import frame_path, read_manifest
+from .cache.folder import frame_path, open_bake
 from .errors import InputError
 from .materials import hex_rgb
+from .plotting import save_png
 from .schema import check_output_file
 
 
@@ -28,12 +29,8 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    bake_dir, out = Path(bake_dir), Path(out)
-    if not bake_dir.is_dir():
-        raise InputError(f"{bake_dir}: no such bake folder")
-    m = read_manifest(bake_dir)
-    if m is None:
-        raise InputError(f"{bake_dir}: not a bake folder (no bake.json)")
+    bake_dir, m = open_bake(bake_dir)
+    out = Path(out)
     if columns < 1 or count < 1:
         raise InputError(f"--columns and --count: must be >= 1, got {columns} and {count}")
     frames = [f for f in m.get("completed", []) if frame_path(bake_dir, "particles", f).exists()]
@@ -58,13 +55,7 @@ def contact_sheet(bake_dir: str | Path, out: str | Path, columns: int = 4, count
     fig.suptitle(f"{m.get('scene', {}).get('name', bake_dir.name)}: side view (x right, z up); {names}",
                  fontsize=8)
     fig.tight_layout()
-    try:
-        fig.savefig(out, dpi=110)
-    except OSError as e:
-        raise InputError(f"{flag} {out}: cannot write ({e.strerror or e})") from None
-    finally:
-        plt.close(fig)
-    return out
+    return save_png(fig, out, f"{flag} {out}", dpi=110)
 
 
 def frame_colors(manifest: dict, labels) -> np.ndarray:

@@ -88,7 +88,8 @@ def test_bake_messages_become_panel_words(cli, ui):
 def test_bake_messages_that_name_flags_are_all_translated():
     """Every message of saucepan.bake that names --resume or --overwrite comes out without a flag."""
     job_mod = load_job()
-    src = (ROOT / "python" / "saucepan" / "bake.py").read_text(encoding="utf-8")
+    bake = ROOT / "python" / "saucepan" / "bake"  # the package saucepan.bake
+    src = "\n".join(p.read_text(encoding="utf-8") for p in sorted(bake.glob("*.py")))
     pieces = re.findall(r'f?"([^"\n]*--(?:resume|overwrite)[^"\n]*)"', src)
     assert len(pieces) >= 4
     for p in pieces:

@@ -7,35 +7,16 @@ import resource
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from saucepan import _core
-from saucepan.bake import MANIFEST, Baker, BakeError, Eta, clear_bake, listed_files, read_manifest
-from saucepan.errors import InputError
-from saucepan.scene import SCENE_FORMAT, load_scene, parse_scene
+from saucepan.bake import Baker, BakeError, clear_bake, listed_files, read_manifest
+from saucepan.scene import load_scene, parse_scene
 
-from tests.helpers import ROOT, SAUCEPAN, run_cli, write_scene
+from tests.helpers import CENTRE, DX, R, ROOT, SAUCEPAN, bake_scene as scene, run_cli, write_scene
 
-R = 0.005      # sphere radius [m]
-DX = 0.002     # cell size [m]
-CENTRE = [0.01, 0.01, 0.008]
-
-
-def scene(frames=12, checkpoint_every=3, **extra):
-    d = {
-        "format": SCENE_FORMAT, "name": "drop and pour", "units": "SI",
-        "time": {"fps": 50, "frame_start": 1, "frame_end": frames},
-        "domain": {"min": [0, 0, 0], "max": [0.02, 0.02, 0.02], "cell_size": DX, "walls": {"z-": "sticky"}},
-        "solver": {"moduli_scale": 0.1},
-        "fills": [{"shape": "sphere", "center": CENTRE, "radius": R, "mixture": {"Ho": 1, "My": 1}}],
-        "emitters": [{"center": [0.01, 0.01, 0.018], "radius": 0.002, "speed": 0.2, "mixture": {"Ho": 1}}],
-        "output": {"checkpoint_every": checkpoint_every},
-    }
-    d.update(extra)
-    return d
 
 
 def pyopenvdb(script):
@@ -412,120 +393,6 @@ def test_every_example_bakes_its_first_preview_frames(path, tmp_path):
     assert {"surface", "velocity"} <= set(_core.vdb_grid_names(str(out / "surface_0002.vdb")))
 
 
-def test_progress_bar_on_a_terminal(tmp_path):
-    # SAUCEPAN_PROGRESS=bar is what a terminal gets (a test machine may have no pty to offer)
-    p = write_scene(tmp_path, scene(frames=3))
-    r = run_cli("bake", p, "--out", tmp_path / "out", env={"SAUCEPAN_PROGRESS": "bar"})
-    assert r.returncode == 0, r.stderr
-    bar = r.stderr
-    assert "\x1b[K" in bar and "frame 3/3 [" in bar and "substeps/s" in bar and "particles" in bar and "ETA" in bar
-    assert "frame 2 (2/3)" not in bar  # no log lines
-    assert "per frame: simulation" in r.stdout
-
-
-# --- the machine-readable progress channel (--progress-json) ------------------------------------------------------
-
-def read_events(text):
-    """The complete lines of a JSON Lines text (a line still being written is left out)."""
-    return [json.loads(line) for line in text.split("\n")[:-1] if line.strip()]
-
-
-def check_events_agree_with_the_manifest(events, out, frames):
-    m = read_manifest(out)
-    assert [e["event"] for e in events] == ["start"] + ["frame"] * len(frames) + ["finished"]
-    start, *per_frame, fin = events
-    assert start["format"] == "saucepan.progress/1" and start["total"] == len(frames)
-    assert (start["first"], start["last"]) == (frames[0], frames[-1]) and Path(start["out"]) == out
-    assert start["particles"] == m["frames"][str(frames[0])]["particles"] or start["particles"] > 0
-    for i, (e, f) in enumerate(zip(per_frame, frames), 1):
-        rec = m["frames"][str(f)]
-        assert (e["frame"], e["index"], e["total"], e["written"]) == (f, i, len(frames), True)
-        assert e["substeps"] == rec["substeps"] and e["particles"] == rec["particles"]
-        assert e["time"] == pytest.approx(rec["time"]) and e["seconds"] == pytest.approx(rec["wall_s"])
-        assert e["substeps_per_s"] == pytest.approx(rec["substeps"] / rec["sim_s"])
-    # the ETA is the recent frames' rate (Eta) over the same clock as elapsed_s; nothing is left after the last
-    eta = Eta(len(frames))
-    assert [e["eta_s"] for e in per_frame] == [eta.add(e["elapsed_s"]) for e in per_frame]
-    assert per_frame[-1]["eta_s"] == 0
-    assert fin["frames"] == frames and fin["status"] == m["status"] == "done" and fin["skipped"] == []
-
-
-@pytest.mark.parametrize("total", [8, 40, 101, 400])
-def test_eta_follows_a_bake_whose_frames_cost_twice_as_much_from_half_way(total):
-    cost = [1.0 if i < total // 2 else 2.0 for i in range(total)]  # wall seconds of each frame
-    eta, elapsed = Eta(total), np.cumsum(cost)
-    at = 3 * total // 4  # frames done
-    for t in elapsed[:at]:
-        left = eta.add(float(t))
-    truth = elapsed[-1] - elapsed[at - 1]
-    assert left == pytest.approx(truth, rel=0.25)
-    assert abs(elapsed[at - 1] / at * (total - at) / truth - 1) > 0.25  # the mean since the start would not be
-    assert eta.add(float(elapsed[at])) == pytest.approx(truth - cost[at], rel=0.25)
-
-
-def test_eta_leaves_out_frames_only_simulated_and_is_unknown_before_the_first():
-    eta = Eta(10)
-    assert np.isnan(eta.left())
-    eta.skip(30.0)  # 30 s re-simulating frames of a resumed bake, written before
-    assert eta.add(31.0) == pytest.approx(9 * 1.0) and eta.add(32.0) == pytest.approx(8 * 1.0)
-
-
-def test_progress_json_to_a_file_agrees_with_bake_json(tmp_path):
-    p = write_scene(tmp_path, scene(frames=3))
-    out, log = tmp_path / "out", tmp_path / "progress.jsonl"
-    r = run_cli("bake", p, "--out", out, "--threads", "1", "--progress-json", log)
-    assert r.returncode == 0, r.stderr
-    check_events_agree_with_the_manifest(read_events(log.read_text()), out, [1, 2, 3])
-    # the human output is unchanged: log lines on stderr, the summary on stdout, no JSON in either
-    assert len([x for x in r.stderr.splitlines() if x.startswith("frame ")]) == 3
-    assert "per frame: simulation" in r.stdout and "{" not in r.stdout + r.stderr
-
-
-def test_progress_json_to_an_inherited_pipe(tmp_path):
-    """What the add-on does: a pipe's write end passed as a file descriptor, read while the bake runs."""
-    p = write_scene(tmp_path, scene(frames=3))
-    out = tmp_path / "out"
-    rfd, wfd = os.pipe()
-    proc = subprocess.Popen([str(SAUCEPAN), "bake", str(p), "--out", str(out), "--progress-json", str(wfd)],
-                            pass_fds=(wfd,), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    os.close(wfd)
-    with os.fdopen(rfd, encoding="utf-8") as f:
-        events = [json.loads(line) for line in f]  # ends when the bake closes its end
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 0, err
-    check_events_agree_with_the_manifest(events, out, [1, 2, 3])
-
-
-def test_progress_json_reports_errors_and_cancels(tmp_path):
-    p = write_scene(tmp_path, scene(frames=3))
-    out, log = tmp_path / "out", tmp_path / "e.jsonl"
-    assert run_cli("bake", p, "--out", out).returncode == 0
-    r = run_cli("bake", p, "--out", out, "--progress-json", log)  # refused: the frames are baked already
-    assert r.returncode == 2
-    (e,) = read_events(log.read_text())
-    assert e["event"] == "error" and not e["cancelled"] and "already holds frames 1-3" in e["message"]
-    assert e["message"] in r.stderr
-    r = run_cli("bake", tmp_path / "missing.json", "--progress-json", log)  # the scene does not load
-    (e,) = read_events(log.read_text())
-    assert r.returncode == 2 and e["event"] == "error" and "missing.json" in e["message"]
-    r = run_cli("bake", p, "--out", out, "--progress-json", "987654")
-    assert r.returncode == 2 and "--progress-json 987654: cannot write to this file descriptor" in r.stderr
-    # a cancel (SIGINT, as the add-on's Esc sends) ends with an error event that says so
-    s = write_scene(tmp_path, scene(frames=200), "long.json")
-    log = tmp_path / "c.jsonl"
-    proc = subprocess.Popen([str(SAUCEPAN), "bake", str(s), "--out", str(tmp_path / "long"), "--progress-json",
-                             str(log)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.time()
-    while time.time() - t0 < 120 and proc.poll() is None and \
-            sum(e["event"] == "frame" for e in read_events(log.read_text() if log.exists() else "")) < 2:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=120)
-    events = read_events(log.read_text())
-    assert proc.returncode == 130 and events[0]["event"] == "start" and events[-1]["event"] == "error"
-    assert events[-1]["cancelled"] and "--resume continues" in events[-1]["message"]
-
-
 @pytest.mark.parametrize("threads", [1, 2])
 def test_threads_reach_the_solver(tmp_path, threads):
     """--threads sets the team that runs the solver, although the bake advances it in a worker thread (OpenMP's
@@ -546,102 +413,6 @@ def test_threads_default_is_openmp_s(tmp_path):
     r = run_cli("bake", str(path), "--out", str(tmp_path / "out"), env={"OMP_NUM_THREADS": "3"})
     assert r.returncode == 0, r.stderr
     assert read_manifest(tmp_path / "out")["frames"]["2"]["threads"] == 3
-
-
-# --- only our own files (issue: --overwrite deleted a user's files) ---------------------------------------------
-
-def seed(folder, names):
-    """User files at @a names (relative paths) in @a folder; returns {name: content}."""
-    files = {}
-    for n in names:
-        p = folder / n
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_bytes(f"the user's own {n}".encode())
-        files[n] = p.read_bytes()
-    return files
-
-
-def intact(folder, files):
-    return {n: (folder / n).read_bytes() if (folder / n).exists() else None for n in files} == files
-
-
-@pytest.mark.parametrize("names", [
-    ["checkpoints/mine.txt", "checkpoints/frame_0007.ckpt", "surface_9999.vdb", "notes.txt"],  # the issue's case
-    ["particles_0001.vdb"],
-    ["mesh_0002.ply", "mesh_0002.vdb", "surface_0002.ply"],  # a mesh file of ours, and two names of nobody's
-    ["checkpoints/frame_0001.ckpt"],
-])
-def test_overwrite_into_a_folder_without_bake_json_touches_nothing(tmp_path, names):
-    """Files named like a bake's but listed by no bake.json are somebody else's: refused even with --overwrite,
-    before anything is written or deleted."""
-    p = write_scene(tmp_path, scene(frames=3))
-    out = tmp_path / "out"
-    files = seed(out, names)
-    before = sorted(x.relative_to(out) for x in out.rglob("*"))
-    for extra in ([], ["--overwrite"], ["--resume"]):
-        r = run_cli("bake", p, "--out", out, *extra)
-        assert r.returncode == 2 and "no bake.json lists" in r.stderr and "Traceback" not in r.stderr, r.stderr
-        bakelike = [n for n in names if n in ("checkpoints/frame_0007.ckpt", "surface_9999.vdb", "particles_0001.vdb",
-                                              "mesh_0002.ply", "checkpoints/frame_0001.ckpt")]
-        assert str(out) in r.stderr and f"holds {len(bakelike)} file(s)" in r.stderr and bakelike[0] in r.stderr
-    assert intact(out, files) and sorted(x.relative_to(out) for x in out.rglob("*")) == before
-
-
-def test_the_issues_user_files_beside_a_bake_json_survive_overwrite_and_free_bake(tmp_path):
-    """The issue's folder, this time holding a bake of ours too: --overwrite (with this scene or another) refuses
-    before touching anything, and clear_bake (the add-on's Free Bake) deletes the listed files only."""
-    a = write_scene(tmp_path, scene(frames=2), "a.json")
-    b = write_scene(tmp_path, scene(frames=2, blending="linear"), "b.json")
-    out = tmp_path / "out"
-    assert run_cli("bake", a, "--out", out).returncode == 0
-    files = seed(out, ["checkpoints/mine.txt", "checkpoints/frame_0007.ckpt", "surface_9999.vdb", "notes.txt"])
-    before = sorted(str(x.relative_to(out)) for x in out.rglob("*"))
-    for p in (a, b):
-        r = run_cli("bake", p, "--out", out, "--overwrite")
-        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-        assert "holds 2 file(s) named like a bake's" in r.stderr and "no bake.json lists" in r.stderr, r.stderr
-        assert sorted(str(x.relative_to(out)) for x in out.rglob("*")) == before and intact(out, files)
-    ours = listed_files(out, read_manifest(out))
-    deleted = clear_bake(out)
-    assert set(ours) <= set(deleted) and intact(out, files)
-    left = sorted(str(x.relative_to(out)) for x in out.rglob("*") if x.is_file())
-    assert left == sorted(files), left
-
-
-def test_a_folder_of_user_files_keeps_every_one_through_bake_overwrite_and_clear(tmp_path):
-    """Bake into a folder that holds the user's files, --overwrite it with another scene, resume it, clear it
-    (the add-on's Free Bake): the user's files are all still there, byte for byte, and ours are gone at the end."""
-    a = write_scene(tmp_path, scene(frames=4, checkpoint_every=1), "a.json")
-    b = write_scene(tmp_path, scene(frames=3, checkpoint_every=1, blending="linear"), "b.json")
-    out = tmp_path / "out"
-    files = seed(out, ["notes.txt", "checkpoints/mine.txt", "checkpoints/frame_0002.ckpt.bak", "surface_01.vdb",
-                       "renders/surface_0001.vdb", "surface_0001.vdb.txt", ".hidden"])
-    assert run_cli("bake", a, "--out", out, "--frames", "1:2").returncode == 0
-    assert run_cli("bake", a, "--out", out, "--resume").returncode == 0
-    assert read_manifest(out)["completed"] == [1, 2, 3, 4] and intact(out, files)
-    assert len(list((out / "checkpoints").glob("frame_*.ckpt"))) == 2  # pruned to the last two, ours only
-    r = run_cli("bake", b, "--out", out, "--overwrite")
-    assert r.returncode == 0, r.stderr
-    assert read_manifest(out)["completed"] == [1, 2, 3] and intact(out, files)
-    assert not (out / "surface_0004.vdb").exists()  # frame 4 of the other scene's bake was ours: deleted
-    deleted = clear_bake(out)
-    assert intact(out, files) and (out / MANIFEST) in deleted
-    left = sorted(str(x.relative_to(out)) for x in out.rglob("*") if x.is_file())
-    assert left == sorted(files), left
-
-
-def test_a_damaged_bake_json_is_not_overwritten(tmp_path):
-    """An unreadable bake.json lists nothing, so --overwrite cannot tell the bake's files from the user's."""
-    p = write_scene(tmp_path, scene(frames=2))
-    out = tmp_path / "out"
-    assert run_cli("bake", p, "--out", out).returncode == 0
-    (out / MANIFEST).write_text("{ damaged")
-    names = sorted(str(x.relative_to(out)) for x in out.rglob("*"))
-    r = run_cli("bake", p, "--out", out, "--overwrite")
-    assert r.returncode == 2 and "not a readable bake manifest" in r.stderr and "another folder" in r.stderr
-    assert sorted(str(x.relative_to(out)) for x in out.rglob("*")) == names
-    with pytest.raises(InputError):
-        clear_bake(out)
 
 
 def test_a_bake_that_fails_in_its_first_frame_leaves_a_bake_json_listing_it(tmp_path, monkeypatch):

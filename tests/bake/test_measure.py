@@ -159,7 +159,7 @@ def test_measure_front_of_a_bake(tmp_path):
     last = r.stdout.strip().splitlines()[-1].split()
     assert last[0] == "6" and float(last[2]) == pytest.approx(1e3 * fronts[-1], abs=0.01)
     # the main job's summary says how far the sauce flowed by the last frame
-    from saucepan.cli import _front_summary
+    from saucepan.cli.main_job import front_summary as _front_summary
 
     assert _front_summary(out).startswith(f"front at frame 6 (t = 0.10 s): {1e3 * fronts[-1]:.1f} mm down the plate")
     # a given direction and origin replace the defaults: uphill from 1 cm further down, the front is smaller

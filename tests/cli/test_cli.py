@@ -149,7 +149,7 @@ def test_a_bug_of_ours_is_one_line_and_a_log_to_report(tmp_path, monkeypatch, ca
     def broken(args):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr(cli, "cmd_presets_list", broken)
+    monkeypatch.setattr(cli.presets, "cmd_list", broken)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert cli.main(["presets", "list"]) == 70
     err = capsys.readouterr().err

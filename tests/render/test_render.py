@@ -18,8 +18,8 @@ import pytest
 from saucepan import _core
 from saucepan.bake import read_manifest
 from saucepan.materials import hex_rgb
-from saucepan.render import (clip_plane_to_box, default_frames, frame_camera, parse_frame_list, parse_resolution,
-                             render_bake)
+from saucepan.cli.args import parse_frame_list, parse_resolution
+from saucepan.render import clip_plane_to_box, default_frames, frame_camera, render_bake
 
 from tests.helpers import ROOT, run_cli, write_scene
 
@@ -314,7 +314,8 @@ def test_a_render_is_reused_while_the_bake_and_its_settings_are_unchanged(bake, 
 
 
 def test_main_without_blender_says_why_and_succeeds(tmp_path, monkeypatch, capsys):
-    from saucepan.cli import _ProgressPrinter, _main_render
+    from saucepan.cli.bake import ProgressPrinter as _ProgressPrinter
+    from saucepan.cli.main_job import main_render as _main_render
 
     empty = tmp_path / "bin"
     empty.mkdir()

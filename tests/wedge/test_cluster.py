@@ -94,7 +94,7 @@ def bake_of(worker_pid, name):
             cmd = " ".join(k.cmdline())
         except psutil.NoSuchProcess:
             continue
-        if "saucepan.wedge child" in cmd:
+        if "saucepan.wedge.child" in cmd:
             if f"/{name}.json" in cmd:
                 bake = k
         else:

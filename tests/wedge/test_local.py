@@ -126,7 +126,7 @@ def find_bake(parent_pid, name):
             cmd = " ".join(k.cmdline())
         except psutil.NoSuchProcess:
             continue
-        if "saucepan.wedge child" in cmd and f"/{name}.json" in cmd:
+        if "saucepan.wedge.child" in cmd and f"/{name}.json" in cmd:
             return k
     return None
 

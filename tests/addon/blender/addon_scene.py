@@ -14,34 +14,17 @@ import time
 
 import bpy
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from addon_kit import box, empty_scene, enable  # noqa: E402
+
 argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
 STEP, OUT = argv[0], argv[1]
 ADDON = os.environ.get("SAUCEPAN_ADDON", "saucepan_blender")
 
 
-def enable():
-    import addon_utils
-
-    if not addon_utils.check(ADDON)[1]:
-        addon_utils.enable(ADDON, default_set=True)
-    assert addon_utils.check(ADDON)[1], "the add-on did not enable"
-    return sys.modules[ADDON]
-
-
-def box(name, size, location):
-    bpy.ops.mesh.primitive_cube_add(size=1.0, location=location)
-    o = bpy.context.object
-    o.name = name
-    o.scale = size
-    bpy.ops.object.transform_apply(location=False, rotation=False, scale=True)
-    return o
-
-
 def build():
-    addon = enable()
-    for o in list(bpy.data.objects):
-        bpy.data.objects.remove(o)
-    scene = bpy.context.scene
+    addon = enable(ADDON)
+    scene = empty_scene()
     scene.frame_start, scene.frame_end = 1, 3
     scene.render.fps = 50
     dom = box("Domain", (0.04, 0.04, 0.04), (0.0, 0.0, 0.02))
@@ -105,7 +88,7 @@ def build():
 
 
 def bake():
-    addon = enable()
+    addon = enable(ADDON)
     shows = []
     show = addon.preview.show
 
@@ -281,7 +264,7 @@ def draw_menu(name):
 
 
 def check():
-    addon = enable()
+    addon = enable(ADDON)
     scene = bpy.context.scene
     dom = bpy.data.objects["Domain"]
     cache = addon.export.cache_dir(dom)

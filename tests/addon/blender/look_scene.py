@@ -13,33 +13,23 @@ import sys
 
 import bpy
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from addon_kit import box, empty_scene, enable  # noqa: E402
+
 argv = sys.argv[sys.argv.index("--") + 1:]
 OUT = argv[0]
 ADDON = os.environ.get("SAUCEPAN_ADDON", "saucepan_blender")
 
 
-def enable():
-    import addon_utils
-
-    if not addon_utils.check(ADDON)[1]:
-        addon_utils.enable(ADDON, default_set=True)
-    assert addon_utils.check(ADDON)[1], "the add-on did not enable"
-    return sys.modules[ADDON]
-
-
 def slab(addon, label, x):
     """A 2 x 1 x 2 cm box [m] of pure ``label`` at x, with the attributes and material of the add-on's import."""
     import numpy as np
-    from saucepan.materials import hex_rgb
+    from saucepan.materials import hex_rgb, srgb_to_linear
 
     m = addon.mixture.library().resolve(label)
-    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(x, 0.0, 0.0))
-    o = bpy.context.object
-    o.name = m.name
-    o.scale = (0.02, 0.01, 0.02)
-    bpy.ops.object.transform_apply(location=False, rotation=False, scale=True)
+    o = box(m.name, (0.02, 0.01, 0.02), (x, 0.0, 0.0))
     n = len(o.data.vertices)
-    rgb = addon.mixture._srgb_to_linear(hex_rgb(m.color))
+    rgb = srgb_to_linear(hex_rgb(m.color))
     col = o.data.attributes.new(addon.shading.COLOR_ATTR, "FLOAT_COLOR", "POINT")
     col.data.foreach_set("color", np.tile([*rgb, 1.0], n).astype(np.float32))
     look = addon.shading.mix_looks(np.ones((n, 1)), [m.look]).astype(np.float32)
@@ -50,10 +40,8 @@ def slab(addon, label, x):
 
 
 def main():
-    addon = enable()
-    for o in list(bpy.data.objects):
-        bpy.data.objects.remove(o)
-    scene = bpy.context.scene
+    addon = enable(ADDON)
+    scene = empty_scene()
     scene.unit_settings.scale_length = 1.0
     slabs = [slab(addon, "Ho", -0.015), slab(addon, "My", 0.015)]
     # the backlight: a glowing panel 2 cm behind the slabs, wider than both; no world light, no other lamp

@@ -1,0 +1,152 @@
+"""How much memory a bake takes at its peak, estimated before the grid is allocated, so that a scene that cannot fit
+is refused with a message naming the cell size (``saucepan bake --force`` bakes anyway; docs/scenes.md, Memory).
+
+The bytes per grid node and per particle are the core's (``_core.Simulation.grid_bytes`` and
+``bytes_per_particle`` of a built simulation); tests/bake/test_memory.py checks each figure here against them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+#: Grid nodes per cell of sauce (8 particles) the memory estimate allows. The grid is sparse (docs/solver.md, "The
+#: grid's storage"): it holds the blocks of 4^3 nodes the particles reach, which the example scenes' previews
+#: measured at 5 (the celery) to 21 (the nozzle's thin stream) nodes per cell of sauce.
+NODES_PER_SAUCE_CELL = 32
+
+
+#: What the projection's pressure solve keeps per grid node (``_core.Simulation.grid_bytes``): its boundary
+#: condition (a direction and a wall velocity in doubles, a kind and a friction, 56 bytes) and a cell slot and a
+#: node slot (ints) [bytes]; and per particle its cell's slot (an int).
+PROJECTION_NODE_BYTES = 64
+PROJECTION_PARTICLE_BYTES = 4
+#: What the explicit integrator's F-bar (solver.volume_ratio "cell") keeps: per grid node a cell slot (an int), per
+#: particle its cell's slot (an int) and its J at the substep's start (a double) [bytes].
+FBAR_NODE_BYTES = 4
+FBAR_PARTICLE_BYTES = 12
+
+
+def _cell_bytes(integrator: str, volume_ratio: str) -> tuple[int, int]:
+    """The cell pass's bytes per node and per particle: the projection's, F-bar's, or none."""
+    if integrator == "projection":
+        return PROJECTION_NODE_BYTES, PROJECTION_PARTICLE_BYTES
+    return (FBAR_NODE_BYTES, FBAR_PARTICLE_BYTES) if volume_ratio == "cell" else (0, 0)
+
+
+def node_bytes(constituents: int, mixing: str = "blend", integrator: str = "projection",
+               volume_ratio: str = "cell") -> int:
+    """A grid node's bytes (``_core.Simulation.grid_bytes``): a mass and a velocity in doubles, and when two or more
+    constituents blend (``mixing`` "blend", not "labels") a volume in a double and a mixing ratio per constituent in
+    a float; with the projection (the default integrator) its pressure solve's PROJECTION_NODE_BYTES, with the
+    explicit one and its F-bar (``volume_ratio`` "cell") FBAR_NODE_BYTES."""
+    own = 32 if constituents == 1 or mixing != "blend" else 40 + 4 * constituents
+    return own + _cell_bytes(integrator, volume_ratio)[0]
+
+
+def grid_bytes(cells: tuple[int, int, int], constituents: int, particles: int, mixing: str = "blend",
+               integrator: str = "projection", volume_ratio: str = "cell") -> int:
+    """The solver grid's bytes at its peak, estimated for @a particles: NODES_PER_SAUCE_CELL nodes per cell of sauce
+    (8 particles) plus a cube of 2 x 2 x 2 blocks (what a lone drop takes), but never more than the blocks that
+    cover the domain, (nx+3)(ny+3)(nz+3) storage nodes rounded up to whole blocks, and the cell pass's bytes per
+    particle (_cell_bytes); the arrays are held with 1/4 more room (a growing sauce reallocates now and then)."""
+    blocks = 1
+    for n in cells:
+        blocks *= (n + 3 + 3) // 4
+    nodes = min(64 * blocks, 512 + NODES_PER_SAUCE_CELL * particles / 8)
+    slots = _cell_bytes(integrator, volume_ratio)[1] * particles
+    return int(1.25 * (nodes * node_bytes(constituents, mixing, integrator, volume_ratio) + slots))
+
+
+def particle_bytes(constituents: int, mixing: str = "blend") -> int:
+    """Bytes per particle (``_core.Simulation.bytes_per_particle``): 200 + 12 per constituent, and 20 more for the
+    blended parameters (float) when two or more constituents blend (``mixing`` "blend"; "labels" looks up the pure
+    ones)."""
+    return 200 + 12 * constituents + (20 if constituents > 1 and mixing == "blend" else 0)
+
+
+@dataclass
+class MemoryEstimate:
+    """What a bake holds at its peak [bytes]: the grid, and the particles twice (their arrays and a checkpoint's
+    copy of the state)."""
+
+    cells: int
+    grid: int
+    particles: int        # the most particles the fills and emitters can make
+    particle_bytes: int
+
+    @property
+    def total(self) -> int:
+        return self.grid + 2 * self.particles * self.particle_bytes
+
+
+def estimate_memory(c, seconds: float) -> MemoryEstimate:
+    """The peak memory of a checked simulation (:class:`saucepan.schema.CheckedSimulation`) run for @a seconds:
+    8 particles per cell in each fill's bounding box (clipped to the domain), and each emitter's flow
+    (speed x pi r^2 over its active time) at 8 particles per cell volume."""
+    d = c.domain
+    lo, hi, dx = np.asarray(d["min"], float), np.asarray(d["max"], float), float(d["cell_size"])
+    n = tuple(int(round((hi[a] - lo[a]) / dx)) for a in range(3))
+    per_m3 = 8.0 / dx ** 3
+    count = 0.0
+    for f in c.fills:
+        kind, args = f.shape
+        if kind == "box":
+            bmin, bmax = np.asarray(args[0], float), np.asarray(args[1], float)
+        elif kind == "sphere":
+            bmin, bmax = np.asarray(args[0], float) - args[1], np.asarray(args[0], float) + args[1]
+        elif kind == "cylinder":
+            a, b = np.asarray(args[0], float), np.asarray(args[1], float)
+            bmin, bmax = np.minimum(a, b) - args[2], np.maximum(a, b) + args[2]
+        else:  # mesh
+            v = np.asarray(args[0], float)
+            bmin, bmax = v.min(axis=0), v.max(axis=0)
+        ext = np.clip(np.minimum(bmax, hi) - np.maximum(bmin, lo), 0, None)
+        count += float(np.prod(ext)) * per_m3
+    for e in c.emitters:
+        a = e.args
+        active = max(0.0, min(float(a["stop"]), seconds) - float(a["start"]))
+        count += float(a["speed"]) * np.pi * float(a["radius"]) ** 2 * active * per_m3
+    m = len(c.materials)
+    grid = grid_bytes(n, m, int(count), c.mixing, c.solver["integrator"], c.solver["volume_ratio"])
+    return MemoryEstimate(cells=n[0] * n[1] * n[2], grid=grid, particles=int(count),
+                          particle_bytes=particle_bytes(m, c.mixing))
+
+
+def available_memory() -> int | None:
+    """The memory this process may still take [bytes]: /proc/meminfo's MemAvailable, or less if a cgroup (v2)
+    limits it; None where neither can be read."""
+    avail = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                avail = int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit.isdigit():
+            used = int(Path("/sys/fs/cgroup/memory.current").read_text().strip())
+            left = max(0, int(limit) - used)
+            avail = left if avail is None else min(avail, left)
+    except (OSError, ValueError):
+        pass
+    return avail
+
+
+def check_memory(est: MemoryEstimate, force: bool = False) -> None:
+    """Refuse a bake that cannot fit in the memory left (before the grid is allocated), unless @a force."""
+    avail = available_memory()
+    if force or avail is None or est.total <= avail:
+        return
+    gb = 1e9
+    raise InputError(
+        f"domain.cell_size: the bake would need about {est.total / gb:.3g} GB at its peak, more than the "
+        f"{avail / gb:.3g} GB this machine has available (MemAvailable): the grid over {est.cells:,} cells takes "
+        f"{est.grid / gb:.3g} GB and up to {est.particles:,} particles from the fills and emitters "
+        f"{2 * est.particles * est.particle_bytes / gb:.3g} GB (docs/scenes.md, Memory). Use a larger cell size, a "
+        "smaller domain or fewer particles, or pass --force to bake anyway")

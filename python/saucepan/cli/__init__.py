@@ -1,0 +1,83 @@
+"""The ``saucepan`` command line: :func:`main` builds the parser from one module per command (each has
+``add_parser(sub)`` and its ``cmd_*`` functions); :mod:`.args` holds what they share.
+
+Bad input exits with status 2 and one line naming what is wrong (``saucepan: error: ...``), never a traceback; a
+stop (Ctrl-C, SIGTERM) exits with 130; a bug of ours is one line naming a log with the traceback, status 70.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .. import __version__
+from ..blending import get_model
+from ..errors import USER_ERRORS
+from . import bake, blend, blender, fit, main_job, measure, presets, render, rheometer, scene, wedge
+from .args import Parser
+
+#: The commands, in the order ``saucepan --help`` lists them.
+COMMANDS = (presets, blend, fit, rheometer, bake, render, measure, wedge, scene, blender, main_job)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = Parser(prog="saucepan", description="Sauce simulation: presets, blending, fitting, scene bakes to OpenVDB, "
+                                             "the Blender add-on.")
+    p.add_argument("--version", action="version", version=f"saucepan {__version__}")
+    p.add_argument("--presets", metavar="DIR", action="append",
+                   help="a folder of user presets (repeatable; also SAUCEPAN_PRESETS)")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for command in COMMANDS:
+        command.add_parser(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if getattr(args, "prepare", None):
+            args.prepare(args)
+        if getattr(args, "model", None):
+            for m in (args.model if isinstance(args.model, list) else [args.model]):
+                if m != "labels" or args.command != "rheometer":
+                    get_model(m)  # validate early, with a message naming the model
+        return args.func(args)
+    except USER_ERRORS as e:
+        print(f"saucepan: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("saucepan: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as e:  # not bad input: a bug of ours. One line, and the traceback in a log to report
+        log = _write_crash_log(argv)
+        where = f"; the details are in {log}" if log else ""
+        print(f"saucepan: internal error: {type(e).__name__}: {e}. This is a bug in saucepan, not in your input: "
+              f"please report it{' with that file' if log else ''}{where}", file=sys.stderr)
+        return 70  # EX_SOFTWARE
+
+
+def _write_crash_log(argv) -> str | None:
+    """The traceback of the exception being handled, with the command and versions, in a file of its own."""
+    import tempfile
+    import time
+    import traceback
+
+    try:
+        folder = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "saucepan"
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        folder = Path(tempfile.gettempdir())
+    path = folder / f"crash-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.log"
+    try:
+        path.write_text(f"saucepan {__version__}, Python {sys.version.split()[0]}\ncommand: "
+                        f"{' '.join(map(str, sys.argv[:1] + list(argv if argv is not None else sys.argv[1:])))}\n\n"
+                        f"{traceback.format_exc()}", encoding="utf-8")
+    except OSError:
+        return None
+    return str(path)

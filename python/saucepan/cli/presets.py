@@ -1,0 +1,62 @@
+"""``saucepan presets list|show|dirs`` and ``saucepan models``: the sauce presets and the blending models."""
+
+from __future__ import annotations
+
+from ..blending import MODEL_HELP
+from ..presets import user_dirs
+from .args import Parser, library, print_json
+
+
+def cmd_list(args) -> int:
+    lib = library(args)
+    if args.json:
+        print_json([{k: v for k, v in m.summary().items()} | {"path": m.path} for m in lib])
+        return 0
+    print(f"{'label':7} {'name':28} {'h [-]':>7} {'eta [Pa s^h]':>13} {'sigma_y [Pa]':>13} {'rho [kg/m3]':>11}")
+    for m in lib:
+        print(f"{m.label:7} {m.name[:28]:28} {m.h:7.3f} {m.eta:13.4g} {m.sigma_y:13.4g} {m.density:11.0f}")
+    return 0
+
+
+def cmd_show(args) -> int:
+    m = library(args).resolve(args.label)
+    d = m.summary() | {"path": m.path}
+    if args.json:
+        print_json(d)
+    else:
+        for k, v in d.items():
+            print(f"{k:20} {v}")
+    return 0
+
+
+def cmd_dirs(args) -> int:
+    for d in user_dirs(args.presets or ()):
+        print(d)
+    return 0
+
+
+def cmd_models(args) -> int:
+    if args.json:
+        print_json([{"name": n, "description": t} for n, t in MODEL_HELP.items()])
+    else:
+        for n, t in MODEL_HELP.items():
+            print(f"{n:15} {t}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    pr = sub.add_parser("presets", help="list and show sauce presets")
+    prs = pr.add_subparsers(dest="presets_command", required=True, parser_class=Parser)
+    pl = prs.add_parser("list", help="list presets")
+    pl.add_argument("--json", action="store_true")
+    pl.set_defaults(func=cmd_list)
+    ps = prs.add_parser("show", help="show one preset")
+    ps.add_argument("label")
+    ps.add_argument("--json", action="store_true")
+    ps.set_defaults(func=cmd_show)
+    pd = prs.add_parser("dirs", help="print the user preset folders searched")
+    pd.set_defaults(func=cmd_dirs)
+
+    mo = sub.add_parser("models", help="list blending models")
+    mo.add_argument("--json", action="store_true")
+    mo.set_defaults(func=cmd_models)

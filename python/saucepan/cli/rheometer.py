@@ -1,0 +1,35 @@
+"""``saucepan rheometer``: the virtual rheometer, planar Couette flow through the MPM solver."""
+
+from __future__ import annotations
+
+from ..blending import DEFAULT_MODEL
+from .args import mixture, parse_rates, print_json
+
+
+def cmd_rheometer(args) -> int:
+    from ..rheometer import measure
+
+    mats, weights = mixture(args)
+    readings = measure(mats, weights, parse_rates(args.rates), model=args.model or DEFAULT_MODEL,
+                       calibration=args.calibration, threads=args.threads, integrator=args.integrator)
+    if args.json:
+        print_json([r.to_json() for r in readings])
+    else:
+        print(f"{'rate [1/s]':>10} {'stress [Pa]':>12} {'sigma_Y+eta*rate^h [Pa]':>24} {'error':>7}")
+        for r in readings:
+            print(f"{r.rate:10.4g} {r.stress:12.5g} {r.expected:24.5g} {r.stress / r.expected - 1:7.2%}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    rh = sub.add_parser("rheometer", help="virtual rheometer: planar Couette flow through the MPM solver")
+    rh.add_argument("mixture", nargs="+", metavar="LABEL=WEIGHT")
+    rh.add_argument("--rates", required=True, help="shear rates [1/s], comma separated, e.g. 2,10,50,100")
+    rh.add_argument("--model", help=f"blending model or 'labels' (default {DEFAULT_MODEL})")
+    rh.add_argument("--calibration", choices=("measured", "paper"), default="measured",
+                    help="measured: rheometer values converted to the 3D model (default); paper: raw values")
+    rh.add_argument("--threads", type=int, default=None, help="OpenMP threads (default: all cores)")
+    rh.add_argument("--integrator", choices=("projection", "explicit"), default="projection",
+                    help="the solver's integrator, a scene's solver.integrator (default projection)")
+    rh.add_argument("--json", action="store_true")
+    rh.set_defaults(func=cmd_rheometer)

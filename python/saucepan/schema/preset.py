@@ -1,0 +1,67 @@
+"""The preset files (saucepan.preset): :data:`PRESET_SCHEMA`, the one schema every preset file is validated against
+(by :func:`saucepan.schema.validate`), with the tests of its labels, aliases and colours and the add-on's groups
+and looks."""
+
+from __future__ import annotations
+
+import re
+
+from ..materials import DEFAULT_KAPPA, DEFAULT_MU
+from .fields import Field
+from .limits import MAX_ETA, MAX_H, MAX_MODULUS, MAX_SIGMA_Y
+
+PRESET_FORMAT = "saucepan.preset/1"
+
+_LABEL = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_ALIAS = re.compile(r"^[a-z][a-z0-9-]*$")
+_COLOR = re.compile(r"^#[0-9A-Fa-f]{6}$")
+
+
+def is_label(s: str) -> bool:
+    return bool(_LABEL.match(s))
+
+
+def is_alias_list(v: list[str]) -> bool:
+    return all(_ALIAS.match(s) for s in v)
+
+
+def is_color(s: str) -> bool:
+    return bool(_COLOR.match(s))
+
+
+#: The groups of the Blender add-on's preset picker ("" for a preset of no group, listed under Other).
+PRESET_GROUPS = ("", "sweet", "savoury", "condiments")
+#: The kinds of default material the add-on gives a sauce (docs/addon.md, "Materials"); "" is glossy.
+PRESET_LOOKS = ("", "clear", "creamy", "glossy")
+
+#: The one schema every preset file is validated against.
+PRESET_SCHEMA: dict[str, Field] = {
+    "schema": Field("string", choices=(PRESET_FORMAT,), doc="format version"),
+    "label": Field("string", check=is_label, allowed="a label of letters, digits and _ starting with a letter",
+                   doc="the paper's label, superscripts written with an underscore (Ho_b)"),
+    "name": Field("string", check=lambda s: bool(s.strip()), allowed="a non-empty string", doc="display name"),
+    "aliases": Field("list[string]", default=[], check=is_alias_list,
+                     allowed="a list of lower-case names (letters, digits, -)", doc="artist names that resolve here"),
+    "h": Field("number", lo=0, hi=MAX_H, lo_open=True, unit="-", doc="Herschel-Bulkley power"),
+    "eta": Field("number", lo=0, hi=MAX_ETA, lo_open=True, unit="Pa s^h", doc="consistency"),
+    "sigma_y": Field("number", lo=0, hi=MAX_SIGMA_Y, unit="Pa", doc="yield stress"),
+    "density": Field("number", lo=100, hi=5000, unit="kg/m^3", doc="mass density"),
+    "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa",
+                   doc="bulk modulus (section 4.6)"),
+    "mu": Field("number", default=DEFAULT_MU, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa",
+                doc="shear modulus (section 4.6)"),
+    "color": Field("string", check=is_color, allowed='an sRGB colour "#RRGGBB"', doc="display colour"),
+    "group": Field("string", default="", choices=PRESET_GROUPS,
+                   doc="where the add-on's preset picker lists it (\"\": under Other)"),
+    "look": Field("string", default="", choices=PRESET_LOOKS,
+                  doc="the add-on's default material: clear (translucent), creamy (opaque, subsurface) or glossy "
+                      "(opaque); \"\" is glossy"),
+    "specimen": Field("string", default="", doc="what was measured"),
+    "brand": Field("string", default="", doc="brand of the specimen"),
+    "temperature_c": Field("number", default=None, lo=-50, hi=150, unit="degC", doc="temperature of the measurement"),
+    "geometry": Field("string", default="", choices=("", "cone", "parallel"), doc="rheometer geometry"),
+    "source": Field("string", doc="where h, eta and sigma_y come from"),
+    "density_source": Field("string", doc="where the density comes from"),
+    "density_from_paper": Field("bool", doc="false: the paper gives no densities"),
+    "notes": Field("string", default="", doc="anything else"),
+}

@@ -1,0 +1,96 @@
+"""The memory estimate (saucepan.bake.memory): its byte figures are the core's own, its particle count covers the
+fills and emitters, and a bake that cannot fit is refused before it starts (unless --force)."""
+
+import copy
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.cli.test_bad_input import BASE
+
+
+def edit(f):
+    d = copy.deepcopy(BASE)
+    f(d)
+    return d
+
+
+@pytest.mark.parametrize("blending", ["nonlinear", "labels"])
+@pytest.mark.parametrize("labels", [["Ho"], ["Ho", "My"], ["Ho", "My", "To", "Oy", "Ms", "Bb", "Wo", "Ke"]])
+def test_the_memory_formulas_are_the_cores(labels, blending):
+    from saucepan.bake import FBAR_PARTICLE_BYTES, PROJECTION_PARTICLE_BYTES, grid_bytes, node_bytes, particle_bytes
+    from saucepan.sim import Simulation
+
+    for (n, dx, fill), (integrator, volume_ratio) in itertools.product(
+            ((10, 0.002, 2), (7, 0.003, 2), (16, 0.002, 9)),
+            (("projection", "cell"), ("explicit", "cell"), ("explicit", "particle"))):
+        d = {"domain": {"min": [0, 0, 0], "max": [n * dx, 2 * n * dx, n * dx], "cell_size": dx},
+             "blending": blending, "solver": {"integrator": integrator, "volume_ratio": volume_ratio},
+             "fills": [{"shape": "box", "min": [0, 0, 0], "max": [fill * dx] * 3, "mixture": {m: 1 for m in labels}}]}
+        sim = Simulation(d)
+        core = sim.core
+        mixing = "labels" if blending == "labels" else "blend"
+        assert particle_bytes(len(labels), mixing) == core.bytes_per_particle
+        assert core.grid_bytes == 0  # the grid is sparse: nothing before the first substep
+        core.substep()
+        # the blocks of 4^3 storage nodes (a ghost node below each wall) that hold particles, and their +1
+        # neighbours inside the domain's n + 3 storage nodes per axis
+        storage = np.floor(sim.positions / dx + 0.25).astype(int)  # first stencil node + 1 ghost
+        occupied = np.unique(storage // 4, axis=0)
+        reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
+        last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
+        active = int(np.all(reach <= last, axis=1).sum())
+        nodes = 64 * active * node_bytes(len(labels), mixing, integrator, volume_ratio)
+        # the projection: each particle's cell slot; F-bar: that and its J at the substep's start
+        per = PROJECTION_PARTICLE_BYTES if integrator == "projection" else FBAR_PARTICLE_BYTES
+        nodes += per * sim.num_particles if (integrator, volume_ratio) != ("explicit", "particle") else 0
+        # the node arrays with up to 1/4 more room, and the block lists (a few bytes per block)
+        assert nodes <= core.grid_bytes <= 1.25 * nodes + 256 * active
+        assert core.grid_bytes <= grid_bytes((n, 2 * n, n), len(labels), sim.num_particles, mixing, integrator,
+                                             volume_ratio)
+
+
+def test_the_particle_estimate_counts_fills_and_emitters():
+    from saucepan.bake import estimate_memory
+    from saucepan.presets import load_library
+    from saucepan.schema import check_simulation
+    from saucepan.sim import Simulation
+
+    d = edit(lambda d: d.update(emitters=[{"center": [0.01, 0.01, 0.018], "radius": 0.002, "speed": 0.2,
+                                           "stop": 0.05, "mixture": {"Ho": 1}}]))
+    sim = {k: d[k] for k in ("domain", "fills", "emitters")}
+    est = estimate_memory(check_simulation(sim, load_library()), 1.0)
+    fill = Simulation(sim).num_particles
+    emitted = 0.2 * 3.141592653589793 * 0.002 ** 2 * 0.05 * 8 / 0.002 ** 3  # speed x area x 0.05 s x 8 per cell
+    assert est.particles == pytest.approx(fill + emitted, rel=0.01)
+    assert est.total == est.grid + 2 * est.particles * est.particle_bytes
+
+
+def test_a_bake_beyond_the_available_memory_is_refused_unless_forced(tmp_path, monkeypatch, capsys):
+    from saucepan import cli
+    from saucepan.bake import memory
+
+    p = tmp_path / "scene.json"
+    p.write_text(json.dumps(edit(lambda d: d["time"].update(frame_end=1))))
+    monkeypatch.setattr(memory, "available_memory", lambda: 500_000)  # 0.5 MB left
+    out = tmp_path / "out"
+    assert cli.main(["bake", str(p), "--out", str(out)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"saucepan: error: {p}: domain.cell_size: the bake would need about 0.00128 GB at its "
+                           "peak, more than the 0.0005 GB this machine has available (MemAvailable)"), line
+    assert "the grid over 1,000 cells takes 0.000581 GB" in line and "pass --force" in line
+    assert not out.exists()
+    assert cli.main(["bake", str(p), "--out", str(out), "--force"]) == 0
+    assert (out / "surface_0001.vdb").exists()
+
+
+def test_available_memory_reads_proc_meminfo():
+    from saucepan.bake import available_memory
+
+    text = Path("/proc/meminfo").read_text()
+    kb = int(next(line for line in text.splitlines() if line.startswith("MemAvailable:")).split()[1])
+    got = available_memory()
+    assert got is not None and 0 < got <= kb * 1024 * 1.5  # MemAvailable (or a cgroup's lower limit), moving
