@@ -34,4 +34,5 @@ def test_no_python_headers_in_the_core():
 
 def test_openvdb_headers_stay_in_few_translation_units():
     users = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "cpp").rglob("*.cpp") if "<openvdb/" in p.read_text())
-    assert users == ["cpp/saucepan/vdb/cache.cpp", "cpp/saucepan/vdb/levelset.cpp"]
+    assert users == ["cpp/saucepan/vdb/io.cpp", "cpp/saucepan/vdb/levelset.cpp", "cpp/saucepan/vdb/mesh.cpp",
+                     "cpp/saucepan/vdb/points.cpp", "cpp/saucepan/vdb/read.cpp", "cpp/saucepan/vdb/surface.cpp"]

@@ -6,8 +6,11 @@
 #include "../saucepan/fit.h"
 #include "../saucepan/limits.h"
 #include "../saucepan/mpm/solver.h"
-#include "../saucepan/vdb/cache.h"
 #include "../saucepan/vdb/levelset.h"
+#include "../saucepan/vdb/mesh.h"
+#include "../saucepan/vdb/points.h"
+#include "../saucepan/vdb/read.h"
+#include "../saucepan/vdb/surface.h"
 
 #include <Eigen/Core>
 #include <pybind11/numpy.h>

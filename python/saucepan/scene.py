@@ -43,7 +43,7 @@ from .schema import (MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, OUTPUT, SCENE, SCENE_FO
 
 @dataclass(frozen=True)
 class Surfacing:
-    """How the surface file is made from the particles (vdb/cache.h). Lengths in metres."""
+    """How the surface file is made from the particles (vdb/surface.h). Lengths in metres."""
 
     voxel_size: float        # [m]
     smoothing_radius: float  # standard deviation of the Gaussian over the particles' volume fraction [m]

@@ -1,5 +1,6 @@
 /// @file io.h
-/// @brief Internal helpers shared by the OpenVDB translation units (levelset.cpp, cache.cpp).
+/// @brief Internal helpers shared by the OpenVDB translation units of vdb/ (defined in io.cpp); the one header of the
+///        core that includes OpenVDB's, so only those translation units include it.
 #pragma once
 
 #include "../errors.h"
@@ -39,6 +40,10 @@ void writeFileAtomically(const std::string& path, const std::function<void(std::
 ///        writeFileAtomically).
 void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids,
                      const openvdb::MetaMap& meta = openvdb::MetaMap(), const CancelToken* cancel = nullptr);
+
+/// @brief FloatGrid @a gridName of the file at @a path; throws IoError if it cannot be read, lacks the grid or the
+///        grid is not a FloatGrid.
+openvdb::FloatGrid::Ptr readFloatGrid(const std::string& path, const std::string& gridName);
 
 } // namespace internal
 } // namespace vdb

@@ -1,6 +1,9 @@
 /// @file levelset.h
-/// @brief OpenVDB level-set output. The only translation unit of the core that includes OpenVDB headers, so that the
-///        MPM core recompiles fast (OpenVDB's tools take over a minute to compile).
+/// @brief Level sets made by OpenVDB: a sphere written to a file, and a triangle mesh turned into a signed distance
+///        field for colliders and fill volumes. OpenVDB's headers are included only by the translation units of
+///        vdb/ (levelset.cpp, surface.cpp, points.cpp, mesh.cpp, read.cpp, io.cpp) and by the internal io.h they
+///        share; this header and the other public ones of vdb/ include none, so the MPM core and the bindings
+///        recompile fast (OpenVDB's tools take over a minute to compile).
 #pragma once
 
 #include <cstdint>
@@ -18,9 +21,6 @@ namespace vdb {
 /// @return the number of active voxels written
 std::uint64_t writeSphereLevelSet(const std::string& path, const std::string& gridName, const double center[3],
                                   double radius, double voxelSize, double halfWidth = 3.0);
-
-/// @brief The names of the grids in an OpenVDB file.
-std::vector<std::string> gridNames(const std::string& path);
 
 /// @brief The OpenVDB library version, e.g. "10.0.1".
 std::string libraryVersion();
