@@ -237,9 +237,11 @@ void Simulation::gridUpdate(double dt)
                     if (len > 1e-6 * normals[q].norm()) basis[rank++] = u / len;
                     if (rank == 3) fixed = true;
                 }
-                if (fixed) c.kind = 3;
-                else if (rank == 1) c = {basis[0], firstWall, 1, static_cast<float>(firstFriction)};
-                else if (rank == 2) c = {basis[0].cross(basis[1]).normalized(), Vec3::Zero(), 2, 0.0f};
+                if (fixed) c.kind = NodeConstraint::Kind::Fixed;
+                else if (rank == 1)
+                    c = {basis[0], firstWall, NodeConstraint::Kind::Plane, static_cast<float>(firstFriction)};
+                else if (rank == 2)
+                    c = {basis[0].cross(basis[1]).normalized(), Vec3::Zero(), NodeConstraint::Kind::Line, 0.0f};
                 mNodeConstraint[n] = c;
             }
             if (mixing) { // eq. (43), Nagasawa 2019: the nodal dynamic mixing ratios

@@ -63,17 +63,6 @@ double dot(const std::vector<double>& a, const std::vector<double>& b, std::vect
     return s;
 }
 
-/// P v for the node's constraint: the part of @a v the boundary conditions leave free.
-inline Vec3 freePart(int kind, const Vec3& dir, const Vec3& v)
-{
-    switch (kind) {
-    case 0: return v;
-    case 1: return v - v.dot(dir) * dir;
-    case 2: return v.dot(dir) * dir;
-    default: return Vec3::Zero();
-    }
-}
-
 } // namespace
 
 void Simulation::cellCorner(std::size_t c, int k, int g[3]) const
@@ -198,7 +187,7 @@ void Simulation::project(double dt)
         for (int k = 0; k < 8; ++k) {
             const int j = corner[8 * s + k];
             const NodeConstraint& nc_ = mNodeConstraint[mPNodes[j]];
-            d += invMass[j] * grad[k].dot(freePart(nc_.kind, nc_.dir, grad[k]));
+            d += invMass[j] * grad[k].dot(nc_.freePart(grad[k]));
             div += grad[k].dot(mNodeVelocity[mPNodes[j]]);
         }
         diag[s] = dt * W[s] * W[s] * d + compliance[s];
@@ -220,7 +209,7 @@ void Simulation::project(double dt)
         for (long long j = 0; j < ln; ++j) {
             const Vec3 f = nodeForce(j, x);
             const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
-            u[j] = (dt * invMass[j]) * freePart(c.kind, c.dir, f);
+            u[j] = (dt * invMass[j]) * c.freePart(f);
         }
 #pragma omp parallel for schedule(dynamic, kChunk) if (par)
         for (long long s = 0; s < lc; ++s) {
@@ -253,7 +242,7 @@ void Simulation::project(double dt)
             for (int k = 0; k < 8; ++k) {
                 const int j = corner[8 * s + k];
                 const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
-                const Vec3 pg = (dt * W[s] * invMass[j]) * freePart(c.kind, c.dir, grad[k]);
+                const Vec3 pg = (dt * W[s] * invMass[j]) * c.freePart(grad[k]);
                 for (int k2 = 0; k2 < 8; ++k2) {
                     const int t = adjacent[8 * j + k2];
                     if (t < 0 || t > s) continue;
@@ -411,8 +400,8 @@ void Simulation::project(double dt)
         const Vec3 f = nodeForce(j, x);
         const NodeConstraint& c = mNodeConstraint[mPNodes[j]];
         Vec3& v = mNodeVelocity[mPNodes[j]];
-        v += (dt * invMass[j]) * freePart(c.kind, c.dir, f);
-        if (c.kind == 1 && c.friction > 0) {
+        v += (dt * invMass[j]) * c.freePart(f);
+        if (c.kind == NodeConstraint::Kind::Plane && c.friction > 0) {
             const double pushed = -(dt * invMass[j]) * f.dot(c.dir); // [m/s] into the wall, removed by P
             if (pushed > 0) {
                 const Vec3 rel = v - c.wallVelocity;

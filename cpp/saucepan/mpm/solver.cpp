@@ -99,12 +99,11 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
         for (const auto& m : mMaterials) cs.push_back({m.name, m.measured});
         mBlender = std::make_unique<blend::Blender>(std::move(cs), mSettings.model);
     }
-    resizeGrid();
+    chooseMixingNodes();
 }
 
-void Simulation::resizeGrid()
+void Simulation::chooseMixingNodes()
 {
-    // The grid is sparse: findActiveBlocks sizes the node arrays to the blocks particles reach, every substep.
     mMixingNodes = mNumMaterials > 1 && mSettings.mixing == Mixing::Blend;
 }
 

@@ -343,7 +343,9 @@ private:
     };
 
     // solver.cpp
-    void resizeGrid();
+    /// Whether the grid carries the node arrays of eq. (43) (mMixingNodes): with Mixing::Blend and 2 or more
+    /// constituents. The node arrays themselves are sized each substep, to the active blocks (findActiveBlocks).
+    void chooseMixingNodes();
     /// G2P and the particle update in one parallel loop (each particle right after its gather), then checkStability.
     void g2pAndUpdate(double dt);
 
@@ -505,10 +507,28 @@ private:
     // subspace the pressure may change the velocity in. Both integrators (assignCells, for the pressure solve or
     // VolumeRatio::Cell): per cell its slot (-1: none), found through the node index of the cell's lower corner
     struct NodeConstraint {
-        Vec3 dir = Vec3::Zero(); ///< kind 1: the wall normal; kind 2: the free direction
-        Vec3 wallVelocity = Vec3::Zero(); ///< kind 1: the wall's velocity at the node [m/s]
-        int kind = 0;            ///< 0 free, 1 a plane (slip), 2 a line (two slip normals), 3 fixed
-        float friction = 0;      ///< kind 1: the wall's Coulomb coefficient [-], applied to the pressure's push too
+        /// What the conditions at the node leave the pressure free to change.
+        enum class Kind {
+            Free,  ///< no condition acts: every direction
+            Plane, ///< one slip normal: the plane normal to dir
+            Line,  ///< two slip normals: the line along dir
+            Fixed, ///< sticky, a nozzle bore or three independent normals: nothing
+        };
+        Vec3 dir = Vec3::Zero(); ///< Kind::Plane: the wall normal; Kind::Line: the free direction [-]
+        Vec3 wallVelocity = Vec3::Zero(); ///< Kind::Plane: the wall's velocity at the node [m/s]
+        Kind kind = Kind::Free;
+        float friction = 0; ///< Kind::Plane: the wall's Coulomb coefficient [-], applied to the pressure's push too
+
+        /// P v: the part of @a v the conditions leave free (pressure.cpp's projection of a node's force).
+        Vec3 freePart(const Vec3& v) const
+        {
+            switch (kind) {
+            case Kind::Free: return v;
+            case Kind::Plane: return v - v.dot(dir) * dir;
+            case Kind::Line: return v.dot(dir) * dir;
+            default: return Vec3::Zero();
+            }
+        }
     };
     std::vector<NodeConstraint> mNodeConstraint; // storage node index
     // BoundaryPosition::Surface (grid.cpp): one solid's condition at a node, and the nodes that take ghost velocities
