@@ -103,31 +103,24 @@ void Simulation::gridUpdate(double dt)
                             const Bore*& bore) {
         numConds = 0;
         for (const internal::PosedCollider& pc : posed) {
-            if ((xi.array() < pc.lo.array() - dx).any() || (xi.array() > pc.hi.array() + dx).any()) continue;
-            const Vec3 local = pc.Rinv * (xi - pc.T);
-            const Sdf& sdf = *pc.collider->sdf;
-            const double phi = sdf.phi(local);
+            if (!pc.mayHold(xi, dx)) continue;
+            const Vec3 local = pc.toLocal(xi);
+            const double phi = pc.collider->sdf->phi(local);
             if (phi >= onSurface) continue;
-            const Vec3 normal = pc.R * sdf.gradient(local);
+            const Vec3 normal = pc.worldGradient(local);
             // the collider's velocity at the node (Nodes) or at the surface point (Surface)
             const Vec3 at = ghosts ? Vec3(xi - phi * normal) : xi;
             if (numConds < 13) // more colliders overlapping at one node are not kept
-                conds[numConds++] = {normal, pc.v + pc.omega.cross(at - pc.T), phi, pc.collider->type,
-                                     pc.collider->friction};
+                conds[numConds++] = {normal, pc.velocityAt(at), phi, pc.collider->type, pc.collider->friction};
         }
         numColliders = numConds;
         for (int a = 0; a < 3; ++a) { // the domain's walls: nodes on or beyond them
             if (mPeriodic[a]) continue;
-            Vec3 normal = Vec3::Zero();
-            if (idx[a] <= 0) {
-                normal[a] = 1;
-                const Wall& w = mDomain.walls[2 * a];
-                conds[numConds++] = {normal, w.velocity, idx[a] * dx, w.type, w.friction};
-            } else if (idx[a] >= mNumCells[a]) {
-                normal[a] = -1;
-                const Wall& w = mDomain.walls[2 * a + 1];
-                conds[numConds++] = {normal, w.velocity, (mNumCells[a] - idx[a]) * dx, w.type, w.friction};
-            }
+            const int side = idx[a] <= 0 ? 0 : idx[a] >= mNumCells[a] ? 1 : -1; // the low wall, the high one
+            if (side < 0) continue;
+            const Wall& w = mDomain.walls[2 * a + side];
+            conds[numConds++] = {wallNormal(a, side), w.velocity, (side ? mNumCells[a] - idx[a] : idx[a]) * dx, w.type,
+                                 w.friction};
         }
         bore = nullptr;
         for (const Bore& b : bores) {

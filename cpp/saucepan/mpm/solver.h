@@ -172,13 +172,29 @@ struct Emitter {
 };
 
 namespace internal {
-/// A collider posed where the material will be after a substep, with its world bounds and rigid velocity.
+/// A collider posed where the material will be after a substep, with its world bounds and rigid velocity. The
+/// grid update (at the nodes, grid.cpp), the particles' push-out (update.cpp) and colliderDistances ask it the
+/// same questions through the members below.
 struct PosedCollider {
     const Collider* collider;
     Quat R, Rinv;        ///< rotation local -> world and back
     Vec3 T;              ///< translation [m]
     Vec3 v, omega;       ///< linear [m/s] and angular [rad/s] velocity
     Vec3 lo, hi;         ///< world bounds of the inside [m] (infinite for unbounded SDFs, e.g. planes)
+
+    /// Whether world point @a x [m] lies within the world bounds grown by @a margin [m] on every side (outside
+    /// them it is outside the solid, by more than @a margin along some axis).
+    bool mayHold(const Vec3& x, double margin) const
+    {
+        return !((x.array() < lo.array() - margin).any() || (x.array() > hi.array() + margin).any());
+    }
+    /// World point @a x [m] in the collider's local frame [m], where its SDF is defined.
+    Vec3 toLocal(const Vec3& x) const { return Rinv * (x - T); }
+    /// The SDF's gradient at local point @a local [m], turned into the world frame [-] (the outward normal where
+    /// |grad phi| = 1).
+    Vec3 worldGradient(const Vec3& local) const { return R * collider->sdf->gradient(local); }
+    /// The collider's rigid velocity at world point @a x [m]: v + omega x (x - T) [m/s].
+    Vec3 velocityAt(const Vec3& x) const { return v + omega.cross(x - T); }
 };
 /// @a c at its pose at time @a tPose [s], moving with its velocity at @a tVelocity [s].
 PosedCollider poseCollider(const Collider& c, double tPose, double tVelocity);
@@ -387,6 +403,14 @@ private:
     void gridUpdate(double dt);
     /// One boundary condition on node velocity @a v [m/s]: wall normal @a n, wall velocity @a vWall [m/s].
     void applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Boundary type, double friction) const;
+    /// The inward unit normal of the domain wall on axis @a a (0 x, 1 y, 2 z), @a side 0 (low) or 1 (high): the
+    /// normal of its condition at the nodes (gridUpdate) and at the particles (pushOut).
+    static Vec3 wallNormal(int a, int side)
+    {
+        Vec3 n = Vec3::Zero();
+        n[a] = side ? -1 : 1;
+        return n;
+    }
     /// BoundaryPosition::Surface: each ghost's sample stencil and mode, and the shares of their mass and momentum
     /// the nodes around their samples take (mGhostShares), before the node velocities are solved.
     void ghostCoupling(double dt);

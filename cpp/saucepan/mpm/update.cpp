@@ -54,23 +54,22 @@ EhbParams Simulation::params(std::size_t p) const
 void Simulation::pushOut(Vec3& x, Vec3& v) const
 {
     for (const internal::PosedCollider& pc : mPosedColliders) {
-        if ((x.array() < pc.lo.array()).any() || (x.array() > pc.hi.array()).any()) continue;
-        const Sdf& sdf = *pc.collider->sdf;
+        if (!pc.mayHold(x, 0.0)) continue;
         Vec3 normal = Vec3::Zero();
         // to the nearest surface point, x - phi n (exact for a true distance field in one step); a mesh's sampled
         // field is not one near thin parts (a spoon's bowl), so the step repeats while the point is still inside
         for (int step = 0; step < 4; ++step) {
-            const Vec3 local = pc.Rinv * (x - pc.T);
-            const double phi = sdf.phi(local); // [m], negative inside
+            const Vec3 local = pc.toLocal(x);
+            const double phi = pc.collider->sdf->phi(local); // [m], negative inside
             if (!(phi < 0)) break;
-            Vec3 n = pc.R * sdf.gradient(local);
+            Vec3 n = pc.worldGradient(local);
             const double len = n.norm();
             if (!(len > 0)) break;
             normal = n / len;
             x -= phi * normal;
         }
         if (normal.isZero()) continue;
-        const Vec3 vc = pc.v + pc.omega.cross(x - pc.T); // the collider's velocity there [m/s]
+        const Vec3 vc = pc.velocityAt(x); // the collider's velocity there [m/s]
         applyBoundary(v, normal, vc, pc.collider->type, pc.collider->friction);
     }
     for (int a = 0; a < 3; ++a) {
@@ -83,10 +82,8 @@ void Simulation::pushOut(Vec3& x, Vec3& v) const
             const double wall = side ? mDomain.hi[a] : mDomain.lo[a];
             if (side ? !(x[a] > wall) : !(x[a] < wall)) continue;
             x[a] = wall;
-            Vec3 normal = Vec3::Zero();
-            normal[a] = side ? -1 : 1;
             const Wall& w = mDomain.walls[2 * a + side];
-            applyBoundary(v, normal, w.velocity, w.type, w.friction);
+            applyBoundary(v, wallNormal(a, side), w.velocity, w.type, w.friction);
         }
     }
 }
@@ -101,7 +98,7 @@ std::vector<double> Simulation::colliderDistances(const double* x, std::size_t n
     for (long long i = 0; i < static_cast<long long>(n); ++i) {
         const Vec3 xi(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
         for (std::size_t j = 0; j < k; ++j)
-            phi[static_cast<std::size_t>(i) * k + j] = posed[j].collider->sdf->phi(posed[j].Rinv * (xi - posed[j].T));
+            phi[static_cast<std::size_t>(i) * k + j] = posed[j].collider->sdf->phi(posed[j].toLocal(xi));
     }
     return phi;
 }
