@@ -30,7 +30,8 @@ public:
     Vec3 gradient(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
 private:
-    Vec3 mPoint, mNormal;
+    Vec3 mPoint;  ///< a point of the plane [m]
+    Vec3 mNormal; ///< its unit outward normal [-]
 };
 
 /// @brief Axis-aligned box from @a lo to @a hi (local frame).
@@ -40,7 +41,8 @@ public:
     double phi(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
 private:
-    Vec3 mCenter, mHalf;
+    Vec3 mCenter; ///< [m]
+    Vec3 mHalf;   ///< half the edge lengths [m]
 };
 
 /// @brief Sphere of @a radius [m] about @a center.
@@ -51,8 +53,8 @@ public:
     Vec3 gradient(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
 private:
-    Vec3 mCenter;
-    double mRadius;
+    Vec3 mCenter;   ///< [m]
+    double mRadius; ///< [m]
 };
 
 /// @brief Solid cylinder between @a a and @a b (axis end points) of @a radius [m].
@@ -62,8 +64,10 @@ public:
     double phi(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
 private:
-    Vec3 mBase, mAxis;       // end point a [m], unit axis from a to b
-    double mLength, mRadius; // [m]
+    Vec3 mBase;     ///< end point a [m]
+    Vec3 mAxis;     ///< unit axis from a to b [-]
+    double mLength; ///< |b - a| [m]
+    double mRadius; ///< [m]
 };
 
 /// @brief A sampled SDF on a regular grid (trilinear), e.g. a triangle mesh turned into a level set by OpenVDB
