@@ -32,13 +32,8 @@ target_include_directories(saucepan_core PUBLIC cpp)
 target_link_libraries(saucepan_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 target_compile_options(saucepan_core PRIVATE -Wall -Wextra -O3 -march=x86-64-v2)
 
-add_library(saucepan_vdb STATIC
-  cpp/saucepan/vdb/io.cpp
-  cpp/saucepan/vdb/levelset.cpp
-  cpp/saucepan/vdb/surface.cpp
-  cpp/saucepan/vdb/points.cpp
-  cpp/saucepan/vdb/mesh.cpp
-  cpp/saucepan/vdb/read.cpp)
+add_library(saucepan_vdb STATIC cpp/saucepan/vdb/io.cpp cpp/saucepan/vdb/levelset.cpp cpp/saucepan/vdb/surface.cpp
+  cpp/saucepan/vdb/points.cpp cpp/saucepan/vdb/mesh.cpp cpp/saucepan/vdb/read.cpp)
 target_include_directories(saucepan_vdb PUBLIC cpp)
 target_link_libraries(saucepan_vdb PUBLIC saucepan_core OpenVDB::openvdb)
 
