@@ -40,7 +40,8 @@ target_link_libraries(saucepan_vdb PUBLIC saucepan_core OpenVDB::openvdb)
 if(SKBUILD)
   set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/mpm.cpp)
+  pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/errors.cpp cpp/bindings/material.cpp
+    cpp/bindings/blend.cpp cpp/bindings/fit.cpp cpp/bindings/vdb.cpp cpp/bindings/mpm.cpp)
   target_link_libraries(_core PRIVATE saucepan_core saucepan_vdb)
   # Export only PyInit__core and keep every other symbol local: a pybind11 module linking OpenVDB crashed in
   # openvdb::initialize() when GCC exported a vague-linkage std::call_once helper from OpenVDB's templates.

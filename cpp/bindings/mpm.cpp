@@ -2,21 +2,19 @@
 /// @brief Bindings of the MPM solver (saucepan::mpm) into saucepan._core. Particle arrays are zero-copy numpy views
 ///        that keep the simulation alive; they stay valid until the particle count changes (emitters, add_*), so
 ///        fetch them again after advance().
+#include "common.h"
+
+#include "../saucepan/limits.h"
 #include "../saucepan/mpm/kernel.h"
 #include "../saucepan/mpm/solver.h"
 #include "../saucepan/vdb/levelset.h"
 
-#include <pybind11/numpy.h>
-#include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
+namespace saucepan {
+namespace bindings {
 
-namespace py = pybind11;
-using namespace saucepan;
 using namespace saucepan::mpm;
 
 namespace {
-
-using Arr = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 Vec3 vec3(const std::array<double, 3>& a) { return Vec3(a[0], a[1], a[2]); }
 Quat quat(const std::array<double, 4>& q) { return Quat(q[0], q[1], q[2], q[3]).normalized(); } // w, x, y, z
@@ -82,6 +80,7 @@ py::array mixtureView(py::object owner, std::vector<float>& a)
 
 void bindMpm(py::module_& m)
 {
+    m.attr("MAX_CONSTITUENTS") = kMaxConstituents; // the most constituents one Simulation accepts
     m.def("ugimp_axis_weights", [](double xr, double l, double dx) {
         const AxisWeights a = axisWeights(xr, l, dx);
         return py::make_tuple(a.base, std::array<double, 3>{a.w[0], a.w[1], a.w[2]},
@@ -115,14 +114,14 @@ void bindMpm(py::module_& m)
             return std::make_shared<CylinderSdf>(vec3(a), vec3(b), r);
         }), py::arg("a"), py::arg("b"), py::arg("radius"), "Solid cylinder with axis end points a, b.");
     py::class_<GridSdf, Sdf, std::shared_ptr<GridSdf>>(m, "GridSdf");
-    m.def("mesh_sdf", [](Arr vertices, py::array_t<int, py::array::c_style | py::array::forcecast> triangles,
+    m.def("mesh_sdf", [](F64 vertices, py::array_t<int, py::array::c_style | py::array::forcecast> triangles,
                          double voxel, const CancelToken* cancel) {
         std::vector<double> v(vertices.data(), vertices.data() + vertices.size());
         std::vector<int> t(triangles.data(), triangles.data() + triangles.size());
         py::gil_scoped_release release;
         return vdb::meshToSdf(v, t, voxel, cancel);
     }, py::arg("vertices"), py::arg("triangles"), py::arg("voxel"),
-          py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
+          py::arg("cancel") = kNoCancel,
           "A closed triangle mesh (vertices (n, 3) [m], triangles (m, 3)) as an SDF, through OpenVDB. Releases the "
           "GIL; cancel: a CancelToken that stops it (Cancelled).");
 
@@ -218,11 +217,11 @@ void bindMpm(py::module_& m)
         }, py::arg("sdf"), py::arg("rotation") = std::array<double, 4>{1, 0, 0, 0},
            py::arg("translation") = std::array<double, 3>{0, 0, 0}, py::arg("mixture"),
            py::arg("velocity") = std::array<double, 3>{0, 0, 0}, py::arg("jitter") = 0.5,
-           py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
+           py::arg("cancel") = kNoCancel,
            "Seed 8 jittered particles per cell inside the posed SDF; returns how many. Releases the GIL; cancel: a "
            "CancelToken polled per layer of seeds (Cancelled; the particles seeded so far stay: discard the "
            "simulation).")
-        .def("add_particles", [](PySimulation& s, Arr x, Arr v, Arr alpha) {
+        .def("add_particles", [](PySimulation& s, F64 x, F64 v, F64 alpha) {
             const std::size_t n = x.ndim() == 2 ? x.shape(0) : 0;
             if (x.ndim() != 2 || x.shape(1) != 3 || v.ndim() != 2 || v.shape(0) != x.shape(0) || v.shape(1) != 3)
                 throw DomainError("add_particles: x and v must be (n, 3) arrays");
@@ -255,16 +254,7 @@ void bindMpm(py::module_& m)
         .def("add_emitter", [](PySimulation& s, std::array<double, 3> c, std::array<double, 3> dir, double radius,
                                double speed, double start, double stop, const std::vector<double>& mixture,
                                double jitter) {
-            Emitter e;
-            e.center = vec3(c);
-            e.direction = vec3(dir);
-            e.radius = radius;
-            e.speed = speed;
-            e.start = start;
-            e.stop = stop;
-            e.mixture = mixture;
-            e.jitter = jitter;
-            s.sim->addEmitter(std::move(e));
+            s.sim->addEmitter(Emitter{vec3(c), vec3(dir), radius, speed, start, stop, mixture, jitter});
         }, py::arg("center"), py::arg("direction"), py::arg("radius"), py::arg("speed"), py::arg("start") = 0.0,
            py::arg("stop") = 1e30, py::arg("mixture"), py::arg("jitter") = 1.0,
            "A nozzle: a disk of radius [m] at center [m] extruding along direction at speed [m/s] from start to stop "
@@ -289,7 +279,7 @@ void bindMpm(py::module_& m)
                 bytes = s.sim->saveState(cancel);
             }
             return py::bytes(bytes);
-        }, py::arg("cancel") = static_cast<const CancelToken*>(nullptr),
+        }, py::arg("cancel") = kNoCancel,
            "The whole evolving state as bytes (a checkpoint); views fetched before stay valid. Releases the GIL; "
            "cancel: a CancelToken polled between the particle arrays (Cancelled).")
         .def("load_state", [](PySimulation& s, const py::bytes& b) {
@@ -429,3 +419,6 @@ void bindMpm(py::module_& m)
                         {sizeof(Mat3), 8, 24});
         }, "(n, 3, 3) APIC affine matrices B_p [m^2/s], a writable zero-copy view");
 }
+
+} // namespace bindings
+} // namespace saucepan

@@ -11,7 +11,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-# --- errors: the core's exception family (cpp/saucepan/errors.h, mapped in cpp/bindings/module.cpp) ---------------
+# --- errors: the core's exception family (cpp/saucepan/errors.h, mapped in cpp/bindings/errors.cpp) ---------------
 
 class Error(RuntimeError):
     """Base of the core's runtime errors."""
