@@ -211,16 +211,16 @@ def _band_colour_points(surface_path):
     if not labels:
         return None
     s = _core.read_level_set(surface_path, "surface")
-    keep = np.abs(s["values"]) <= s["voxel_size"]
+    keep = np.abs(s.values) <= s.voxel_size
     mix = np.zeros((int(keep.sum()), len(labels)))
     for j, label in enumerate(labels):
         d = _core.read_level_set(surface_path, f"mix_{label}")
-        if d["positions"].shape != s["positions"].shape or not np.array_equal(d["positions"], s["positions"]):
+        if d.positions.shape != s.positions.shape or not np.array_equal(d.positions, s.positions):
             return None  # not written on the surface's band (an older file): the particles give the colour
-        mix[:, j] = d["values"][keep]
+        mix[:, j] = d.values[keep]
     mix = np.clip(mix, 0.0, None)
     some = mix.sum(1) > 1e-3  # voxels with no sauce nearby carry no mixture: their neighbours colour the surface
-    return s["positions"][keep][some], mix[some], labels
+    return s.positions[keep][some], mix[some], labels
 
 
 def load_particles(pts, frame):
@@ -240,7 +240,7 @@ def load_particles(pts, frame):
         x, mix, labels = band
     elif points and os.path.isfile(points):
         d = _core.read_points(points)
-        x, mix, labels = d["positions"], d["mixture"], d["labels"]
+        x, mix, labels = d.positions, d.mixture, d.labels
     else:
         mesh.clear_geometry()
         return 0

@@ -68,7 +68,7 @@ def show(context, domain, out, frame):
     if not os.path.isfile(path):
         return None
     d = _core.read_points(path)
-    x, mix, labels = d["positions"], d["mixture"], d["labels"]
+    x, mix, labels = d.positions, d.mixture, d.labels
     n = len(x)
     m = _manifest(out)
     colors = {c["label"]: c["color"] for c in m.get("materials", [])}

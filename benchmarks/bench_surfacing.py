@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     s = args.spacing
     if args.points:
         d = _core.read_points(args.points)
-        x, v, mix, labels = d["positions"], d["velocities"], d["mixture"], d["labels"]
+        x, v, mix, labels = d.positions, d.velocities, d.mixture, d.labels
     else:
         x = synthetic(args.particles, s)
         v = np.zeros_like(x)
@@ -69,10 +69,10 @@ def main(argv=None) -> int:
         path = os.path.join(tmp, "surface_0001.vdb")
         for i in range(args.repeat):
             r = _core.write_surface(path, x, v, mix, labels, s / 2, s, 1.2 * s)
-            build.append(r["surfacing_s"])
-            write.append(r["write_s"])
-            print(f"run {i + 1}: build {r['surfacing_s']:.3f} s, write {r['write_s']:.3f} s, "
-                  f"{r['active_voxels']} active voxels, level {r['level']:.3f}")
+            build.append(r.surfacing_s)
+            write.append(r.write_s)
+            print(f"run {i + 1}: build {r.surfacing_s:.3f} s, write {r.write_s:.3f} s, "
+                  f"{r.active_voxels} active voxels, level {r.level:.3f}")
         m = _core.normal_deviation(path, "surface", 4 * s)
         # the enclosed volume a second way: the closed mesh of the zero crossing (volumeToMesh, adaptivity 0),
         # by the divergence theorem, sum over triangles of a . (b x c) / 6
@@ -84,8 +84,8 @@ def main(argv=None) -> int:
     b, w = statistics.median(build), statistics.median(write)
     print(f"{len(x)} particles, {_core.openmp_max_threads()} threads: median build {b:.3f} s + write {w:.3f} s = "
           f"{b + w:.3f} s per frame, {len(x) / (b + w):,.0f} particles/s")
-    print(f"normals: median {m['median']:.1f}, 90th percentile {m['p90']:.1f} degrees (within {4 * s * 1e3:g} mm); "
-          f"volume {m['volume'] / (len(x) * s ** 3):.3f} of the particles' (OpenVDB levelSetVolume), "
+    print(f"normals: median {m.median:.1f}, 90th percentile {m.p90:.1f} degrees (within {4 * s * 1e3:g} mm); "
+          f"volume {m.volume / (len(x) * s ** 3):.3f} of the particles' (OpenVDB levelSetVolume), "
           f"{mesh_volume / (len(x) * s ** 3):.3f} (its mesh)")
     return 0
 

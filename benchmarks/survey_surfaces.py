@@ -46,19 +46,19 @@ def survey(name: str, resolution: str, seconds: float, out: Path, resume: bool) 
     records = (read_manifest(bake_dir) or {}).get("frames") or {}
     walls = [float(r.get("wall_s", 0.0)) for r in records.values() if isinstance(r, dict)]
     d = _core.read_points(str(frame_path(bake_dir, "particles", last)))
-    pts = d["positions"]
+    pts = d.positions
     s = scene.surfacing
     spacing = s.particle_spacing
     # surfaced again here with the scene's settings, so that the figures are this build's even on a resumed bake
     with tempfile.TemporaryDirectory(prefix="saucepan-survey-") as tmp:
         surf = Path(tmp) / "surface.vdb"
-        _core.write_surface(str(surf), pts, d["velocities"], d["mixture"], d["labels"], s.voxel_size, spacing,
+        _core.write_surface(str(surf), pts, d.velocities, d.mixture, d.labels, s.voxel_size, spacing,
                             s.smoothing_radius, half_width=s.half_width, keep_volume=s.keep_volume)
         dev = _core.normal_deviation(str(surf), "surface", 0.001)
     a = arrangement_of_points(pts, spacing, last)
     return {"scene": name, "resolution": resolution, "frame": last, "time_s": (last - scene.frame_start) / scene.fps,
-            "particles": len(pts), "s_per_frame": sum(walls) / max(1, len(walls)), "median_deg": dev["median"], "p90_deg": dev["p90"],
-            "volume_ratio": dev["volume"] / (len(pts) * spacing ** 3), "nn_median": a.nn_median, "nn_p05": a.nn_p05,
+            "particles": len(pts), "s_per_frame": sum(walls) / max(1, len(walls)), "median_deg": dev.median, "p90_deg": dev.p90,
+            "volume_ratio": dev.volume / (len(pts) * spacing ** 3), "nn_median": a.nn_median, "nn_p05": a.nn_p05,
             "gap_max": a.gap_max, "gap_p999": a.gap_p999, "gap_over_1": a.gap_over_1}
 
 

@@ -38,7 +38,7 @@ def main() -> None:
         axes[0, col].set_title(f"{label}, frame {a.frame}: nearest neighbour median {r.nn_median:.2f} spacings,\n"
                                f"{100 * r.gap_over_1:.1f}% of the sauce farther than 1 spacing from a particle",
                                fontsize=9)
-        x = _core.read_points(str(frame_path(bake, "particles", a.frame)))["positions"]
+        x = _core.read_points(str(frame_path(bake, "particles", a.frame))).positions
         low = x[:, 2] < np.percentile(x[:, 2], 70)
         ax = axes[1, col]
         sc = ax.scatter(1e3 * x[low, 0], 1e3 * x[low, 1], c=1e3 * x[low, 2], s=0.6, cmap="viridis")

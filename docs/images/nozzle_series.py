@@ -38,21 +38,21 @@ def panel(bake: Path, frame: int, extent):
     axis = bake_axis(bake)
     u, v, w = plate_frame(axis)
     d = _core.read_level_set(str(frame_path(bake, "surface", frame)), "surface", inside_only=True)
-    rel = d["positions"] - axis.origin
+    rel = d.positions - axis.origin
     pu, pv, pw = rel @ u, rel @ v, rel @ w
     u0, u1, v0, v1 = extent
     nu, nv = int(round((u1 - u0) / PIXEL)), int(round((v1 - v0) / PIXEL))
     iu = np.clip(((pu - u0) / PIXEL).astype(int), 0, nu - 1)
     iv = np.clip(((pv - v0) / PIXEL).astype(int), 0, nv - 1)
     height = np.zeros(nu * nv)
-    np.maximum.at(height, iu * nv + iv, pw - d["values"])  # the top of the sauce above the plate [m]
+    np.maximum.at(height, iu * nv + iv, pw - d.values)  # the top of the sauce above the plate [m]
     height = height.reshape(nu, nv)
     # colour: the particles' mixtures, averaged per pixel
     pts = _core.read_points(str(frame_path(bake, "particles", frame)))
     colors = {mat["label"]: np.array(hex_rgb(mat.get("color", ""))) for mat in m.get("materials", [])}
-    mix = pts["mixture"] / np.maximum(pts["mixture"].sum(1, keepdims=True), 1e-12)
-    rgb_p = sum(mix[:, j:j + 1] * colors.get(lab, np.array(hex_rgb(""))) for j, lab in enumerate(pts["labels"]))
-    qrel = pts["positions"] - axis.origin
+    mix = pts.mixture / np.maximum(pts.mixture.sum(1, keepdims=True), 1e-12)
+    rgb_p = sum(mix[:, j:j + 1] * colors.get(lab, np.array(hex_rgb(""))) for j, lab in enumerate(pts.labels))
+    qrel = pts.positions - axis.origin
     ju = np.clip(((qrel @ u - u0) / PIXEL).astype(int), 0, nu - 1)
     jv = np.clip(((qrel @ v - v0) / PIXEL).astype(int), 0, nv - 1)
     k = ju * nv + jv

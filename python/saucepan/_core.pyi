@@ -129,9 +129,28 @@ def blend_density(fractions: Sequence[float], densities: Sequence[float]) -> flo
 def nonlinear_h_domain() -> tuple[float, float]:
     """The open interval of h [-] where f(h) of eq. (31) is negative: about (0.0374, 1.1478)."""
 
+class FitResult:
+    """What fit_herschel_bulkley found: the parameters and how well they fit."""
+
+    @property
+    def h(self) -> float:
+        """Herschel-Bulkley power [-]."""
+    @property
+    def eta(self) -> float:
+        """Consistency [Pa s^h]."""
+    @property
+    def sigma_y(self) -> float:
+        """Yield stress [Pa]."""
+    @property
+    def relative_error(self) -> list[float]:
+        """Per point, (model - measured) / measured [-], in the order of the rates."""
+    @property
+    def objective(self) -> float:
+        """The sum of squared relative errors of eq. (2) [-]."""
+
 def fit_herschel_bulkley(rates: Sequence[float], stresses: Sequence[float], h_min: float = 0.02,
-                         h_max: float = 3.0) -> dict[str, float]:
-    """Relative least-squares fit of eq. (2) to rates [1/s] and stresses [Pa], sigma_y >= 0: keys h [-],
+                         h_max: float = 3.0) -> FitResult:
+    """Relative least-squares fit of eq. (2) to rates [1/s] and stresses [Pa], sigma_y >= 0: h [-],
     eta [Pa s^h], sigma_y [Pa], relative_error [-], objective [-]."""
 
 # --- the MPM solver (docs/solver.md, docs/physics.md) ----------------------------------------------------------------
@@ -348,20 +367,122 @@ class Simulation:
 
 # --- OpenVDB --------------------------------------------------------------------------------------------------------
 
+class SurfaceResult:
+    """What write_surface did and how long each half took."""
+
+    @property
+    def active_voxels(self) -> int:
+        """Active voxels of the level set 'surface'."""
+    @property
+    def level(self) -> float:
+        """The volume fraction the surface was drawn at [-]."""
+    @property
+    def particle_volume(self) -> float:
+        """The particles' volume [m^3]."""
+    @property
+    def enclosed_volume(self) -> float:
+        """Volume where the smoothed volume fraction exceeds the level [m^3]."""
+    @property
+    def surfacing_s(self) -> float:
+        """Wall time of rasterising, smoothing, redistancing and sampling [s]."""
+    @property
+    def write_s(self) -> float:
+        """Wall time of writing the file [s]."""
+
+class NormalDeviation:
+    """How rough a level set is: over the voxels of its zero band, the angles between each unit normal and the mean
+    normal of the band nearby."""
+
+    @property
+    def count(self) -> int:
+        """Voxels of the zero band."""
+    @property
+    def median(self) -> float:
+        """[degrees]"""
+    @property
+    def p90(self) -> float:
+        """90th percentile [degrees]."""
+    @property
+    def volume(self) -> float:
+        """Enclosed volume [m^3]."""
+
+class PointsData:
+    """The points of a points file, in file order; the arrays are zero-copy views of what was read, which they keep
+    alive."""
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """(n, 3) positions [m]."""
+    @property
+    def velocities(self) -> NDArray[np.float32]:
+        """(n, 3) velocities [m/s] (zeros if the file has no v)."""
+    @property
+    def ids(self) -> NDArray[np.int64]:
+        """(n,) ids (-1 if the file has no id)."""
+    @property
+    def labels(self) -> list[str]:
+        """The constituents: the file's mix_<label> attributes."""
+    @property
+    def mixture(self) -> NDArray[np.float32]:
+        """(n, K) mixing ratios [-], a column per label."""
+
+class LevelSetData:
+    """The active voxels of a FloatGrid, in tree order; the arrays are zero-copy views of what was read, which they
+    keep alive."""
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """(n, 3) voxel centres [m]."""
+    @property
+    def values(self) -> NDArray[np.float32]:
+        """(n,) values (of a level set: signed distance [m], negative inside)."""
+    @property
+    def voxel_size(self) -> float:
+        """The grid's voxel size along x [m]."""
+    @property
+    def level_set(self) -> bool:
+        """The grid's class is level set."""
+
+class MeshResult:
+    """What write_mesh wrote and how long each part took."""
+
+    @property
+    def vertices(self) -> int:
+        """Vertices written."""
+    @property
+    def triangles(self) -> int:
+        """Triangles written."""
+    @property
+    def properties(self) -> list[str]:
+        """Per-vertex properties after x y z, in file order."""
+    @property
+    def read_s(self) -> float:
+        """Wall time of reading the surface file [s]."""
+    @property
+    def mesh_s(self) -> float:
+        """Wall time of volumeToMesh and splitting the quads [s]."""
+    @property
+    def sample_s(self) -> float:
+        """Wall time of sampling velocity and mixture at the vertices [s]."""
+    @property
+    def write_s(self) -> float:
+        """Wall time of writing the PLY file [s]."""
+
 def write_sphere_level_set(path: str, grid_name: str, center: Sequence[float], radius: float, voxel_size: float,
                            half_width: float = 3.0) -> int:
     """Write a sphere level set (center, radius, voxel_size [m]; half_width [voxels]); returns the active voxels."""
 
 def write_surface(path: str, positions: ArrayLike, velocities: ArrayLike, mixture: ArrayLike, labels: Sequence[str],
                   voxel_size: float, particle_spacing: float, smoothing_radius: float, half_width: float = 3.0,
-                  keep_volume: bool = True, cancel: CancelToken | None = None) -> dict[str, Any]:
+                  keep_volume: bool = True, cancel: CancelToken | None = None) -> SurfaceResult:
     """Write the grids surface (level set [m]), velocity [m/s] and mix_<label> [-] from particles (positions [m],
     velocities [m/s], mixture (n, K)): the isosurface of their volume fraction (particle_spacing^3 each [m^3])
     smoothed by a Gaussian of smoothing_radius [m], at the level enclosing their volume (keep_volume) or 1/2;
-    voxel_size [m]; half_width [voxels]. Returns active_voxels, level [-], particle_volume and enclosed_volume
-    [m^3], surfacing_s and write_s (wall times [s]). Releases the GIL; ``cancel`` stops it (Cancelled, no file)."""
+    voxel_size [m]; half_width [voxels]. Returns a SurfaceResult: active_voxels, level [-], particle_volume and
+    enclosed_volume [m^3], surfacing_s and write_s (wall times [s]). Releases the GIL; ``cancel`` stops it
+    (Cancelled, no file)."""
 
-def normal_deviation(path: str, grid: str = "surface", radius: float = 0.001) -> dict[str, Any]:
+def normal_deviation(path: str, grid: str = "surface", radius: float = 0.001) -> NormalDeviation:
     """Over the zero band of a level set, the angles [degrees] between each normal and the mean normal within
     radius [m]: count, median, p90; and the enclosed volume [m^3]."""
 
@@ -370,25 +491,25 @@ def write_points(path: str, positions: ArrayLike, velocities: ArrayLike, mixture
     """Write a PointDataGrid "particles" (P [m], v [m/s], id, mix_<label> [-]); returns the point count. Releases
     the GIL; ``cancel`` stops it (Cancelled, no file)."""
 
-def read_points(path: str, grid: str = "particles") -> dict[str, Any]:
+def read_points(path: str, grid: str = "particles") -> PointsData:
     """Read a points file: positions [m], velocities [m/s], ids, labels and mixture (n, K) [-]."""
 
-def read_level_set(path: str, grid: str = "surface", inside_only: bool = False) -> dict[str, Any]:
+def read_level_set(path: str, grid: str = "surface", inside_only: bool = False) -> LevelSetData:
     """Read the active voxels of a FloatGrid: positions (n, 3) voxel centres [m], values (n,) signed distance [m],
     voxel_size [m], level_set (bool); ``inside_only`` keeps the negative ones."""
 
 MESH_ADAPTIVITY: float  # write_mesh's default adaptivity [-]
 
 def write_mesh(surface_path: str, ply_path: str, adaptivity: float = 0.05, grid: str = "surface",
-               labels: Sequence[str] = [], cancel: CancelToken | None = None) -> dict[str, Any]:
+               labels: Sequence[str] = [], cancel: CancelToken | None = None) -> MeshResult:
     """Polygonise the level set ``grid`` of a surface file (OpenVDB volumeToMesh, isovalue 0, ``adaptivity`` 0 to 1
     [-], default MESH_ADAPTIVITY) into a binary little-endian PLY at ``ply_path`` of triangles facing out of the
     inside (counter-clockwise seen from outside): per vertex x y z [m], then vx vy vz [m/s] and mix_<label> [-],
     sampled trilinearly from the file's ``velocity`` and ``mix_<label>`` grids: the ``labels`` given, in their
-    order (OSError if one is missing), or else every mix_ grid, sorted by name. Returns vertices, triangles,
-    properties (the names after x y z), read_s, mesh_s, sample_s and write_s (wall times [s]). Releases the GIL;
-    ``cancel`` is checked between the steps and while sampling and writing (volumeToMesh itself takes none):
-    Cancelled, no file."""
+    order (OSError if one is missing), or else every mix_ grid, sorted by name. Returns a MeshResult: vertices,
+    triangles, properties (the names after x y z), read_s, mesh_s, sample_s and write_s (wall times [s]). Releases
+    the GIL; ``cancel`` is checked between the steps and while sampling and writing (volumeToMesh itself takes
+    none): Cancelled, no file."""
 
 def vdb_grid_names(path: str) -> list[str]: ...
 def openvdb_version() -> str: ...

@@ -1010,7 +1010,7 @@ class Baker:
             r = self._call("surface", f, _core.write_surface, str(frame_path(out, "surface", f)), x, v, mix, labels,
                            s.voxel_size, s.particle_spacing, s.smoothing_radius, half_width=s.half_width,
                            keep_volume=s.keep_volume, cancel=tok)
-            surf_s, write_s = r["surfacing_s"], r["write_s"]
+            surf_s, write_s = r.surfacing_s, r.write_s
         if sc.write_points:
             tw = time.perf_counter()
             self._call("points", f, _core.write_points, str(frame_path(out, "particles", f)), x, v, mix, sim.ids,

@@ -177,13 +177,13 @@ def fit_flow_curve(curve: FlowCurve, source: str = "flow curve") -> Fit:
     under 0.1% of the measured stress there (a constant stress, say), eta and h are not determined by the data."""
     r = _core.fit_herschel_bulkley(curve.rates, curve.stresses)
     top = max(range(len(curve.rates)), key=lambda i: curve.rates[i])
-    viscous = r["eta"] * curve.rates[top] ** r["h"]
+    viscous = r.eta * curve.rates[top] ** r.h
     if not (viscous >= 1e-3 * curve.stresses[top]):
         raise InputError(f"{source}: the stress hardly grows with the shear rate ({min(curve.stresses):.4g} to "
                          f"{max(curve.stresses):.4g} Pa over {min(curve.rates):.4g} to {max(curve.rates):.4g} 1/s), "
-                         f"so eq. 2 finds no viscosity (eta = {r['eta']:.3g} Pa s^h); measure over a wider range of "
+                         f"so eq. 2 finds no viscosity (eta = {r.eta:.3g} Pa s^h); measure over a wider range of "
                          "shear rates")
-    return Fit(r["h"], r["eta"], r["sigma_y"], curve, list(r["relative_error"]), r["objective"])
+    return Fit(r.h, r.eta, r.sigma_y, curve, list(r.relative_error), r.objective)
 
 
 def fit_file(path: str | Path) -> Fit:

@@ -145,7 +145,7 @@ def _finished_frames(manifest: dict, frames: Sequence[int] | None) -> list[int]:
 def front_of_file(path: str | Path, direction: Sequence[float], origin: Sequence[float]) -> float:
     """The front [m] of one surface file along the unit @a direction from @a origin [m]; nan if nothing is inside."""
     d = _core.read_level_set(str(path), "surface", inside_only=True)
-    x, phi = d["positions"], d["values"].astype(float)
+    x, phi = d.positions, d.values.astype(float)
     if len(phi) == 0:
         return float("nan")
     s = (x - np.asarray(origin, dtype=float)) @ np.asarray(direction, dtype=float)
@@ -155,7 +155,7 @@ def front_of_file(path: str | Path, direction: Sequence[float], origin: Sequence
 def front_of_points(path: str | Path, direction: Sequence[float], origin: Sequence[float], spacing: float) -> float:
     """The front [m] of one points file (``particles_####.vdb``) along the unit @a direction from @a origin [m]: the
     farthest particle centre plus half the particle spacing @a spacing [m]; nan if the file holds no particle."""
-    x = _core.read_points(str(path))["positions"]
+    x = _core.read_points(str(path)).positions
     if len(x) == 0:
         return float("nan")
     s = (np.asarray(x, dtype=float) - np.asarray(origin, dtype=float)) @ np.asarray(direction, dtype=float)
@@ -336,7 +336,7 @@ def arrangement(bake_dir: str | Path, frames: Sequence[int] | None = None) -> li
         p = frame_path(bake_dir, "particles", f)
         if not p.exists():
             continue
-        x = _core.read_points(str(p))["positions"]  # read once: a paper frame holds ~140k particles
+        x = _core.read_points(str(p)).positions  # read once: a paper frame holds ~140k particles
         if len(x) > 1:
             rows.append(arrangement_of_points(x, float(spacing), f))
     if not rows:

@@ -78,10 +78,10 @@ def draw_frame(ax, bake_dir: str | Path, manifest: dict, frame: int, title: str 
     axes @a ax: the side view, every particle a dot of its mixture's colour; returns the particle count. The
     title is the frame, its time [s] and the particle count unless @a title is given."""
     d = _core.read_points(str(frame_path(Path(bake_dir), "particles", frame)))
-    x = d["positions"]
+    x = d.positions
     if len(x):
-        w = d["mixture"].sum(1, keepdims=True)
-        rgb = np.clip(d["mixture"] @ frame_colors(manifest, d["labels"]) / np.where(w > 0, w, 1), 0, 1)
+        w = d.mixture.sum(1, keepdims=True)
+        rgb = np.clip(d.mixture @ frame_colors(manifest, d.labels) / np.where(w > 0, w, 1), 0, 1)
         order = np.argsort(x[:, 1])[::-1]  # far particles first, near ones on top
         ax.scatter(x[order, 0], x[order, 2], c=rgb[order], s=1.5, linewidths=0)
     settings = manifest.get("settings", {})

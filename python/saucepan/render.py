@@ -158,9 +158,9 @@ def sauce_bounds(bake_dir: Path, frames: Sequence[int]) -> tuple[np.ndarray, np.
             d = _core.read_level_set(str(path), "surface", True)
         except (_core.Error, OSError, ValueError) as e:
             raise InputError(f"{path}: cannot read its level set 'surface' ({e})") from None
-        x = np.asarray(d["positions"], dtype=float).reshape(-1, 3)
+        x = np.asarray(d.positions, dtype=float).reshape(-1, 3)
         if len(x):
-            v = float(d["voxel_size"])
+            v = float(d.voxel_size)
             lo, hi = np.minimum(lo, x.min(0) - v), np.maximum(hi, x.max(0) + v)
     return (lo, hi) if np.all(np.isfinite(lo)) else None
 

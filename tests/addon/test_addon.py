@@ -98,17 +98,17 @@ def check_preview_and_look(out):
     check = json.loads((out / "check.json").read_text())
     cache = out / "cache"
     pts = _core.read_points(str(cache / "particles_0003.vdb"))
-    n = len(pts["positions"])
+    n = len(pts.positions)
     assert n == read_manifest(cache)["frames"]["3"]["particles"] > 100
     pv = check["preview"]
     assert pv["particles"] == pv["prop"] == n and pv["vertices"] == 6 * n and pv["faces"] == 8 * n
     assert pv["hide_render"] and pv["after_import"] is False  # the import replaced it
     # the first octahedron is centred on the first particle [m], and the colours are the particles' mixtures
-    assert np.allclose(pv["first_centre"], pts["positions"][0], atol=1e-6)
+    assert np.allclose(pv["first_centre"], pts.positions[0], atol=1e-6)
     colors = {m["label"]: m["color"] for m in read_manifest(cache)["materials"]}
     lin = np.array([[(c / 12.92) if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
-                     for c in (int(colors[k][i:i + 2], 16) / 255 for i in (1, 3, 5))] for k in pts["labels"]])
-    mix = pts["mixture"]
+                     for c in (int(colors[k][i:i + 2], 16) / 255 for i in (1, 3, 5))] for k in pts.labels])
+    mix = pts.mixture
     want = ((mix @ lin) / mix.sum(1, keepdims=True)).mean(0)
     assert np.allclose(pv["mean_color"], want, atol=2e-3), (pv["mean_color"], want)
     # the look: honey is clear (transmission 1, roughness 0.05), mayonnaise creamy (opaque, roughness 0.3, no
@@ -165,10 +165,10 @@ def check_results(out, env_cli=None):
     # ... taken from the surface file's smoothed mix grids at the band voxels within a voxel of the zero crossing,
     # not from the particles (whose nearest one would paint blotches where the mixture varies)
     band = _core.read_level_set(str(cache / "surface_0003.vdb"))
-    near = np.abs(band["values"]) <= band["voxel_size"]
-    weight = sum(_core.read_level_set(str(cache / "surface_0003.vdb"), f"mix_{k}")["values"] for k in ("Ho", "My"))
+    near = np.abs(band.values) <= band.voxel_size
+    weight = sum(_core.read_level_set(str(cache / "surface_0003.vdb"), f"mix_{k}").values for k in ("Ho", "My"))
     assert check["colour_points_frame3"] == int((near & (weight > 1e-3)).sum()) > 0.9 * int(near.sum())
-    assert check["colour_points_frame3"] != len(_core.read_points(str(cache / "particles_0003.vdb"))["positions"])
+    assert check["colour_points_frame3"] != len(_core.read_points(str(cache / "particles_0003.vdb")).positions)
     # the render: the sauce in the middle, not the background
     import matplotlib.image as mpimg
 

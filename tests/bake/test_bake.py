@@ -149,8 +149,8 @@ def test_points_file_holds_every_particle(reference, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"element vertex {n}".encode() in ply.read_bytes().partition(b"end_header")[0]  # OpenVDB's count
     d = _core.read_points(str(path))
-    assert len(d["ids"]) == n and sorted(d["ids"]) == list(range(n))  # every particle once
-    assert d["labels"] == ["Ho", "My"] and np.allclose(d["mixture"].sum(1), 1, atol=1e-5)
+    assert len(d.ids) == n and sorted(d.ids) == list(range(n))  # every particle once
+    assert d.labels == ["Ho", "My"] and np.allclose(d.mixture.sum(1), 1, atol=1e-5)
 
 
 def _bake_proc(p, out, *extra, env=None):
@@ -195,9 +195,9 @@ def test_kill_9_then_resume_gives_the_frames_of_an_uninterrupted_bake(reference,
     for f in (done[-1] + 1, 12):
         assert surface_digest(out / f"surface_{f:04d}.vdb") == surface_digest(reference / f"surface_{f:04d}.vdb")
         a, b = (_core.read_points(str(d / f"particles_{f:04d}.vdb")) for d in (out, reference))
-        ia, ib = np.argsort(a["ids"]), np.argsort(b["ids"])
-        assert np.array_equal(a["positions"][ia], b["positions"][ib])
-        assert np.array_equal(a["mixture"][ia], b["mixture"][ib])
+        ia, ib = np.argsort(a.ids), np.argsort(b.ids)
+        assert np.array_equal(a.positions[ia], b.positions[ib])
+        assert np.array_equal(a.mixture[ia], b.mixture[ib])
 
 
 def test_ctrl_c_checkpoints_the_last_frame_and_resume_matches(reference, tmp_path):
@@ -748,7 +748,7 @@ def test_mesh_output_writes_a_ply_per_frame_listed_and_kept_on_resume(tmp_path):
     # frame 2 (0.02 s): falling (g t = 0.196 m/s; the floor has begun to stop the bottom): the vertices move with
     # the particles
     _, _, props2 = read_ply_with_properties(out / "mesh_0002.ply")
-    fall = _core.read_points(str(out / "particles_0002.vdb"))["velocities"][:, 2].mean()
+    fall = _core.read_points(str(out / "particles_0002.vdb")).velocities[:, 2].mean()
     assert fall < -0.1 and np.median(props2["vz"]) == pytest.approx(fall, rel=0.1)
     assert (out / "mesh_0004.ply").unlink() is None
     r = run_cli("bake", p, "--out", out, "--resume")  # a frame missing one of its files is baked again

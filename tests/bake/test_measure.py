@@ -86,7 +86,7 @@ def test_read_level_set_agrees_with_pyopenvdb(tmp_path):
     p = tmp_path / "s.vdb"
     write_box_surface(p, 0.0087)
     d = _core.read_level_set(str(p))
-    assert d["level_set"] and math.isclose(d["voxel_size"], VOXEL)
+    assert d.level_set and math.isclose(d.voxel_size, VOXEL)
     ref = json.loads(subprocess.run(["/usr/bin/python3", "-c", f"""
 import json, pyopenvdb as vdb
 g = vdb.read({str(p)!r}, 'surface')
@@ -97,11 +97,11 @@ for it in g.iterOnValues():
     lo = [min(a, b) for a, b in zip(lo, w)]; hi = [max(a, b) for a, b in zip(hi, w)]
 print(json.dumps({{"n": len(vals), "sum": sum(vals), "neg": sum(v < 0 for v in vals), "lo": lo, "hi": hi}}))
 """], capture_output=True, text=True, timeout=120, check=True).stdout)
-    assert len(d["values"]) == ref["n"] and math.isclose(float(d["values"].astype(float).sum()), ref["sum"],
+    assert len(d.values) == ref["n"] and math.isclose(float(d.values.astype(float).sum()), ref["sum"],
                                                            rel_tol=1e-5)
-    assert np.allclose(d["positions"].min(0), ref["lo"]) and np.allclose(d["positions"].max(0), ref["hi"])
+    assert np.allclose(d.positions.min(0), ref["lo"]) and np.allclose(d.positions.max(0), ref["hi"])
     inside = _core.read_level_set(str(p), "surface", inside_only=True)
-    assert len(inside["values"]) == ref["neg"] and (inside["values"] < 0).all()
+    assert len(inside.values) == ref["neg"] and (inside.values < 0).all()
     with pytest.raises(OSError, match="has no grid 'nope'"):
         _core.read_level_set(str(p), "nope")
 

@@ -156,11 +156,11 @@ def frames_of(out):
         files = {}
         if frame_path(out, "surface", f).exists():
             d = _core.read_level_set(str(frame_path(out, "surface", f)))
-            files["surface"] = (d["positions"].tobytes(), d["values"].tobytes())
+            files["surface"] = (d.positions.tobytes(), d.values.tobytes())
         if frame_path(out, "particles", f).exists():
             d = _core.read_points(str(frame_path(out, "particles", f)))
-            order = np.argsort(d["ids"])
-            files["particles"] = (d["positions"][order].tobytes(), d["velocities"][order].tobytes())
+            order = np.argsort(d.ids)
+            files["particles"] = (d.positions[order].tobytes(), d.velocities[order].tobytes())
         if frame_path(out, "mesh", f).exists():
             files["mesh"] = frame_path(out, "mesh", f).read_bytes()
         got[f] = (rec["state_sha256"], files)

@@ -22,35 +22,35 @@ def rel_objective(rates, stresses, h, eta, sy):
 def test_recovers_exact_parameters(label, h, eta, sy):
     stress = sy + eta * RATES ** h
     r = _core.fit_herschel_bulkley(list(RATES), list(stress))
-    assert r["h"] == pytest.approx(h, rel=1e-6)
-    assert r["eta"] == pytest.approx(eta, rel=1e-5)
-    assert r["sigma_y"] == pytest.approx(sy, rel=1e-4, abs=1e-6 * sy + 1e-9)
-    assert max(abs(e) for e in r["relative_error"]) < 1e-6
+    assert r.h == pytest.approx(h, rel=1e-6)
+    assert r.eta == pytest.approx(eta, rel=1e-5)
+    assert r.sigma_y == pytest.approx(sy, rel=1e-4, abs=1e-6 * sy + 1e-9)
+    assert max(abs(e) for e in r.relative_error) < 1e-6
 
 
 def test_noisy_fit_is_the_relative_least_squares_minimum():
     rng = np.random.default_rng(3)
     stress = (53.0 + 28.9 * RATES ** 0.45) * (1 + 0.03 * rng.standard_normal(RATES.size))
     r = _core.fit_herschel_bulkley(list(RATES), list(stress))
-    best = rel_objective(RATES, stress, r["h"], r["eta"], r["sigma_y"])
-    assert r["objective"] == pytest.approx(best, rel=1e-9)
+    best = rel_objective(RATES, stress, r.h, r.eta, r.sigma_y)
+    assert r.objective == pytest.approx(best, rel=1e-9)
     # no nearby parameter set does better (a local check of the argmin of eq. 2)
     for dh, de, ds in [(1e-3, 0, 0), (-1e-3, 0, 0), (0, 1e-2, 0), (0, -1e-2, 0), (0, 0, 0.1), (0, 0, -0.1)]:
-        assert best <= rel_objective(RATES, stress, r["h"] + dh, r["eta"] * (1 + de), r["sigma_y"] + ds)
-    assert r["h"] == pytest.approx(0.45, abs=0.05) and r["sigma_y"] == pytest.approx(53, rel=0.2)
+        assert best <= rel_objective(RATES, stress, r.h + dh, r.eta * (1 + de), r.sigma_y + ds)
+    assert r.h == pytest.approx(0.45, abs=0.05) and r.sigma_y == pytest.approx(53, rel=0.2)
 
 
 def test_yield_stress_bound_is_active_when_data_want_a_negative_one():
     # A power law with an offset below zero: the unconstrained fit would give sigma_Y = -5 Pa.
     stress = -5.0 + 12.0 * RATES ** 0.6
     r = _core.fit_herschel_bulkley(list(RATES), list(stress))
-    assert r["sigma_y"] == 0.0
+    assert r.sigma_y == 0.0
     # ...and it is the best power law: the bound-constrained optimum
     for h in np.linspace(0.5, 0.8, 31):
         x = RATES ** h
         w = 1 / stress
         eta = np.sum(w * w * x * stress) / np.sum(w * w * x * x)
-        assert r["objective"] <= rel_objective(RATES, stress, h, eta, 0.0) + 1e-12
+        assert r.objective <= rel_objective(RATES, stress, h, eta, 0.0) + 1e-12
 
 
 def _csv(tmp_path, name, text, encoding="utf-8"):

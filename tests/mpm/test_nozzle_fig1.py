@@ -163,16 +163,16 @@ def check_default_scene_surfaces(bake):
     cell)."""
     for f in SURFACE_FRAMES:
         surface, particles = bake / f"surface_{f:04d}.vdb", _core.read_points(str(bake / f"particles_{f:04d}.vdb"))
-        n = len(particles["positions"])
+        n = len(particles.positions)
         m = _core.normal_deviation(str(surface), "surface", 0.001)
-        print(f"  frame {f}: {n} particles; normals {m['median']:.1f} / {m['p90']:.1f} degrees; volume "
-              f"{m['volume'] / (n * SPACING ** 3):.3f} of the particles'")
-        assert m["median"] <= 5 and m["p90"] <= 20, (f, m)
-        assert abs(m["volume"] / (n * SPACING ** 3) - 1) <= 0.10, (f, m, n)
-        depth = (PLATE_POINT - particles["positions"]) @ PLATE_NORMAL  # [m], positive below the plate
+        print(f"  frame {f}: {n} particles; normals {m.median:.1f} / {m.p90:.1f} degrees; volume "
+              f"{m.volume / (n * SPACING ** 3):.3f} of the particles'")
+        assert m.median <= 5 and m.p90 <= 20, (f, m)
+        assert abs(m.volume / (n * SPACING ** 3) - 1) <= 0.10, (f, m, n)
+        depth = (PLATE_POINT - particles.positions) @ PLATE_NORMAL  # [m], positive below the plate
         assert np.mean(depth > 2 * SPACING / 4) <= 0.001, (f, np.sort(depth)[-10:])
         band = _core.read_level_set(str(surface), "surface")
-        x, phi, vs = band["positions"], band["values"], band["voxel_size"]
+        x, phi, vs = band.positions, band.values, band.voxel_size
         edge = x[(phi < 0) & (phi > -vs)]  # the voxels just inside the surface
         z = NOZZLE[2] - 0.001  # [m]: 1 mm below the nozzle, above the heap on the plate
         ring = edge[(np.abs(edge[:, 2] - z) < vs / 2) & (np.linalg.norm(edge[:, :2] - NOZZLE[:2], axis=1) < 0.005)]

@@ -89,7 +89,7 @@ def rough_copy(bake, dest, frame=FRAME):
     shutil.copy(bake / "bake.json", dest)
     shutil.copy(bake / f"particles_{frame:04d}.vdb", dest)
     s = read_manifest(bake)["settings"]["surfacing"]
-    x = _core.read_points(str(bake / f"particles_{frame:04d}.vdb"))["positions"]
+    x = _core.read_points(str(bake / f"particles_{frame:04d}.vdb")).positions
     phi, lo, band = spheres_level_set(x, s["particle_spacing"], s["voxel_size"], s["half_width"])
     np.save(dest / "phi.npy", phi)
     script = ("import sys, numpy as np, pyopenvdb as vdb\n"
@@ -174,7 +174,7 @@ def measure_default_and_rough(bake, tmp_path, blender=None):
     rough = rough_copy(bake, tmp_path / "rough")
     nd = _core.normal_deviation(str(rough), "surface", 0.001), \
         _core.normal_deviation(str(bake / f"surface_{FRAME:04d}.vdb"), "surface", 0.001)
-    assert nd[0]["median"] > 10 > 5 > nd[1]["median"], nd  # the rough one is as rough as the old surfacing
+    assert nd[0].median > 10 > 5 > nd[1].median, nd  # the rough one is as rough as the old surfacing
     out = {}
     for name, folder in (("default", bake), ("rough", rough.parent)):
         res = render_bake(folder, frames=[FRAME], out=tmp_path / f"{name}.png", blender=blender, samples=16,

@@ -46,7 +46,7 @@ def test_surface_of_a_particle_sphere(tmp_path):
     mix = np.tile(np.array([0.25, 0.75], np.float32), (n, 1))
     path = tmp_path / "surface_0001.vdb"
     # the isosurface of the smoothed volume fraction that encloses the particles' volume: where it ends
-    active = _core.write_surface(str(path), x, v, mix, ["Ho", "My"], VOXEL, H, 1.2 * H, half_width=3.0)["active_voxels"]
+    active = _core.write_surface(str(path), x, v, mix, ["Ho", "My"], VOXEL, H, 1.2 * H, half_width=3.0).active_voxels
     assert active > 1000
     c = np.array([0.05, 0.05, 0.05])
     rays = [np.array(d, float) / np.linalg.norm(d) for d in ([1, 0, 0], [0, -1, 0], [0, 0, 1], [1, 1, 0], [1, 1, 1])]
@@ -123,8 +123,8 @@ def test_mesh_of_a_sphere_level_set_is_closed_outward_and_on_the_sphere(tmp_path
         w = _core.write_mesh(str(tmp_path / "s.vdb"), str(ply), a)
         assert ply.read_bytes().startswith(b"ply\nformat binary_little_endian 1.0\n")
         v, t, props = read_ply_with_properties(ply)
-        assert list(props) == ["x", "y", "z"] and w["properties"] == []  # the file has no velocity or mix grids
-        assert (w["vertices"], w["triangles"]) == (len(v), len(t)) and len(t) > 1000
+        assert list(props) == ["x", "y", "z"] and w.properties == []  # the file has no velocity or mix grids
+        assert (w.vertices, w.triangles) == (len(v), len(t)) and len(t) > 1000
         counts[a] = len(t)
         d = np.linalg.norm(v - c, axis=1)
         assert np.abs(d - r).max() < 0.15 * voxel  # every vertex on the sphere, to a fraction of a voxel
@@ -150,8 +150,8 @@ def test_mesh_of_a_particle_sphere_carries_velocity_and_mix(tmp_path):
     _core.write_surface(str(surface), x, v, mix, ["Ho", "My"], VOXEL, H, 1.2 * H, half_width=3.0)
     ply = tmp_path / "mesh_0001.ply"
     w = _core.write_mesh(str(surface), str(ply))
-    assert w["properties"] == ["vx", "vy", "vz", "mix_Ho", "mix_My"]
-    assert all(w[k] >= 0 for k in ("read_s", "mesh_s", "sample_s", "write_s"))
+    assert w.properties == ["vx", "vy", "vz", "mix_Ho", "mix_My"]
+    assert all(getattr(w, k) >= 0 for k in ("read_s", "mesh_s", "sample_s", "write_s"))
     verts, tris, props = read_ply_with_properties(ply)
     assert list(props) == ["x", "y", "z", "vx", "vy", "vz", "mix_Ho", "mix_My"]
     assert all(a.dtype == np.float32 and a.shape == (len(verts),) for a in props.values())
@@ -162,7 +162,7 @@ def test_mesh_of_a_particle_sphere_carries_velocity_and_mix(tmp_path):
     assert np.array_equal(v2, verts) and np.array_equal(t2, tris)
     assert open_edges(tris)[0] == 0
     c = np.full(3, 0.05)
-    inside = _core.normal_deviation(str(surface))["volume"]  # tools::levelSetVolume of the same level set [m^3]
+    inside = _core.normal_deviation(str(surface)).volume  # tools::levelSetVolume of the same level set [m^3]
     assert signed_volume(verts, tris, c) == pytest.approx(inside, rel=0.05)
     assert np.abs(np.linalg.norm(verts - c, axis=1) - R).max() < 2 * VOXEL
 
@@ -188,7 +188,7 @@ def test_mesh_of_an_empty_surface_is_an_empty_ply(tmp_path):
                         ["My", "Ho"], VOXEL, H, 1.2 * H)
     assert set(_core.vdb_grid_names(str(surface))) == {"surface", "velocity", "mix_My", "mix_Ho"}  # every grid
     w = _core.write_mesh(str(surface), str(tmp_path / "mesh_0001.ply"), labels=["My", "Ho"])
-    assert (w["vertices"], w["triangles"]) == (0, 0)
+    assert (w.vertices, w.triangles) == (0, 0)
     v, t, props = read_ply_with_properties(tmp_path / "mesh_0001.ply")
     assert v.shape == (0, 3) and t.shape == (0, 3)
     assert list(props) == ["x", "y", "z", "vx", "vy", "vz", "mix_My", "mix_Ho"]  # the order asked for

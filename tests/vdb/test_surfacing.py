@@ -34,14 +34,14 @@ def band(path, grid):
     """Positions [m] and values of ``grid`` at the surface file's voxels within one voxel of the zero crossing."""
     s = _core.read_level_set(str(path), "surface")
     g = _core.read_level_set(str(path), grid) if grid != "surface" else s
-    assert np.array_equal(g["positions"], s["positions"])  # every grid is written on the level set's band
-    keep = np.abs(s["values"]) <= s["voxel_size"]
-    return s["positions"][keep], g["values"][keep]
+    assert np.array_equal(g.positions, s.positions)  # every grid is written on the level set's band
+    keep = np.abs(s.values) <= s.voxel_size
+    return s.positions[keep], g.values[keep]
 
 
 def inside_columns(path, x_range, y_range):
     """The fraction of voxel columns (along z) over the rectangle that hold at least one voxel inside the surface."""
-    p = _core.read_level_set(str(path), inside_only=True)["positions"]
+    p = _core.read_level_set(str(path), inside_only=True).positions
     sel = (p[:, 0] > x_range[0]) & (p[:, 0] < x_range[1]) & (p[:, 1] > y_range[0]) & (p[:, 1] < y_range[1])
     cols = {(round(a / VOXEL), round(b / VOXEL)) for a, b in p[sel][:, :2]}
     ix = [i for i in range(round(x_range[0] / VOXEL) - 1, round(x_range[1] / VOXEL) + 2)
@@ -53,7 +53,7 @@ def inside_columns(path, x_range, y_range):
 
 def enclosed(path):
     """The volume the level set encloses [m^3] (its inside voxels)."""
-    return _core.normal_deviation(str(path))["volume"]
+    return _core.normal_deviation(str(path)).volume
 
 
 def test_a_sheet_one_spacing_thick_still_shows(tmp_path):
@@ -61,12 +61,12 @@ def test_a_sheet_one_spacing_thick_still_shows(tmp_path):
     # level for thin parts keeps it (docs/surfacing.md); its middle 6 x 6 mm must be inside, without holes
     x = lattice([0.005, 0.005, 0.005], [0.015, 0.015, 0.005 + H])
     r = surface(tmp_path / "sheet.vdb", x)
-    assert r["active_voxels"] > 0
+    assert r.active_voxels > 0
     assert inside_columns(tmp_path / "sheet.vdb", (0.007, 0.013), (0.007, 0.013)) == 1.0
     # ... a little thicker than the particles' volume says (measured 1.37 times it, from the Gaussian's width); the
     # level that keeps a thick body's volume encloses none of it
-    assert r["enclosed_volume"] == 0.0
-    assert 1.0 < enclosed(tmp_path / "sheet.vdb") / r["particle_volume"] < 2.5
+    assert r.enclosed_volume == 0.0
+    assert 1.0 < enclosed(tmp_path / "sheet.vdb") / r.particle_volume < 2.5
 
 
 def test_a_sheet_overhanging_a_block_still_shows(tmp_path):
@@ -77,7 +77,7 @@ def test_a_sheet_overhanging_a_block_still_shows(tmp_path):
     sheet = lattice([0.015, 0.005, 0.009 - H], [0.025, 0.015, 0.009])
     r = surface(tmp_path / "overhang.vdb", np.vstack([block, sheet]))
     assert inside_columns(tmp_path / "overhang.vdb", (0.0152, 0.023), (0.007, 0.013)) == 1.0
-    assert 1.0 < enclosed(tmp_path / "overhang.vdb") / r["particle_volume"] < 1.3  # measured 1.15
+    assert 1.0 < enclosed(tmp_path / "overhang.vdb") / r.particle_volume < 1.3  # measured 1.15
 
 
 @pytest.fixture(scope="module")

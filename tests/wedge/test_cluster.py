@@ -164,8 +164,8 @@ def test_a_worker_killed_mid_bake_loses_nothing(cluster, tmp_path):
             assert mine["frames"][str(f)]["state_sha256"] == theirs["frames"][str(f)]["state_sha256"], (v["name"], f)
             a = _core.read_points(str(frame_path(out / v["bake"], "particles", f)))
             c = _core.read_points(str(frame_path(ref, "particles", f)))
-            order_a, order_c = np.argsort(a["ids"]), np.argsort(c["ids"])
-            assert np.array_equal(a["positions"][order_a], c["positions"][order_c])
+            order_a, order_c = np.argsort(a.ids), np.argsort(c.ids)
+            assert np.array_equal(a.positions[order_a], c.positions[order_c])
 
 
 @pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare (util-linux) for a worker's own mounts")
