@@ -32,14 +32,16 @@ target_include_directories(saucepan_core PUBLIC cpp)
 target_link_libraries(saucepan_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 target_compile_options(saucepan_core PRIVATE -Wall -Wextra -O3 -march=x86-64-v2)
 
-add_library(saucepan_vdb STATIC cpp/saucepan/vdb/levelset.cpp cpp/saucepan/vdb/cache.cpp)
+add_library(saucepan_vdb STATIC cpp/saucepan/vdb/io.cpp cpp/saucepan/vdb/levelset.cpp cpp/saucepan/vdb/surface.cpp
+  cpp/saucepan/vdb/points.cpp cpp/saucepan/vdb/mesh.cpp cpp/saucepan/vdb/read.cpp)
 target_include_directories(saucepan_vdb PUBLIC cpp)
 target_link_libraries(saucepan_vdb PUBLIC saucepan_core OpenVDB::openvdb)
 
 if(SKBUILD)
   set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/mpm.cpp)
+  pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/errors.cpp cpp/bindings/material.cpp
+    cpp/bindings/blend.cpp cpp/bindings/fit.cpp cpp/bindings/vdb.cpp cpp/bindings/mpm.cpp)
   target_link_libraries(_core PRIVATE saucepan_core saucepan_vdb)
   # Export only PyInit__core and keep every other symbol local: a pybind11 module linking OpenVDB crashed in
   # openvdb::initialize() when GCC exported a vague-linkage std::call_once helper from OpenVDB's templates.
