@@ -1,7 +1,8 @@
 """Wedges on a real Dask cluster on 127.0.0.1: a ``dask scheduler`` and plain ``dask worker ADDRESS --nthreads 1``
-processes from .venv/bin. A worker killed with SIGKILL mid-bake: the wedge still completes, its variant retried on
-another worker from its checkpoint, every frame identical to an uninterrupted bake, the retry in wedge.json. A
-worker that cannot see the wedge folder: refused before anything is baked."""
+processes from .venv/bin. A worker killed with SIGKILL mid-bake (the whole worker, or its worker process alone, as
+an OOM killer does, after it finished another variant): the wedge still completes, its variant retried from its
+checkpoint, every frame identical to an uninterrupted bake, the retry in wedge.json. A worker that cannot see the
+wedge folder: refused before anything is baked."""
 
 import json
 import os
@@ -188,3 +189,51 @@ def test_a_worker_that_cannot_see_the_folder_is_refused_and_nothing_is_baked(clu
     assert len(lines) == 1 and "cannot see this folder" in lines[0] and "shared filesystem" in lines[0], r.stderr
     assert str(out) in lines[0]
     assert not out.exists()  # nothing written, nothing baked
+
+
+@pytest.mark.slow  # about 50 s on 2 free cores (three bakes of 16 frames, a retry, three reference bakes)
+def test_a_worker_process_killed_alone_after_it_finished_a_variant_loses_nothing(cluster, tmp_path):
+    """The worker process alone (not its nanny, which starts another), killed while it bakes the third variant:
+    the first variant it finished stays done (its result was on that worker: Dask would run its task again, and
+    the wedge used to end with "1 of 3 variants did not finish (000_Ho0: baking)"), the third is retried."""
+    workers = [cluster.worker("worker1"), cluster.worker("worker2")]
+    scene = write_scene(tmp_path, tiny_nozzle_scene(frame_end=16, checkpoint_every=4), "tiny.json")
+    out = tmp_path / "w"
+    args = ["wedge", scene, "--vary", "emitters[0].mixture.Ho=0,50,100", "--out", out, "--scheduler",
+            cluster.address, "--no-compare"]
+    p = subprocess.Popen([str(SAUCEPAN), *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        bake = None
+        deadline = time.time() + 120
+        while time.time() < deadline and bake is None:
+            m = read_manifest(out / "002_Ho100") if (out / "002_Ho100" / "bake.json").exists() else None
+            if m and len(m["completed"]) >= 5:
+                for w in workers:
+                    b, _ = bake_of(w.pid, "002_Ho100")
+                    if b is not None:
+                        bake = b
+            time.sleep(0.05)
+        assert bake is not None, "002_Ho100 never got going on a worker"
+        worker_process = bake.parent()  # the nanny's worker process, which ran the task (one bake per worker,
+        assert worker_process.pid not in [w.pid for w in workers]  # so it finished 000 or 001 before)
+        worker_process.send_signal(signal.SIGKILL)  # that process only: its nanny lives on and starts another
+        assert gone(bake, 30), "the bake outlived its worker process"
+        stdout, stderr = p.communicate(timeout=240)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, stderr
+    result = json.loads((out / "wedge.json").read_text())
+    assert result["status"] == "done" and [v["status"] for v in result["variants"]] == ["done"] * 3, stderr
+    v2 = result["variants"][2]
+    assert v2["retries"] == 1 and [a["outcome"] for a in v2["attempts"]] == ["lost", "done"]
+    assert v2["attempts"][1]["resumed_from"] is not None
+    assert all(len(v["attempts"]) == 1 for v in result["variants"][:2])  # nothing ran again
+    for v in result["variants"]:  # every frame is the one an uninterrupted bake writes
+        ref = tmp_path / f"ref_{v['name']}"
+        b = run_cli("bake", out / v["scene"], "--out", ref, "--threads", "1")
+        assert b.returncode == 0, b.stderr
+        mine, theirs = read_manifest(out / v["bake"]), read_manifest(ref)
+        assert mine["completed"] == theirs["completed"] == list(range(1, 17))
+        for f in range(1, 17):
+            assert mine["frames"][str(f)]["state_sha256"] == theirs["frames"][str(f)]["state_sha256"], (v["name"], f)

@@ -67,8 +67,8 @@ def test_zip_with_lists_of_different_lengths_is_refused(capsys, tmp_path, scene)
 def test_more_than_1000_variants_need_max_variants(capsys, tmp_path, scene):
     out = tmp_path / "w"
     seeds = "solver.seed=" + ",".join(str(i) for i in range(11))
-    speeds = "emitters[0].speed=" + ",".join(f"0.0{i}" for i in range(1, 11))
-    cfl = "solver.cfl=" + ",".join(f"0.{i}" for i in range(1, 11))
+    speeds = "emitters[0].speed=" + ",".join(f"{0.01 * i:.2f}" for i in range(1, 11))
+    cfl = "solver.cfl=" + ",".join(f"{0.05 * i:.2f}" for i in range(1, 11))
     line = wedge_error(capsys, "wedge", scene, "--vary", seeds, "--vary", speeds, "--vary", cfl, "--out", out)
     assert "11 x 10 x 10 = 1100 variants, more than 1000; pass --max-variants 1100" in line
     # --max-variants lifts the bound: the spec is then validated in full (cfl 1.5 is outside (0, 1])

@@ -49,7 +49,8 @@ def cmd(args) -> int:
 
 def _cmd_run(args, lib) -> int:
     from ..schema import MAX_THREADS
-    from ..wedge import MAX_VARIANTS_LIMIT, WedgeError, is_wedge_file, load_wedge, run_wedge, wedge_from_scene
+    from ..wedge import (MAX_VARIANTS_LIMIT, WedgeError, WedgeStopped, is_wedge_file, load_wedge, run_wedge,
+                         wedge_from_scene)
 
     what = args.what
     if args.folder:
@@ -77,8 +78,12 @@ def _cmd_run(args, lib) -> int:
     else:
         wedge = wedge_from_scene(what, args.vary or [], args.zip, maxv, frames, lib)
     log = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
-    result = run_wedge(wedge, args.out, sched, workers, tpb, args.resume, args.overwrite, log,
-                       compare_after=not args.no_compare)
+    try:
+        result = run_wedge(wedge, args.out, sched, workers, tpb, args.resume, args.overwrite, log,
+                           compare_after=not args.no_compare)
+    except WedgeStopped as e:  # SIGINT or SIGTERM: the bakes ended, wedge.json marked; its one line
+        print(f"saucepan: {e}", file=sys.stderr, flush=True)
+        return 130
     out = Path(args.out).resolve()
     if args.json:
         print_json(result)
@@ -105,7 +110,7 @@ def _print_table(r: dict, out: Path) -> None:
         fr = v.get("front") or {}
         last = fr.get("last_m")
         span = v.get("frames")
-        done = f"{v.get('frames_done', 0)}" + (f" of {span[1] - span[0] + 1}" if span else "")
+        done = f"{v.get('frames_done') or 0}" + (f" of {span[1] - span[0] + 1}" if span and None not in span else "")
         print(f"{v['name'][:32]:32} {v['status']:9} {done:>11} {_wall(v):>7} "
               f"{len([a for a in v.get('attempts') or [] if a.get('started')]):>8} "
               f"{f'{1e3 * last:.1f}' if last is not None else '-':>10}")
@@ -126,7 +131,7 @@ def _cmd_status(args) -> int:
         return 0
     out = Path(args.folder)
     eng = r.get("engine") or {}
-    print(f"wedge '{r.get('name')}' in {out.resolve()}: {r.get('status')}, {len(r['variants'])} variants"
+    print(f"wedge '{r['name']}' in {out.resolve()}: {r.get('status', '?')}, {len(r['variants'])} variants"
           + (f", last run on {eng.get('scheduler')} with {len(eng.get('workers') or [])} worker(s)" if eng else ""))
     print(f"{'variant':32} {'status':9} {'bake.json':9} {'frames baked':>13} {'attempts':>8} {'wall':>7}  worker")
     for v in r["variants"]:
@@ -139,11 +144,12 @@ def _cmd_status(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from ..wedge import compare, read_result, status
+    from ..wedge import check_axis, compare, read_result, status
 
     frames = parse_frame_list(args.frames) if args.frames else None
     direction = parse_vector(args.direction, "--direction") if args.direction is not None else None
     origin = parse_vector(args.origin, "--origin") if args.origin is not None else None
+    check_axis(direction, origin)  # before the folder is read: 1e308 is finite, but no scene's coordinate
     out = Path(args.folder)
     comp = compare(out, frames, direction, origin)
     r = read_result(out)
@@ -175,13 +181,14 @@ def add_parser(sub) -> None:
     wg.add_argument("--scheduler", default="local", metavar="local|tcp://HOST:PORT",
                     help="local: an embedded Dask LocalCluster (default); or a running dask scheduler's address")
     wg.add_argument("--workers", metavar="N", help="workers of the local cluster, each baking one variant at a time "
-                                                  "(default: one per core)")
+                                                  "(default: one per core; at most 4 per core, and no more than "
+                                                  "the variants are started)")
     wg.add_argument("--threads-per-bake", metavar="M", help="OpenMP threads of each bake (default: local, the cores "
                                                            "over the workers; a cluster, each worker's --nthreads)")
     wg.add_argument("--resume", action="store_true", help="skip finished variants, resume the others from their "
                                                          "checkpoints")
     wg.add_argument("--overwrite", action="store_true", help="replace the wedge (of this or another spec) in --out")
-    wg.add_argument("--max-variants", metavar="N", help="allow more than 1000 variants")
+    wg.add_argument("--max-variants", metavar="N", help="allow more than 1000 variants (at most 2000)")
     wg.add_argument("--no-compare", action="store_true", help="do not draw the comparison at the end")
     wg.add_argument("--direction", metavar="X,Y,Z", help="compare: the fronts' direction (default: downhill on "
                                                         "each scene's first plane collider)")

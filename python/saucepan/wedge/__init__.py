@@ -12,18 +12,21 @@ One concern a module:
   the client), what a run may replace, each variant's status read from its bake.json.
 - :mod:`.task`: :func:`bake_variant`, a Dask task that runs ``saucepan bake`` in a subprocess under a lock.
 - :mod:`.child`: that subprocess, ``python -m saucepan.wedge.child PPID bake ...``, dying with its worker.
-- :mod:`.engine`: Dask distributed (an embedded LocalCluster or a running scheduler), one bake per worker, and
-  :func:`run_wedge`.
+- :mod:`.shape`: the shape of wedge.json, checked by every reader.
+- :mod:`.engine`: Dask distributed (an embedded LocalCluster or a running scheduler), one bake per worker, and the
+  recorder of the tasks' events into wedge.json.
+- :mod:`.run`: :func:`run_wedge`, a run, and its bounded stop.
 - :mod:`.compare`: the contact sheet and the fronts.
 
 The command line is :mod:`saucepan.cli.wedge`; nothing here imports :mod:`saucepan.cli` (the child imports it
 when it runs), so there is no import circle.
 """
 
-from .compare import COMPARE_FRAMES, compare
-from .engine import RESOURCE, Engine, default_workers, run_wedge
+from .compare import COMPARE_FRAMES, check_axis, compare
+from .engine import MAX_WORKERS_PER_CORE, RESOURCE, Engine, default_workers, local_workers
 from .record import (CANCEL, COMPARE, LOCK, LOG, RESULT, RESULT_FORMAT, VARIANTS, new_result, prepare_folder,
                      read_result, save_result, status, write_variants)
+from .run import WedgeStopped, run_wedge
 from .spec import (MAX_VARIANTS, MAX_VARIANTS_LIMIT, WEDGE, WEDGE_FORMAT, Variant, Wedge, format_path,
                    is_wedge_file, load_wedge, parse_path, parse_value, parse_vary, set_path, slug, split_values,
                    wedge_from_scene)
@@ -34,4 +37,4 @@ __all__ = ["WEDGE_FORMAT", "RESULT_FORMAT", "RESULT", "VARIANTS", "COMPARE", "LO
            "Variant", "Wedge", "parse_path", "format_path", "set_path", "split_values", "parse_value", "parse_vary",
            "slug", "wedge_from_scene", "load_wedge", "is_wedge_file", "read_result", "save_result", "new_result",
            "prepare_folder", "write_variants", "status", "bake_variant", "Engine", "default_workers", "run_wedge",
-           "compare"]
+           "compare", "check_axis", "local_workers", "MAX_WORKERS_PER_CORE", "WedgeStopped"]

@@ -5,13 +5,15 @@ a reader sees the old picture or the new one."""
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
 from ..cache.folder import NoBake, frame_path, open_bake
 from ..errors import InputError
-from .record import COMPARE, read_result, save_result, status
+from ..schema import MAX_COORDINATE
+from .record import COMPARE, COMPARE_FILES, compare_owned, no_link, read_result, save_result, status
 
 #: The contact sheet's frames, evenly spread over those every variant finished.
 COMPARE_FRAMES = 6
@@ -46,7 +48,9 @@ def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None
     @a direction from @a origin [m] over time (default: downhill on its scene's first plane collider, from under its
     first emitter) into wedge.json and ``DIR/compare/front.png``. Returns wedge.json's ``comparison``."""
     out = Path(out)
+    check_axis(direction, origin)
     r = status(out)
+    owned = _check_compare_folder(out, r)
     rows = _baked(out, r["variants"])
     if not rows:
         raise InputError(f"{out}: no variant has a finished frame yet")
@@ -62,12 +66,19 @@ def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None
         if not chosen:
             log("contact sheet: not drawn: the variants have no finished frame with a points file in common "
                 "(output.points)")
+    # wedge.json lists the files first, so that a stop while they are drawn leaves nothing it does not own
+    files = sorted(owned | {f"{COMPARE}/{n}" for n in COMPARE_FILES})
+    raw = read_result(out)
+    raw["comparison"] = {**(raw.get("comparison") or {}), "files": files}
+    save_result(out, raw)
     (out / COMPARE).mkdir(exist_ok=True)
     sheet = _sheet(out, r, rows, chosen, log) if chosen else None
+    if sheet is None:  # an older sheet of ours would show frames this comparison did not draw
+        (out / COMPARE / COMPARE_FILES[0]).unlink(missing_ok=True)
     fronts = _fronts(out, r, rows, direction, origin, log)
     comparison = {"frames": chosen, "sheet": f"{COMPARE}/{sheet.name}" if sheet else None,
-                  "front_plot": f"{COMPARE}/front.png", "variants": [v["name"] for v, _, _ in rows],
-                  "made": time.time()}
+                  "front_plot": f"{COMPARE}/{COMPARE_FILES[1]}", "variants": [v["name"] for v, _, _ in rows],
+                  "files": files, "made": time.time()}
     raw = read_result(out)
     raw["comparison"] = comparison
     for v in raw["variants"]:
@@ -75,6 +86,36 @@ def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None
             v["front"] = fronts[v["name"]]
     save_result(out, raw)
     return comparison
+
+
+def check_axis(direction, origin) -> None:
+    """The fronts' @a direction and @a origin [m] (three numbers each, or None): finite, within the scene's
+    coordinates (|x| <= MAX_COORDINATE), a direction not zero. InputError naming the option otherwise."""
+    for name, v in (("--direction", direction), ("--origin", origin)):
+        if v is None:
+            continue
+        xs = [float(x) for x in v]
+        if len(xs) != 3 or not all(math.isfinite(x) and abs(x) <= MAX_COORDINATE for x in xs):
+            raise InputError(f"{name}: must be three finite numbers X,Y,Z within +-{MAX_COORDINATE:g}"
+                             f"{' [m]' if name == '--origin' else ''} (the scene's coordinates), got "
+                             f"{','.join(f'{x:g}' for x in xs)}")
+        if name == "--direction" and not any(xs):
+            raise InputError("--direction: must not be 0,0,0 (the fronts are measured along it)")
+
+
+def _check_compare_folder(out: Path, r: dict) -> set[str]:
+    """The comparison's files wedge.json lists (compare/NAME); InputError if compare/ or one of its files is a
+    link, or a file compare would write is there but not listed (a user's picture is never replaced)."""
+    owned = compare_owned(r.get("comparison"))
+    folder = no_link(out, COMPARE)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{folder}: is a file, where the wedge's comparison folder goes; move it away")
+    for name in COMPARE_FILES:
+        p = no_link(out, f"{COMPARE}/{name}")
+        if p.exists() and f"{COMPARE}/{name}" not in owned:
+            raise InputError(f"{p}: is not the comparison's own picture (wedge.json does not list it); compare does "
+                             "not replace it: move it away, then compare again")
+    return owned
 
 
 def _pyplot():

@@ -4,9 +4,9 @@ unit of the worker resource ``saucepan`` (RESOURCE), and every worker has one (a
 do not declare it), so two bakes never share a worker's cores; each bake's thread count is set (``--threads-per-bake``,
 else the worker's own thread count).
 
-:func:`run_wedge` is a run: the folder checked and prepared (:mod:`.record`), every worker checked to see it, one task
-(:func:`.task.bake_variant`) per variant, and the tasks' events and results written into wedge.json by the client
-alone (:class:`_Recorder`). Workers need DIR at the same path (a shared filesystem).
+:class:`Engine` is the client (and the LocalCluster it started); :class:`Recorder` writes the tasks' events and
+results into wedge.json, the client alone. :mod:`.run` is a run. Workers need DIR at the same path (a shared
+filesystem).
 """
 
 from __future__ import annotations
@@ -21,12 +21,9 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__
-from ..errors import USER_ERRORS, InputError, SaucepanError
-from .compare import compare
-from .record import CANCEL, VARIANTS, dask_versions, frames_done, new_result, prepare_folder, read_result, \
-    save_result, write_variants
-from .spec import Wedge
-from .task import STOP_WAIT_S, WedgeError, bake_variant
+from ..errors import InputError
+from .record import PROBE, dask_versions, frames_done, save_result
+from .task import WedgeError
 
 #: The worker resource one bake takes; every worker has one unit, so it runs one bake at a time.
 RESOURCE = "saucepan"
@@ -64,10 +61,28 @@ def _probe_folder(path: str, token: str, dask_worker=None) -> dict:
 
 
 def default_workers() -> int:
+    """The cores this process may run on."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
         return max(1, os.cpu_count() or 1)
+
+
+#: The local cluster's workers per core, at most: each worker bakes on at least one OpenMP thread, so more would
+#: only wait for a core (and each costs memory and a Dask worker's threads).
+MAX_WORKERS_PER_CORE = 4
+
+
+def local_workers(workers: int | None, variants: int) -> int:
+    """The workers of the embedded LocalCluster for a wedge of @a variants variants: @a workers (--workers; default
+    one per core), no more than the variants (a worker without a variant would idle). InputError over
+    MAX_WORKERS_PER_CORE per core."""
+    cores = default_workers()
+    if workers is not None and workers > MAX_WORKERS_PER_CORE * cores:
+        raise InputError(f"--workers: at most {MAX_WORKERS_PER_CORE} per core, {MAX_WORKERS_PER_CORE * cores} on "
+                         f"the {cores} core{'s' if cores != 1 else ''} of this machine, got {workers} (each worker "
+                         "bakes on at least one thread; more would only wait for a core)")
+    return max(1, min(workers or cores, variants))
 
 
 class Engine:
@@ -81,6 +96,10 @@ class Engine:
         self.client = None
 
     def __enter__(self) -> Engine:
+        return self.open()
+
+    def open(self) -> Engine:
+        """Start the LocalCluster (``"local"``) or connect to the scheduler; the client."""
         import logging
 
         from distributed import Client, LocalCluster
@@ -104,16 +123,20 @@ class Engine:
         self.client.register_plugin(_one_bake_per_worker_plugin())
         return self
 
-    def __exit__(self, *exc) -> None:
-        if self.client is not None:
+    def __exit__(self, kind, *exc) -> None:
+        self.close(fast=kind is not None and issubclass(kind, KeyboardInterrupt))
+
+    def close(self, fast: bool = False) -> None:
+        """Close the client, then the LocalCluster it started (once; best effort, the wedge's results are saved
+        already). @a fast: a stop, which has 2 s in all, gives each a fraction of a second (the bakes have ended
+        already; the in-process workers' threads end with the process)."""
+        client, cluster, self.client, self.cluster = self.client, self.cluster, None, None
+        for what in (client, cluster):
+            if what is None:
+                continue
             try:
-                self.client.close(timeout=10)
-            except Exception:  # closing is best effort: the wedge's results are saved already
-                pass
-        if self.cluster is not None:
-            try:
-                self.cluster.close(timeout=10)
-            except Exception:
+                what.close(timeout=0.5 if fast else 10)
+            except Exception:  # noqa: BLE001 - a close that fails or times out leaves nothing of ours behind
                 pass
 
     @property
@@ -136,8 +159,11 @@ class Engine:
         """Every worker present must see @a out at the same path (a probe file with a random token) and run this
         saucepan; otherwise WedgeError naming the worker. Returns each worker's answer."""
         token = uuid.uuid4().hex
-        probe = out / f".saucepan-wedge-probe-{token[:12]}"
-        probe.write_text(token, encoding="utf-8")
+        probe = out / f"{PROBE}{token[:12]}"
+        try:
+            probe.write_text(token, encoding="utf-8")
+        except OSError as e:
+            raise InputError(f"--out {out}: cannot write in this folder ({e.strerror or e})") from None
         try:
             answers = self.client.run(_probe_folder, str(probe), token, on_error="return")
         finally:
@@ -156,7 +182,7 @@ class Engine:
         return answers
 
 
-class _Recorder:
+class Recorder:
     """The client's side of a run: Dask events and task results into wedge.json (one writer, under a lock) and
     progress lines."""
 
@@ -169,6 +195,11 @@ class _Recorder:
         self.lock = threading.Lock()
         self.saved = 0.0
         self.run = len(result.get("runs") or []) - 1  # this run's index in wedge.json's runs
+        #: The variants whose task's result this run has recorded: later events of theirs (which travel apart from
+        #: the results, or come from a task Dask ran again) change nothing, so a finished variant stays finished.
+        self.closed: set[int] = set()
+        #: A stop prints its one line only: no line per variant then.
+        self.quiet = False
 
     def _retries(self, rec: dict) -> int:
         """The attempts of this run beyond the first (those of earlier runs, continued by --resume, are not
@@ -196,6 +227,8 @@ class _Recorder:
 
     def _event(self, msg: dict) -> None:
         with self.lock:
+            if int(msg["variant"]) in self.closed:
+                return
             rec = self.result["variants"][int(msg["variant"])]
             kind = msg.get("kind")
             if kind == "start":
@@ -236,11 +269,14 @@ class _Recorder:
             if kind != "frame" or time.monotonic() - self.saved > self.SAVE_EVERY_S:
                 save_result(self.out, self.result)
                 self.saved = time.monotonic()
-        if line:
+        if line and not self.quiet:
             self.log(line)
 
-    def finish(self, index: int, attempt: dict | None, error: str | None) -> None:
+    def finish(self, index: int, attempt: dict | None, error: str | None, save: bool = True) -> None:
+        """Record the result of variant @a index's task: its attempt, or the @a error that ended it; wedge.json
+        saved unless @a save is False (a stop records many, then saves once)."""
         with self.lock:
+            self.closed.add(index)
             rec = self.result["variants"][index]
             if attempt is not None:
                 a = self._attempt(rec, attempt["id"])
@@ -262,125 +298,29 @@ class _Recorder:
             if rec.get("started"):
                 rec["wall_s"] = rec["finished"] - rec["started"]
             rec["frames_done"] = len(frames_done(self.out / rec["bake"]))
-            save_result(self.out, self.result)
+            if save:
+                save_result(self.out, self.result)
             status, err = rec["status"], rec["error"]
             name, retries = rec["name"], rec["retries"]
+        if self.quiet:
+            return
         extra = f" after {retries} retr{'y' if retries == 1 else 'ies'}" if retries else ""
         if status == "cancelled" and err and err.startswith("cancelled"):
             self.log(f"{name}: {err}")  # the bake's own words: which frames are intact
         else:
             self.log(f"{name}: {status}{extra}" + (f": {err}" if err and status != "done" else ""))
 
-
-def run_wedge(wedge: Wedge, out: str | Path, scheduler: str = "local", workers: int | None = None,
-              threads_per_bake: int | None = None, resume: bool = False, overwrite: bool = False,
-              log: Callable[[str], None] = lambda s: None, compare_after: bool = True) -> dict:
-    """Bake every variant of @a wedge into @a out on Dask; returns wedge.json as written."""
-    out = Path(out).resolve()
-    old = prepare_folder(wedge, out, resume, overwrite)
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
-    t_begin = time.time()
-    try:
-        with Engine(scheduler, workers, threads_per_bake) as engine:
-            engine.check_folder(out)
-            created = False
-            write_variants(wedge, out)
-            result = new_result(wedge, out, old)
-            info = engine.describe()
-            result["engine"] = info
-            result["status"] = "running"
-            run = {"started": t_begin, "engine": scheduler, "workers": len(info["workers"]),
-                   "threads_per_bake": engine.threads_per_bake}
-            result["runs"].append(run)
-            rec = _Recorder(out, result, log)
-            rec.save()
-            where = "an embedded LocalCluster" if scheduler == "local" else f"the Dask scheduler at {scheduler}"
-            tpb = engine.threads_per_bake
-            log(f"wedge '{wedge.name}': {len(wedge.variants)} variants into {out}, on {where} with "
-                f"{len(info['workers'])} worker(s), one bake per worker, "
-                f"{tpb if tpb else 'each worker its own number of'} thread(s) per bake")
-            log(f"dask dashboard: {engine.dashboard}" if engine.dashboard else "dask dashboard: none")
-            topic = f"saucepan-wedge-{uuid.uuid4().hex[:12]}"
-            cancel = out / CANCEL
-            cancel.unlink(missing_ok=True)
-            engine.client.subscribe_topic(topic, rec.event)
-            todo = []
-            for v, r in zip(wedge.variants, result["variants"]):
-                done = set(frames_done(out / v.name))
-                first, last = wedge.frames or v.frame_range
-                r["frames"] = [first, last]
-                if resume and done >= set(range(first, last + 1)):
-                    r["status"] = "done"
-                    r["frames_done"] = len(done)
-                    log(f"{v.name}: frames {first}-{last} are baked already")
-                    continue
-                todo.append(v)
-            rec.save()
-            futures = {}
-            from distributed import as_completed
-
-            for v in todo:
-                job = {"index": v.index, "name": v.name, "scene": str(out / VARIANTS / f"{v.name}.json"),
-                       "out": str(out / v.name), "frames": list(wedge.frames) if wedge.frames else None,
-                       "threads": tpb, "topic": topic, "cancel": str(cancel)}
-                f = engine.client.submit(bake_variant, job, key=f"saucepan-bake-{topic[-12:]}-{v.name}",
-                                         resources={RESOURCE: 1}, pure=False, priority=-v.index)
-                futures[f] = v
-            finished = set()
-            try:
-                for f in as_completed(list(futures), loop=engine.client.loop):
-                    v = futures[f]
-                    try:
-                        rec.finish(v.index, f.result(), None)
-                    except Exception as e:  # the task failed: a WedgeError of ours, or Dask's KilledWorker
-                        rec.finish(v.index, None, _task_error(e))
-                    finished.add(f)
-            except KeyboardInterrupt:
-                log("wedge: stopping: each bake checkpoints its last finished frame; --resume continues")
-                cancel.write_text("cancelled\n", encoding="utf-8")
-                deadline = time.time() + STOP_WAIT_S + 10
-                for f, v in futures.items():
-                    if f in finished:
-                        continue
-                    try:
-                        rec.finish(v.index, f.result(timeout=max(1.0, deadline - time.time())), None)
-                    except Exception as e:
-                        rec.finish(v.index, None, f"stopped: {_task_error(e)}")
-                        result["variants"][v.index]["status"] = "cancelled"
-                with rec.lock:
-                    result["status"] = "cancelled"
-                    run["finished"] = time.time()
-                    save_result(out, result)
-                raise
-            finally:
-                cancel.unlink(missing_ok=True)
-            time.sleep(0.5)  # the last events of the tasks (they travel apart from the results)
-            engine.client.unsubscribe_topic(topic)
-    except BaseException:
-        if created:  # refused before anything was written: leave no empty folder behind
-            try:
-                out.rmdir()
-            except OSError:
-                pass
-        raise
-    with rec.lock:
-        states = [r["status"] for r in result["variants"]]
-        result["status"] = "done" if all(s == "done" for s in states) else "failed" if "failed" in states else "partial"
-        run["finished"] = time.time()
-        run["wall_s"] = run["finished"] - t_begin
-        save_result(out, result)
-    if compare_after and any(r["frames_done"] for r in result["variants"]):
-        try:
-            compare(out, log=log)
-        except USER_ERRORS as e:  # the bakes stand; say why there is no comparison
-            log(f"compare: not drawn: {e}")
-    return read_result(out)
-
-
-def _task_error(e: BaseException) -> str:
-    name = type(e).__name__
-    if name == "KilledWorker":
-        return (f"Dask gave up on it: every worker that ran it died ({e}); the finished frames are intact, "
-                "--resume continues")
-    return str(e) if isinstance(e, SaucepanError) else f"{name}: {e}"
+    def cancel(self, index: int) -> None:
+        """Variant @a index did not finish before a stop: cancelled, its attempt still running too (its bake was
+        told to stop and checkpoints its last finished frame; its frames stand)."""
+        with self.lock:
+            self.closed.add(index)
+            rec = self.result["variants"][index]
+            for a in rec["attempts"]:
+                if a.get("outcome") == "running":
+                    a.update(outcome="cancelled", finished=time.time(),
+                             error="the wedge was stopped; the bake's finished frames and checkpoints are intact")
+            rec["status"] = "cancelled"
+            rec["error"] = "the wedge was stopped before this variant finished; --resume continues it"
+            rec["finished"] = time.time()
+            rec["frames_done"] = len(frames_done(self.out / rec["bake"]))

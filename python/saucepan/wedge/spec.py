@@ -25,8 +25,10 @@ from ..schema import MAX_FRAMES, Field, check_section, check_simulation, field_p
 WEDGE_FORMAT = "saucepan.wedge/1"
 #: More variants than this need --max-variants (a typo in a value list must not start 10,000 bakes).
 MAX_VARIANTS = 1000
-#: The largest --max-variants.
-MAX_VARIANTS_LIMIT = 100_000
+#: The largest --max-variants. Every variant is validated as a scene and written (fsynced) before the first bake,
+#: and wedge.json, rewritten at each event, holds them all: 2000 variants of a small scene are planned in about 10 s
+#: on a busy 2-core machine, so a refusal or a start comes well inside 30 s (20,000 took minutes).
+MAX_VARIANTS_LIMIT = 2000
 
 
 # --- field paths ----------------------------------------------------------------------------------------------
@@ -203,8 +205,10 @@ def _slug_part(path: str, value: Any) -> str:
         return value
     if isinstance(value, bool) or value is None:
         return f"{key}-{json.dumps(value)}"
-    if isinstance(value, (int, float)):
-        return f"{key}{value:g}" if isinstance(value, float) else f"{key}{value}"
+    if isinstance(value, float):  # %g where it is exact (0.05), else every digit: distinct values, distinct names
+        return f"{key}{value:g}" if float(f"{value:g}") == value else f"{key}{value!r}"
+    if isinstance(value, int):
+        return f"{key}{value}"
     if isinstance(value, list) and all(isinstance(x, (int, float, str)) for x in value):
         return f"{key}{','.join(str(x) for x in value)}"
     return f"{key}-{hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:8]}"
@@ -287,8 +291,18 @@ def _variants(base: _Base, rows: Iterable[tuple[dict, str | None, str]], library
     """The variants of @a rows, each (overrides, name or None, where its errors are), validated one after the other
     as the rows come (a generator's later rows are not read past a bad variant). A variant without a name is named
     by its values (``Ho50_linear``)."""
-    return [_make_variant(i, name or "_".join(_slug_part(p, v) for p, v in over.items()), base, over, where, library)
-            for i, (over, name, where) in enumerate(rows)]
+    variants, seen = [], {}
+    for i, (over, name, where) in enumerate(rows):
+        text = name or "_".join(_slug_part(p, v) for p, v in over.items())
+        key = slug(text)
+        if key in seen:  # the same variant twice (a value given twice), or two names that make one folder name
+            j, other = seen[key]
+            at = where if name else f"{where} {label(over)}"
+            raise InputError(f"{at}: variant {i:03d} has the name {key!r} of variant {j:03d} ({other}) already; "
+                             + ("give each variant a name of its own" if name else "give each value once"))
+        seen[key] = (i, label(over))
+        variants.append(_make_variant(i, text, base, over, where, library))
+    return variants
 
 
 def _check_frames(frames: tuple[int, int] | None, variants: list[Variant], where: str) -> None:

@@ -27,23 +27,73 @@ LOCK_WAIT_S = 120.0
 STOP_WAIT_S = 60.0
 #: The module a task runs as its bake subprocess: ``python -m saucepan.wedge.child PPID bake ...``.
 CHILD = "saucepan.wedge.child"
+#: How often [s] a task looks for the wedge's stop request (DIR/.wedge-cancel) while its bake runs.
+POLL_S = 0.2
+
+#: The bake subprocesses of the tasks running in this process, by pid: (the process, the wedge's stop request
+#: file). On the embedded LocalCluster the workers are threads of the command's own process, so its stop ends
+#: them itself (stop_local_bakes), within its 2 s, rather than waiting for each task to notice.
+_BAKES: dict[int, tuple[subprocess.Popen, str | None]] = {}
+_BAKES_LOCK = threading.Lock()
 
 
 class WedgeError(SaucepanError):
     """A wedge could not run as asked (a worker that cannot see the folder, a bake folder still locked)."""
 
 
-def _take_lock(path: Path, timeout: float) -> int:
-    """An exclusive flock on @a path (its descriptor); waits up to @a timeout [s] for a bake still stopping."""
+class _StoppedBeforeStart(Exception):
+    """The wedge's stop request came before this task started its bake: it starts none."""
+
+
+def stop_local_bakes(cancel: str | Path, wait_s: float) -> int:
+    """End the bakes of this process's tasks for the wedge whose stop request is @a cancel (a file that exists
+    already, so no task starts another): SIGTERM (each checkpoints its last finished frame and exits 130), wait up
+    to @a wait_s [s] for them, then SIGKILL those still going (their finished frames and checkpoints stand, as after
+    any kill). Returns how many were killed."""
+    with _BAKES_LOCK:
+        procs = [p for p, c in _BAKES.values() if c == str(cancel)]
+    for p in procs:
+        try:
+            p.terminate()
+        except OSError:
+            pass
+    deadline = time.monotonic() + wait_s
+    killed = 0
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            killed += 1
+    for p in procs:
+        try:
+            p.wait(timeout=1.0)
+        except subprocess.TimeoutExpired:
+            pass
+    return killed
+
+
+def _not_started(attempt: dict) -> dict:
+    attempt.update(finished=time.time(), seconds=0.0, outcome="cancelled", returncode=None, resumed_from=None,
+                   frames_written=[], error="the wedge was stopped before this variant began")
+    return attempt
+
+
+def _take_lock(path: Path, timeout: float, cancel: Path | None = None) -> int | None:
+    """An exclusive flock on @a path (its descriptor); waits up to @a timeout [s] for a bake still stopping (one of
+    a worker that died, still checkpointing); None if the wedge's stop request @a cancel appears meanwhile."""
     import fcntl
 
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
     t0 = time.monotonic()
     while True:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             return fd
         except BlockingIOError:
+            if cancel is not None and cancel.exists():
+                os.close(fd)
+                return None
             if time.monotonic() - t0 > timeout:
                 os.close(fd)
                 raise WedgeError(f"{path.parent}: another process still bakes into this folder ({path.name} is "
@@ -82,14 +132,15 @@ def bake_variant(job: dict) -> dict:
     if not scene.is_file():
         raise WedgeError(f"worker {worker.address} on {attempt['host']} cannot see {scene}: every worker needs the "
                          "wedge folder at the same path, on a shared filesystem (docs/wedge.md)")
-    if job.get("cancel") and Path(job["cancel"]).exists():  # the wedge was stopped before this bake began
-        attempt.update(finished=time.time(), seconds=0.0, outcome="cancelled", returncode=None, resumed_from=None,
-                       frames_written=[], error="the wedge was stopped before this variant began")
-        return attempt
+    cancel_file = Path(job["cancel"]) if job.get("cancel") else None
+    if cancel_file is not None and cancel_file.exists():  # the wedge was stopped before this bake began
+        return _not_started(attempt)
     emit("start", worker=attempt["worker"], host=attempt["host"], threads=attempt["threads"],
          time=attempt["started"])
     out.mkdir(exist_ok=True)
-    lock = _take_lock(out / LOCK, float(job.get("lock_wait_s", LOCK_WAIT_S)))
+    lock = _take_lock(out / LOCK, float(job.get("lock_wait_s", LOCK_WAIT_S)), cancel_file)
+    if lock is None:
+        return _not_started(attempt)
     read_fd, write_fd = os.pipe()
     bake = ["bake", str(scene), "--out", str(out), "--resume", "--threads", str(attempt["threads"]),
             "--progress-json", str(write_fd)]
@@ -99,13 +150,20 @@ def bake_variant(job: dict) -> dict:
     env = dict(os.environ, SAUCEPAN_PROGRESS="lines")
     cancelled = False
     events: list[dict] = []
+    proc = None
     try:
-        with open(out / LOG, "ab") as log:
+        # never through a link (a wedge writes only in its own folder; the run refused one already)
+        with open(os.open(out / LOG, os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644),
+                  "ab") as log:
             log.write(f"--- {time.strftime('%Y-%m-%d %H:%M:%S')} attempt {attempt['id']} on {worker.address} "
                       f"({attempt['host']}): {' '.join(bake)}\n".encode())
             log.flush()
-            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env,
-                                    pass_fds=(write_fd, lock))
+            with _BAKES_LOCK:  # a stop request written before this is seen here, one written after ends it
+                if cancel_file is not None and cancel_file.exists():
+                    raise _StoppedBeforeStart()
+                proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env,
+                                        pass_fds=(write_fd, lock))
+                _BAKES[proc.pid] = (proc, job.get("cancel"))
         os.close(write_fd)
         write_fd = -1
         attempt["pid"] = proc.pid
@@ -127,10 +185,9 @@ def bake_variant(job: dict) -> dict:
 
         reader = threading.Thread(target=read_progress, name="saucepan-wedge-progress", daemon=True)
         reader.start()
-        cancel_file = Path(job["cancel"]) if job.get("cancel") else None
         while True:
             try:
-                rc = proc.wait(timeout=1.0)
+                rc = proc.wait(timeout=POLL_S)
                 break
             except subprocess.TimeoutExpired:
                 pass
@@ -143,8 +200,16 @@ def bake_variant(job: dict) -> dict:
                     proc.kill()
                     rc = proc.wait()
                 break
+        # ended by the wedge's own stop (stop_local_bakes) before this loop saw the request: cancelled, not lost
+        cancelled = cancelled or (cancel_file is not None and cancel_file.exists())
         reader.join(timeout=10)
+    except _StoppedBeforeStart:
+        os.close(read_fd)
+        return _not_started(attempt)
     finally:
+        if proc is not None:
+            with _BAKES_LOCK:
+                _BAKES.pop(proc.pid, None)
         if write_fd >= 0:
             os.close(write_fd)
         os.close(lock)
