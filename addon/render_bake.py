@@ -1,4 +1,4 @@
-"""Render a bake's frames with Cycles on the CPU, headless: run by ``saucepan render`` (python/saucepan/render.py) as
+"""Render a bake's frames with Cycles on the CPU, headless: run by ``saucepan render`` (python/saucepan/render/) as
 
     blender -b --factory-startup --python-exit-code 1 --python render_bake.py -- JOB.json
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import sysconfig
@@ -58,11 +59,49 @@ def copy_addon(target: Path) -> None:
     (target / PATHS_FILE).write_text(json.dumps(paths_info(), indent=1) + "\n", encoding="utf-8")
 
 
+def end_process_group(proc: subprocess.Popen, grace: float = 1.0) -> int:
+    """End @a proc, started with ``start_new_session=True``, and everything in its process group: SIGTERM, up to
+    @a grace seconds [s] for it to exit, then SIGKILL for the rest. Returns its exit status.
+
+    A group, because Blender and pip start children of their own (pip's build backend and cmake, a shell's
+    ``sleep``) that ending the one process would leave running, orphaned. SIGINT and SIGTERM are held while it
+    runs: a second stop does not cut the clean-up short, and is delivered (as KeyboardInterrupt) once it is done."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    except (ValueError, OSError):
+        old = None
+    try:
+        if proc.poll() is None:
+            _signal_group(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(grace)
+            except subprocess.TimeoutExpired:
+                pass
+        _signal_group(proc.pid, signal.SIGKILL)  # the leader if it is still there, and what it left behind
+        return proc.wait()
+    finally:
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _signal_group(pgid: int, sig: int) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass  # the group is gone
+
+
 def find_blender(blender: str | None) -> str:
     exe = blender or os.environ.get("BLENDER") or shutil.which("blender")
     if not exe:
         raise InputError("--blender: no Blender found on PATH; give --blender PATH (or set BLENDER)")
-    if not (Path(exe).is_file() or shutil.which(exe)):
+    try:
+        found = Path(exe).is_file() or shutil.which(exe)
+    except (OSError, ValueError) as e:  # a name too long, a NUL in it
+        raise InputError(f"--blender {exe[:80]}: not a program's path ({getattr(e, 'strerror', None) or e})") \
+            from None
+    if not found:
         raise InputError(f"--blender: no such program: {exe}")
     return exe
 
@@ -140,9 +179,18 @@ def _run(cmd: list[str], what: str, env: dict | None = None) -> None:
     e = dict(os.environ)
     e["PATH"] = str(Path(sys.executable).parent) + os.pathsep + e.get("PATH", "")  # auditwheel finds patchelf
     e.update(env or {})
-    r = subprocess.run(cmd, capture_output=True, text=True, env=e)
-    if r.returncode != 0:
-        tail = (r.stderr or r.stdout).strip().splitlines()[-4:]
+    try:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
+                                text=True, env=e, start_new_session=True)
+    except OSError as err:
+        raise InputError(f"{what} failed: cannot run {cmd[0]} ({err.strerror or err})") from None
+    with proc:  # closes the pipes however this ends
+        try:  # a stop (KeyboardInterrupt) ends pip and what it started (its build backend, cmake, the compiler)
+            stdout, stderr = proc.communicate()
+        finally:
+            end_process_group(proc)
+    if proc.returncode != 0:
+        tail = (stderr or stdout).strip().splitlines()[-4:]
         raise InputError(f"{what} failed: {' / '.join(tail)}")
 
 
@@ -210,7 +258,10 @@ def build_extension(out: str | Path, wheels: str | Path | None = None, log=lambd
     matplotlib and its dependencies). It installs with no build and needs no other Python: bakes run in a
     subprocess of Blender's own Python. @a wheels is a folder of those wheels (build_wheels); without it they are
     built into a temporary folder from this saucepan's source tree."""
-    out = check_output_file(out, "--out", (".zip",))
+    try:
+        out = check_output_file(out, "--out", (".zip",))
+    except OSError as e:  # a name too long, a loop of symlinks on the way
+        raise InputError(f"--out {str(out)[:80]}: not a path a zip can be written to ({e.strerror or e})") from None
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="saucepan-wheels-") as tmp:
@@ -218,9 +269,12 @@ def build_extension(out: str | Path, wheels: str | Path | None = None, log=lambd
             found = build_wheels(tmp, log)
         else:
             wdir = Path(wheels)
-            if not wdir.is_dir():
-                raise InputError(f"--wheels {wdir}: no such folder")
-            found = sorted(wdir.glob("*.whl"))
+            try:
+                if not wdir.is_dir():
+                    raise InputError(f"--wheels {wdir}: no such folder")
+                found = sorted(wdir.glob("*.whl"))
+            except OSError as e:
+                raise InputError(f"--wheels {str(wdir)[:80]}: cannot read the folder ({e.strerror or e})") from None
         ours = [w for w in found if w.name.startswith("saucepan-")]
         if len(ours) != 1 or "manylinux" not in ours[0].name:
             raise InputError(f"--wheels {wheels}: must hold exactly one repaired saucepan wheel "

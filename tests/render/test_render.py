@@ -281,8 +281,11 @@ def fake_blender(tmp_path, body):
 def test_render_reports_a_blender_that_fails(bake, tmp_path):
     exe = fake_blender(tmp_path, "echo 'Blender 9.9 (fake)'; echo 'Segmentation fault' >&2; exit 139")
     line = one_line_error(run_cli("render", bake, "--frames", "8", "--out", tmp_path / "a.png", "--blender", exe),
-                          f"--blender {exe}: the render failed: ", "Segmentation fault", "blender.log")
-    assert (tmp_path / "blender.log").is_file() and "Segmentation fault" in (tmp_path / "blender.log").read_text()
+                          f"--blender {exe}: the render failed: ", "Segmentation fault", "Blender's output: ")
+    log = Path(line.rsplit("Blender's output: ", 1)[1].rstrip(")"))  # kept for the user, outside their folder
+    assert log.is_file() and "Segmentation fault" in log.read_text()
+    log.unlink()
+    assert not (tmp_path / "blender.log").exists() and not (tmp_path / "a.png").exists()
     exe = fake_blender(tmp_path, "echo 'SAUCEPAN_ERROR Blender 3.0.0 is too old'; exit 1")
     one_line_error(run_cli("render", bake, "--frames", "8", "--out", tmp_path / "b.png", "--blender", exe),
                    "the render failed: Blender 3.0.0 is too old")

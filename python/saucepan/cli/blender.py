@@ -17,9 +17,16 @@ def cmd_install(args) -> int:
 
 
 def cmd_extension(args) -> int:
+    """A stop (SIGINT, SIGTERM) ends pip and what it started, removes the temporary files, and is one line and exit
+    status 130: --out is as it was (the zip is written under a temporary name and renamed only when whole)."""
     from ..blender import build_extension
 
-    out = build_extension(args.out, args.wheels, log=lambda text: print(f"saucepan: {text}", file=sys.stderr))
+    try:
+        out = build_extension(args.out, args.wheels, log=lambda text: print(f"saucepan: {text}", file=sys.stderr))
+    except KeyboardInterrupt:
+        print(f"saucepan: blender extension stopped: {args.out} is as it was (no zip written, temporary files "
+              "removed); run the command again to build it", file=sys.stderr)
+        return 130
     print(f"wrote {out} (Blender 4.2+: Preferences > Get Extensions > Install from Disk)")
     return 0
 

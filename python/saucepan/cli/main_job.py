@@ -47,9 +47,10 @@ def cmd_main(args) -> int:
 
 def main_render(out: Path, blender: str | None, printer) -> int:
     """The main job's last step: render the bake (saucepan render's default frames). Without a Blender the bake
-    still stands: say why there is no render and succeed; a Blender that fails is an error."""
+    still stands: say why there is no render and succeed; a Blender that fails is an error, a stop is exit status
+    130 with one line (Blender ended, the bake and the last render intact)."""
     from ..blender import find_blender
-    from ..render import render_bake
+    from ..render import RenderStopped, render_bake
 
     try:
         find_blender(blender)
@@ -65,6 +66,9 @@ def main_render(out: Path, blender: str | None, printer) -> int:
     except InputError as e:
         print(f"saucepan: error: render: {e}; the bake above is complete", file=sys.stderr)
         return 1
+    except RenderStopped as e:
+        print(f"saucepan: {e}; the bake above is complete", file=sys.stderr)
+        return 130
     if r.reused:
         print(f"render: up to date, not rendered again: the bake's surfaces and the render's settings are those of "
               f"the last render ({len(r.frames)} frame(s), Blender {r.version})")

@@ -15,15 +15,20 @@ def render_summary(r, samples: int, resolution) -> str:
 
 
 def cmd_render(args) -> int:
-    from ..render import MAX_SAMPLES, render_bake
+    """A stop (SIGINT, SIGTERM) ends Blender and is one line and exit status 130 (render_bake.RenderStopped)."""
+    from ..render import MAX_SAMPLES, RenderStopped, render_bake
 
     frames = parse_frame_list(args.frames) if args.frames is not None else None
     samples = whole_number(args.samples, "--samples", 1, MAX_SAMPLES, "samples per pixel")
     threads = whole_number(args.threads, "--threads", 1, 4096, "threads") if args.threads is not None else None
     resolution = parse_resolution(args.resolution)
-    r = render_bake(args.bake, frames=frames, out=args.out, blender=args.blender, samples=samples,
-                    resolution=resolution, transparent=args.transparent, threads=threads,
-                    log=lambda text: print(text, file=sys.stderr, flush=True))
+    try:
+        r = render_bake(args.bake, frames=frames, out=args.out, blender=args.blender, samples=samples,
+                        resolution=resolution, transparent=args.transparent, threads=threads,
+                        log=lambda text: print(text, file=sys.stderr, flush=True))
+    except RenderStopped as e:
+        print(f"saucepan: {e}", file=sys.stderr)
+        return 130
     print(render_summary(r, samples, resolution))
     if r.sheet is not None:
         print(f"frames: {r.images[0].parent.resolve()}/frame_####.png")

@@ -17,10 +17,9 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ..errors import InputError
+from .record import RENDER_RECORD  # noqa: F401 (render.json's name, defined with its format in record.py)
 
 SCRIPT = "render_bake.py"       # in the add-on's folder
-#: The record of a render into a folder, beside its images (render_bake).
-RENDER_RECORD = "render.json"
 
 
 def blender_command(exe: str, job_file: Path) -> list[str]:
@@ -45,46 +44,95 @@ def blender_env(tmp: Path) -> dict:
     return e
 
 
-def run_blender(cmd: list[str], env: dict, log_path: Path, exe: str,
-                on_frame: Callable[[dict], None]) -> tuple[dict, int]:
-    """Run @a cmd, its output into @a log_path; @a on_frame gets each SAUCEPAN_FRAME record as it comes. Returns
-    the SAUCEPAN_INFO record and the exit status; InputError, naming the log, if the render failed."""
+class RenderProgress:
+    """What Blender said of the render so far: the SAUCEPAN_INFO record (its version, the denoiser) and one
+    SAUCEPAN_FRAME record per rendered frame; shown by a stopped render's message."""
+
+    def __init__(self):
+        self.info: dict = {}
+        self.frames: list[dict] = []
+
+
+def parse_line(line: str) -> tuple[str, dict | str] | None:
+    """A line of render_bake.py's protocol: ("info", {...}), ("frame", {frame, path, seconds}), ("error", text), or
+    None for any other line (Blender's own output); ValueError if it starts like one and is not one."""
+    kind, _, rest = line.partition(" ")
+    if kind == "SAUCEPAN_ERROR":
+        return "error", rest.strip()
+    if kind not in ("SAUCEPAN_INFO", "SAUCEPAN_FRAME"):
+        return None
+    try:
+        rec = json.loads(rest)
+    except (ValueError, RecursionError):
+        raise ValueError("not JSON") from None
+    if not isinstance(rec, dict):
+        raise ValueError("not a JSON object")
+    if kind == "SAUCEPAN_INFO":
+        return "info", {k: str(rec.get(k, "?")) for k in ("blender", "denoiser")}
+    f, path, sec = rec.get("frame"), rec.get("path"), rec.get("seconds")
+    if isinstance(f, bool) or not isinstance(f, int) or not isinstance(path, str) or isinstance(sec, bool) \
+            or not isinstance(sec, (int, float)):
+        raise ValueError("needs a whole frame, a path and seconds")
+    return "frame", {"frame": f, "path": path, "seconds": float(sec)}
+
+
+def run_blender(cmd: list[str], env: dict, log_path: Path, exe: str, on_frame: Callable[[dict], None],
+                progress: RenderProgress | None = None) -> tuple[dict, int]:
+    """Run @a cmd, its output into @a log_path; @a on_frame gets each SAUCEPAN_FRAME record as it comes (and
+    @a progress keeps them). Returns the SAUCEPAN_INFO record and the exit status; InputError, naming the log, if
+    the render failed or Blender printed a line of the protocol that is not one.
+
+    Blender runs in a process group of its own: however this ends (a stop's KeyboardInterrupt too) the whole group
+    is ended (blender.end_process_group), so no Blender, nor anything it started, outlives the render."""
     from collections import deque
 
-    info: dict = {}
-    error = ""
+    from ..blender import end_process_group
+
+    progress = progress if progress is not None else RenderProgress()
+    error, rc = "", -1
     lines: deque[str] = deque(maxlen=20)
     try:
         log = open(log_path, "w", encoding="utf-8")
     except OSError as e:
-        raise InputError(f"--out {log_path.parent}: cannot write Blender's log there ({e.strerror or e})") from None
+        raise InputError(f"{log_path}: cannot write Blender's log there ({e.strerror or e})") from None
     with log:
         try:
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-                                    errors="replace")
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                    text=True, env=env, errors="replace", start_new_session=True)
         except OSError as e:
             raise InputError(f"--blender {exe}: cannot run it ({e.strerror or e})") from None
-        with proc:  # closes the pipe however this ends
-            try:
-                for line in proc.stdout:
-                    log.write(line)
-                    lines.append(line.rstrip("\n"))
-                    if line.startswith("SAUCEPAN_INFO "):
-                        info = json.loads(line.split(" ", 1)[1])
-                    elif line.startswith("SAUCEPAN_FRAME "):
-                        on_frame(json.loads(line.split(" ", 1)[1]))
-                    elif line.startswith("SAUCEPAN_ERROR "):
-                        error = line.split(" ", 1)[1].strip()
+        try:
+            for line in proc.stdout:
+                log.write(line)
+                lines.append(line.rstrip("\n"))
+                try:
+                    said = parse_line(line)
+                except ValueError as e:
+                    shown = line.strip()
+                    shown = shown[:80] + "..." if len(shown) > 80 else shown
+                    error = (f"it printed a malformed progress line ({e}): {shown!r}, not what saucepan's "
+                             f"{SCRIPT} prints")
+                    break  # not our script talking: Blender is ended below
+                if said is None:
+                    continue
+                if said[0] == "info":
+                    progress.info = said[1]
+                elif said[0] == "frame":
+                    progress.frames.append(said[1])
+                    on_frame(said[1])
+                else:
+                    error = said[1]
+            else:
                 rc = proc.wait()
-            except BaseException:  # Ctrl-C: Blender stops too
-                proc.kill()
-                raise
+        finally:  # a stop, a failure or the end: nothing of Blender's is left running
+            end_process_group(proc)
+            proc.stdout.close()
     if rc != 0 or error:
         if not error:
-            tail = [ln for ln in lines if ln.strip()][-3:]
+            tail = [ln for ln in lines if ln.strip() and not ln.startswith("SAUCEPAN_")][-3:]
             error = " / ".join(tail) or f"exit status {rc}, no output"
         raise InputError(f"--blender {exe}: the render failed: {error} (Blender's output: {log_path})")
-    return info, rc
+    return progress.info, rc
 
 
 def render_key(job: dict, exe: str, surfaces: Sequence[Path]) -> str:

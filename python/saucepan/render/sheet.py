@@ -6,11 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
+from ..errors import InputError
 from ..plotting import save_png
 
 
-def render_sheet(images: Sequence[Path], frames: Sequence[int], out: Path, m: dict, columns: int = 3) -> Path:
-    """The rendered frames in a grid, each titled with its frame number and time."""
+def render_sheet(images: Sequence[Path], frames: Sequence[int], out: Path, m: dict, columns: int = 3,
+                 what: str = "") -> Path:
+    """The rendered frames in a grid, each titled with its frame number and time; InputError naming @a what (who
+    wrote the images: the Blender) and the image if one is not a readable picture."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -19,7 +22,13 @@ def render_sheet(images: Sequence[Path], frames: Sequence[int], out: Path, m: di
 
     st = m.get("settings") or {}
     fps, fs = float(st.get("fps", 50.0)), int(st.get("frame_start", 1))
-    pics = [mpimg.imread(str(p)) for p in images]
+    pics = []
+    for p in images:
+        try:
+            pics.append(mpimg.imread(str(p)))
+        except (OSError, ValueError, SyntaxError) as e:  # Pillow's errors for a damaged or truncated PNG
+            raise InputError(f"{what + ': ' if what else ''}{Path(p).name} is not a readable image ({e}); nothing "
+                             "was replaced") from None
     h, w = pics[0].shape[:2]
     cols = min(columns, len(pics))
     rows = (len(pics) + cols - 1) // cols
