@@ -71,10 +71,7 @@ void bindBlend(py::module_& m)
                     throw DomainError("blend_many: alpha must be an (n, " + std::to_string(b.size()) + ") array");
                 const std::size_t n = alpha.shape(0);
                 std::vector<HerschelBulkley> out(n);
-                {
-                    py::gil_scoped_release release;
-                    b.blendMany(alpha.data(), n, out.data());
-                }
+                withoutGil([&] { b.blendMany(alpha.data(), n, out.data()); });
                 return toArray(out);
             },
             py::arg("alpha"),

@@ -9,8 +9,13 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
+#include <exception>
 #include <initializer_list>
+#include <optional>
 #include <string>
+#include <thread>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -25,6 +30,60 @@ using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
 
 /// The default of every cancel= argument: no CancelToken (None in Python).
 inline const CancelToken* const kNoCancel = nullptr;
+
+namespace gil {
+/// Whether Python is finalising (no thread may take the GIL back then).
+inline bool pythonFinalizing() noexcept
+{
+#if PY_VERSION_HEX >= 0x030D0000
+    return Py_IsFinalizing() != 0;
+#else
+    return _Py_IsFinalizing() != 0;
+#endif
+}
+
+/// Takes the GIL back after withoutGil's call, by a plain call and never from a destructor. If Python finalises
+/// already, this thread waits for the process to end instead (as Python 3.14 does itself): Python 3.11 would end it
+/// with pthread_exit, a forced unwind out of whatever called, and one that leaves a noexcept function (such as
+/// py::gil_scoped_release's destructor) is std::terminate ("terminate called without an active exception",
+/// SIGABRT: a bake stopped while a worker thread was still in the core, issue 31).
+inline void retakeGil(PyThreadState* state)
+{
+    if (pythonFinalizing())
+        for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
+    PyEval_RestoreThread(state); // (may still end this thread if finalising starts now: no noexcept frame is above)
+}
+} // namespace gil
+
+/// @brief @a fn() with the GIL released: every long call of the core goes through it. Whatever @a fn throws (a
+///        Cancelled on a stop) is caught here, kept, and rethrown once the GIL is held again, so no exception is in
+///        flight while the GIL is taken back and none crosses a noexcept frame (gil::retakeGil says why
+///        py::gil_scoped_release is not used).
+template <typename Fn> auto withoutGil(Fn&& fn) -> decltype(fn())
+{
+    using Result = decltype(fn());
+    PyThreadState* state = PyEval_SaveThread();
+    std::exception_ptr error;
+    if constexpr (std::is_void_v<Result>) {
+        try {
+            fn();
+        } catch (...) {
+            error = std::current_exception();
+        }
+        gil::retakeGil(state);
+        if (error) std::rethrow_exception(error);
+    } else {
+        std::optional<Result> result;
+        try {
+            result.emplace(fn());
+        } catch (...) {
+            error = std::current_exception();
+        }
+        gil::retakeGil(state);
+        if (error) std::rethrow_exception(error);
+        return std::move(*result);
+    }
+}
 
 /// Throws DomainError naming @a name unless @a a is an (@a n, @a cols) array.
 inline void checkRows(const py::array& a, py::ssize_t n, py::ssize_t cols, const char* name)

@@ -118,8 +118,7 @@ void bindMpm(py::module_& m)
                          double voxel, const CancelToken* cancel) {
         std::vector<double> v(vertices.data(), vertices.data() + vertices.size());
         std::vector<int> t(triangles.data(), triangles.data() + triangles.size());
-        py::gil_scoped_release release;
-        return vdb::meshToSdf(v, t, voxel, cancel);
+        return withoutGil([&] { return vdb::meshToSdf(v, t, voxel, cancel); });
     }, py::arg("vertices"), py::arg("triangles"), py::arg("voxel"),
           py::arg("cancel") = kNoCancel,
           "A closed triangle mesh (vertices (n, 3) [m], triangles (m, 3)) as an SDF, through OpenVDB. Releases the "
@@ -212,8 +211,7 @@ void bindMpm(py::module_& m)
                             std::array<double, 3> velocity, double jitter, const CancelToken* cancel) {
             const Quat q = quat(rotation);
             const Vec3 t = vec3(translation), u = vec3(velocity);
-            py::gil_scoped_release release;
-            return s.sim->addFill(sdf, q, t, mixture, u, jitter, cancel);
+            return withoutGil([&] { return s.sim->addFill(sdf, q, t, mixture, u, jitter, cancel); });
         }, py::arg("sdf"), py::arg("rotation") = std::array<double, 4>{1, 0, 0, 0},
            py::arg("translation") = std::array<double, 3>{0, 0, 0}, py::arg("mixture"),
            py::arg("velocity") = std::array<double, 3>{0, 0, 0}, py::arg("jitter") = 0.5,
@@ -261,31 +259,25 @@ void bindMpm(py::module_& m)
            "[s], mixture: K mass weights, jitter: each particle's random offset in its lattice cell, as a fraction "
            "of the particle spacing [-].")
         .def("advance", [](PySimulation& s, double seconds) {
-            py::gil_scoped_release release;
-            s.sim->advance(seconds, &s.cancel);
+            withoutGil([&] { s.sim->advance(seconds, &s.cancel); });
         }, py::arg("seconds"), "Advance by seconds [s]; releases the GIL; raises Cancelled if cancel() was called.")
         .def("cancel", [](PySimulation& s) { s.cancel = true; }, "Ask a running advance() to stop (any thread).")
         .def("reset_cancel", [](PySimulation& s) { s.cancel = false; }, "Clear a cancel() so advance() runs again.")
         .def("substep", [](PySimulation& s, double dtLimit) {
-            py::gil_scoped_release release;
-            return s.sim->substep(dtLimit);
+            return withoutGil([&] { return s.sim->substep(dtLimit); });
         }, py::arg("dt_limit") = 1e30, "One substep of at most dt_limit [s]; returns the dt taken [s].")
         .def("stable_dt", [](PySimulation& s) { return s.sim->stableDt(); },
              "The substep [s] the CFL and elastic wave-speed bounds allow now.")
         .def("save_state", [](PySimulation& s, const CancelToken* cancel) {
             std::string bytes;
-            {
-                py::gil_scoped_release release;
-                bytes = s.sim->saveState(cancel);
-            }
+            withoutGil([&] { bytes = s.sim->saveState(cancel); });
             return py::bytes(bytes);
         }, py::arg("cancel") = kNoCancel,
            "The whole evolving state as bytes (a checkpoint); views fetched before stay valid. Releases the GIL; "
            "cancel: a CancelToken polled between the particle arrays (Cancelled).")
         .def("load_state", [](PySimulation& s, const py::bytes& b) {
             std::string bytes = b;
-            py::gil_scoped_release release;
-            s.sim->loadState(bytes);
+            withoutGil([&] { s.sim->loadState(bytes); });
         }, py::arg("state"), "Restore save_state() of a simulation built from the same scene; fetch views anew.")
         .def("transfer_round_trip", [](PySimulation& s) { s.sim->transferRoundTrip(); },
              "For tests: P2G then G2P with dt = 0, no forces and no boundaries (v_p, B_p and the dynamic mixing "
@@ -345,10 +337,7 @@ void bindMpm(py::module_& m)
             if (x.ndim() != 2 || x.shape(1) != 3) throw DomainError("collider_distances: points must be n by 3");
             const auto n = static_cast<std::size_t>(x.shape(0));
             std::vector<double> phi;
-            {
-                py::gil_scoped_release release;
-                phi = s.sim->colliderDistances(x.data(), n);
-            }
+            withoutGil([&] { phi = s.sim->colliderDistances(x.data(), n); });
             const auto k = static_cast<py::ssize_t>(s.sim->numColliders());
             py::array_t<double> out({static_cast<py::ssize_t>(n), k});
             std::copy(phi.begin(), phi.end(), out.mutable_data());

@@ -125,8 +125,7 @@ void bindVdb(py::module_& m)
         "write_sphere_level_set",
         [](const std::string& path, const std::string& name, std::array<double, 3> c, double r, double vs,
            double hw) {
-            py::gil_scoped_release release;
-            return vdb::writeSphereLevelSet(path, name, c.data(), r, vs, hw);
+            return withoutGil([&] { return vdb::writeSphereLevelSet(path, name, c.data(), r, vs, hw); });
         },
         py::arg("path"), py::arg("grid_name"), py::arg("center"), py::arg("radius"), py::arg("voxel_size"),
         py::arg("half_width") = 3.0, "Write a sphere level set [m] to an OpenVDB file; returns active voxels.");
@@ -139,8 +138,8 @@ void bindVdb(py::module_& m)
             checkRows(v, n, 3, "velocities");
             checkRows(mix, n, static_cast<py::ssize_t>(labels.size()), "mixture");
             const vdb::SurfaceSettings s{voxel, spacing, smoothing, halfWidth, keepVolume};
-            py::gil_scoped_release release;
-            return vdb::writeSurface(path, x.data(), v.data(), mix.data(), n, labels, s, cancel);
+            return withoutGil(
+                [&] { return vdb::writeSurface(path, x.data(), v.data(), mix.data(), n, labels, s, cancel); });
         },
         py::arg("path"), py::arg("positions"), py::arg("velocities"), py::arg("mixture"), py::arg("labels"),
         py::arg("voxel_size"), py::arg("particle_spacing"), py::arg("smoothing_radius"), py::arg("half_width") = 3.0,
@@ -154,8 +153,7 @@ void bindVdb(py::module_& m)
     m.def(
         "normal_deviation",
         [](const std::string& path, const std::string& grid, double radius) {
-            py::gil_scoped_release release;
-            return vdb::normalDeviation(path, grid, radius);
+            return withoutGil([&] { return vdb::normalDeviation(path, grid, radius); });
         },
         py::arg("path"), py::arg("grid") = "surface", py::arg("radius") = 0.001,
         "How rough a level set is: over the voxels of its zero band (|phi| <= voxel/2), the angle [degrees] between "
@@ -171,8 +169,9 @@ void bindVdb(py::module_& m)
             checkRows(v, n, 3, "velocities");
             checkRows(mix, n, static_cast<py::ssize_t>(labels.size()), "mixture");
             if (ids.ndim() != 1 || ids.shape(0) != n) throw DomainError("ids: must be an (n,) array");
-            py::gil_scoped_release release;
-            return vdb::writePoints(path, x.data(), v.data(), mix.data(), ids.data(), n, labels, voxel, cancel);
+            return withoutGil([&] {
+                return vdb::writePoints(path, x.data(), v.data(), mix.data(), ids.data(), n, labels, voxel, cancel);
+            });
         },
         py::arg("path"), py::arg("positions"), py::arg("velocities"), py::arg("mixture"), py::arg("ids"),
         py::arg("labels"), py::arg("voxel_size"), py::arg("cancel") = kNoCancel,
@@ -181,16 +180,14 @@ void bindVdb(py::module_& m)
     m.def(
         "read_points",
         [](const std::string& path, const std::string& grid) {
-            py::gil_scoped_release release;
-            return vdb::readPoints(path, grid);
+            return withoutGil([&] { return vdb::readPoints(path, grid); });
         },
         py::arg("path"), py::arg("grid") = "particles",
         "Read a points file: a PointsData of positions [m], velocities [m/s], ids, labels and mixture (N by K).");
     m.def(
         "read_level_set",
         [](const std::string& path, const std::string& grid, bool insideOnly) {
-            py::gil_scoped_release release;
-            return vdb::readLevelSet(path, grid, insideOnly);
+            return withoutGil([&] { return vdb::readLevelSet(path, grid, insideOnly); });
         },
         py::arg("path"), py::arg("grid") = "surface", py::arg("inside_only") = false,
         "Read the active voxels of a FloatGrid (e.g. a surface file's level set 'surface'): a LevelSetData of "
@@ -200,8 +197,8 @@ void bindVdb(py::module_& m)
         "write_mesh",
         [](const std::string& surfacePath, const std::string& plyPath, double adaptivity, const std::string& grid,
            const std::vector<std::string>& labels, const CancelToken* cancel) {
-            py::gil_scoped_release release;
-            return vdb::writeSurfaceMesh(surfacePath, plyPath, adaptivity, grid, labels, cancel);
+            return withoutGil(
+                [&] { return vdb::writeSurfaceMesh(surfacePath, plyPath, adaptivity, grid, labels, cancel); });
         },
         py::arg("surface_path"), py::arg("ply_path"), py::arg("adaptivity") = vdb::kMeshAdaptivity,
         py::arg("grid") = "surface", py::arg("labels") = std::vector<std::string>(), py::arg("cancel") = kNoCancel,

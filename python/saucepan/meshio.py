@@ -28,14 +28,37 @@ def open_edges(triangles) -> tuple[int, int]:
 
 
 def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (n by 3) and triangles (m by 3) of an OBJ or PLY file, by its suffix."""
-    return read_obj(path) if path.suffix.lower() == ".obj" else read_ply(path)
+    """Vertices (n by 3) and triangles (m by 3) of an OBJ or PLY file, by its suffix, checked as a scene's mesh:
+    every coordinate finite and every index one of the file's vertices (InputError naming the file and the value)."""
+    if path.suffix.lower() == ".obj":
+        return read_obj(path)
+    v, t = read_ply(path)
+    check_mesh_values(path, v, t)
+    return v, t
+
+
+def check_mesh_values(path: Path, vertices: np.ndarray, triangles: np.ndarray) -> None:
+    """InputError naming @a path and the value unless every vertex coordinate is finite and every index of
+    @a triangles (0-based) is one of the vertices."""
+    bad = np.flatnonzero(~np.isfinite(vertices).all(axis=1)) if len(vertices) else []
+    if len(bad):
+        i = int(bad[0])
+        raise InputError(f"{path}: vertex {i} is ({', '.join(f'{x:g}' for x in vertices[i])}): every coordinate "
+                         f"must be a finite number ({len(bad)} vertices are not)")
+    if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+        face = int(np.flatnonzero(((triangles < 0) | (triangles >= len(vertices))).any(axis=1))[0])
+        index = next(int(x) for x in triangles[face] if not 0 <= x < len(vertices))
+        raise InputError(f"{path}: triangle {face} has vertex index {index}, out of range: the file has "
+                         f"{len(vertices)} vertices, indices 0 to {len(vertices) - 1}")
 
 
 def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (n by 3) and triangles (m by 3, polygons fanned) of a Wavefront OBJ file."""
+    """Vertices (n by 3) and triangles (m by 3, polygons fanned) of a Wavefront OBJ file. Every coordinate must be
+    finite and every face index one of the file's vertices (1 to n, or -1 back to -n from the face's line):
+    InputError naming the file, the line and the value otherwise."""
     verts: list[list[float]] = []
     tris: list[list[int]] = []
+    highest = (0, 0)  # (the largest 1-based index a face names, its line): checked once every vertex is read
     with open(path, encoding="utf-8", errors="replace") as f:
         for lineno, line in enumerate(f, 1):
             parts = line.split()
@@ -43,19 +66,33 @@ def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 continue
             if parts[0] == "v":
                 try:
-                    verts.append([float(a) for a in parts[1:4]])
+                    xyz = [float(a) for a in parts[1:4]]
                 except ValueError:
                     raise InputError(f"{path}:{lineno}: a vertex must be 'v x y z', got {line.strip()!r}") from None
+                if len(xyz) < 3 or not all(np.isfinite(xyz)):
+                    raise InputError(f"{path}:{lineno}: a vertex must be 'v x y z' with 3 finite numbers, got "
+                                     f"{line.strip()[:80]!r}")
+                verts.append(xyz)
             elif parts[0] == "f":
                 try:
                     idx = [int(p.split("/")[0]) for p in parts[1:]]
                 except ValueError:
-                    raise InputError(f"{path}:{lineno}: a face must list vertex numbers, got {line.strip()!r}") \
+                    raise InputError(f"{path}:{lineno}: a face must list vertex numbers, got {line.strip()[:80]!r}") \
                         from None
-                idx = [i - 1 if i > 0 else len(verts) + i for i in idx]  # 1-based, negatives count back
                 if len(idx) < 3:
                     raise InputError(f"{path}:{lineno}: a face needs at least 3 vertices")
+                for i in idx:
+                    if i == 0 or i < -len(verts):
+                        raise InputError(f"{path}:{lineno}: face index {i} out of range: vertices are numbered 1 to "
+                                         f"n, or -1 back to -{len(verts)} (the {len(verts)} vertices before this "
+                                         "line)")
+                    if i > highest[0]:
+                        highest = (i, lineno)
+                idx = [i - 1 if i > 0 else len(verts) + i for i in idx]  # 1-based, negatives count back
                 tris.extend([idx[0], idx[j], idx[j + 1]] for j in range(1, len(idx) - 1))
+    if highest[0] > len(verts):
+        raise InputError(f"{path}:{highest[1]}: face index {highest[0]} out of range: the file has {len(verts)} "
+                         f"vertices, numbered 1 to {len(verts)}")
     return np.array(verts, float).reshape(-1, 3), np.array(tris, np.int64).reshape(-1, 3)
 
 

@@ -168,6 +168,8 @@ def save_user_preset(m: Material, folder: str | os.PathLike | None = None, overw
                      replace: bool = False) -> Path:
     """Write ``m`` as a user preset (``folder`` or the first user folder); never silently replaces a file, and
     refuses a label or alias of a built-in preset unless ``replace`` (the user preset then shadows it)."""
+    data = material_to_json(m)
+    validate({**data}, PRESET_SCHEMA, f"--save-preset {m.label}")  # first: the label names the file
     if not replace:
         lib = load_library([folder] if folder and Path(folder).is_dir() else ())
         for b in builtin_conflicts(m, lib):
@@ -181,8 +183,6 @@ def save_user_preset(m: Material, folder: str | os.PathLike | None = None, overw
     path = target / f"{m.label}.json"
     if path.exists() and not overwrite:
         raise InputError(f"--save-preset {m.label}: {path} exists; remove it first or choose another name")
-    data = material_to_json(m)
-    validate({**data}, PRESET_SCHEMA, str(path))  # the same schema as every preset file
     try:
         write_atomic(path, json.dumps(data, indent=2) + "\n")
     except OSError as e:

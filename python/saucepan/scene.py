@@ -37,8 +37,8 @@ from .meshio import MESH_FILE_SUFFIXES, open_edges, read_mesh
 from .presets import Library
 from .schema import (MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, OUTPUT, SCENE, SCENE_FORMAT, SIMULATION,
                      SMOOTHING_RADIUS_MAX_SPACINGS, SMOOTHING_RADIUS_MAX_VOXELS,
-                     SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_domain, check_field, check_known, check_number,
-                     check_section, read_json_file, time_step_message)
+                     SURFACE_VOXELS_PER_CELL_MAX, SURFACING, TIME, check_counts, check_domain, check_field, check_known,
+                     check_number, check_section, read_json_file, time_step_message)
 
 
 @dataclass(frozen=True)
@@ -124,7 +124,9 @@ def _load_mesh(item: dict, path: str, base: Path | None, digests: dict) -> None:
             digests[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
         except OSError as e:
             raise InputError(f"{path}.file: cannot read {p}: {e.strerror or e}") from None
-        except (ValueError, IndexError, KeyError) as e:
+        except InputError as e:  # names the file (and line) and the value
+            raise InputError(f"{path}.file: {e}") from None
+        except (ValueError, IndexError, KeyError, OverflowError, MemoryError) as e:
             raise InputError(f"{path}.file: {p} is not a readable mesh ({e})") from None
         if len(t) == 0:
             raise InputError(f"{path}.file: {p} holds no faces")
@@ -159,6 +161,7 @@ def parse_scene(raw: Any, base: Path | None = None, source: str = "<scene>") -> 
         raise InputError(f"time.frame_end: at most {MAX_FRAMES} frames from frame_start = {fs}, so at most "
                          f"{fs + MAX_FRAMES - 1}, got {fe}")
 
+    check_counts(raw)  # before any item is copied, read or built
     data = {k: copy.deepcopy(raw[k]) for k in SIMULATION if k in raw}
     digests: dict[str, str] = {}
     for group in ("fills", "colliders"):

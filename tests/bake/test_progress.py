@@ -113,7 +113,7 @@ def test_progress_json_reports_errors_and_cancels(tmp_path):
     (e,) = read_events(log.read_text())
     assert r.returncode == 2 and e["event"] == "error" and "missing.json" in e["message"]
     r = run_cli("bake", p, "--out", out, "--progress-json", "987654")
-    assert r.returncode == 2 and "--progress-json 987654: cannot write to this file descriptor" in r.stderr
+    assert r.returncode == 2 and "--progress-json 987654: not an open file descriptor of this process" in r.stderr
     # a cancel (SIGINT, as the add-on's Esc sends) ends with an error event that says so
     s = write_scene(tmp_path, scene(frames=200), "long.json")
     log = tmp_path / "c.jsonl"

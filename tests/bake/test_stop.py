@@ -369,3 +369,83 @@ def test_a_bounded_stop_leaves_a_step_that_cannot_stop_behind(tmp_path):
         for t in threading.enumerate():
             if t.name.startswith("saucepan-"):
                 t.join(60)
+
+
+# --- no stop path reaches std::terminate (issue 31: SIGABRT instead of exit 130 on a busy machine) -----------------
+
+def test_a_stop_that_lands_while_a_steps_thread_starts_waits_for_the_step(monkeypatch):
+    """The bake's abort: SIGTERM right after a step's trace line landed inside Thread.start(), raised
+    KeyboardInterrupt there, and the bake ended at once while the step ran on in the core. Now a signal while a
+    worker starts only passes the stop on: the step is waited for and call() raises Cancelled, not
+    KeyboardInterrupt, with no worker left running."""
+    from saucepan.bake.steps import Steps
+
+    steps = Steps(stop_seconds=2.0)
+    previous = steps.install_signals()
+    start = threading.Thread.start
+
+    def start_after_a_signal(thread):
+        os.kill(os.getpid(), signal.SIGTERM)  # its handler runs at this function's next bytecode, before start
+        time.sleep(0.01)
+        start(thread)
+
+    done = []
+
+    def step():
+        time.sleep(0.2)
+        done.append(True)
+
+    monkeypatch.setattr(threading.Thread, "start", start_after_a_signal)
+    try:
+        with pytest.raises(_core.Cancelled):
+            steps.call("mesh", 2, step)
+    finally:
+        monkeypatch.undo()
+        from saucepan.bake.steps import restore_signals
+        restore_signals(previous)
+    assert done == [True] and steps.stopped and not steps.running() and not steps.abandoned
+
+
+FINALISING_WHILE_IN_THE_CORE = """
+import gc, sys, threading, time
+sys.path.insert(0, {root!r})
+from saucepan import _core
+from tests.helpers import box_mesh
+
+token = _core.CancelToken()
+v, t = box_mesh(0.005, 0.03)
+
+def voxelise():
+    try:
+        _core.mesh_sdf(v, t, 0.000125, cancel=token)  # about 10 s, polling the token
+    except _core.Cancelled:
+        pass
+
+class CancelWhileFinalising:
+    # collected by the garbage collection of Python's finalisation: the core call then ends while no thread may
+    # take the GIL back (the names it uses are bound here: module globals are gone by then)
+    def __del__(self, token=token, time=time):
+        token.cancel()
+        time.sleep(2.0)
+
+gc.disable()
+k = CancelWhileFinalising()
+k.cycle = k
+del k  # garbage in a cycle: collected only once Python finalises
+threading.Thread(target=voxelise, daemon=True).start()
+time.sleep(0.5)  # the worker is in the core, the GIL released
+sys.exit(0)
+"""
+
+
+@pytest.mark.slow
+def test_a_worker_thread_in_the_core_while_python_finalises_does_not_abort_the_process(tmp_path):
+    """A daemon thread whose core call ends while Python finalises: Python 3.11 ends such a thread with
+    pthread_exit when it takes the GIL back, and py::gil_scoped_release did so from a noexcept destructor, which is
+    std::terminate ("terminate called without an active exception", SIGABRT). The bindings' withoutGil takes the
+    GIL back by a plain call and, during finalisation, lets the thread wait for the process to end instead."""
+    script = tmp_path / "finalise.py"
+    script.write_text(FINALISING_WHILE_IN_THE_CORE.format(root=str(Path(__file__).resolve().parents[2])))
+    r = subprocess.run([os.sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, (r.returncode, r.stderr)
+    assert "terminate called" not in r.stderr

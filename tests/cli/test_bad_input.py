@@ -9,7 +9,7 @@ import json
 
 import pytest
 
-from tests.helpers import run_cli
+from tests.helpers import ROOT, run_cli
 
 BASE = {
     "format": "saucepan.scene/1", "units": "SI", "time": {"fps": 50, "frame_start": 1, "frame_end": 2},
@@ -116,6 +116,30 @@ SCENES = [
     ("kappa 1e300", inline("X", kappa=1e300), ["{file}: materials[0].kappa: must be <= 1e+12 [Pa], got 1e+300"]),
     ("checkpoint_every 1e30", edit(lambda d: d.update(output={"checkpoint_every": 10 ** 30})),
      ["{file}: output.checkpoint_every: must be <= 100000, got"]),
+    # issue 31: internal errors, hangs and memory, unclear messages
+    ("a material label holding code: crashed after frame 1 (a grid named mix_<label>)",
+     inline("x'); __import__('os').system('id') #"),
+     ["{file}: materials[0].label: must be a label of letters, digits and _ starting with a letter, at most 64 "
+      "characters (e.g. Ho_b), got \"x'); __import__('os').system('id') #\""]),
+    ("a material label of 301 characters", inline("A" * 301), ["{file}: materials[0].label: must be a label of"]),
+    ("10,000 emitters: frame 2 not done in 60 s", edit(lambda d: d.update(emitters=[
+        {"center": [0.01, 0.01, 0.015], "radius": 0.002, "speed": 0.1, "mixture": {"Ho": 1}}] * 10_000)),
+     ["{file}: emitters: at most 256 emitters in a scene, got 10,000"]),
+    ("100,000 fills: scene check filled the memory", edit(lambda d: d.update(fills=d["fills"] * 100_000)),
+     ["{file}: fills: at most 1024 fills in a scene, got 100,000"]),
+    ("300 colliders", edit(lambda d: d.update(colliders=[{"shape": "sphere", "center": [0.01, 0.01, 0],
+                                                          "radius": 0.003}] * 300)),
+     ["{file}: colliders: at most 256 colliders in a scene, got 300"]),
+    ("a mesh file's index out of range: said 'not a closed surface'", edit(lambda d: d.update(colliders=[
+        {"shape": "mesh", "file": "oor.obj", "scale": 0.001}])),
+     ["{file}: colliders[0].file:", "oor.obj:9: face index 9 out of range: the file has 8 vertices, numbered 1 to 8"]),
+    ("a mesh file's face index of 1e20: an OverflowError", edit(lambda d: d.update(colliders=[
+        {"shape": "mesh", "file": "big.obj", "scale": 0.001}])),
+     ["{file}: colliders[0].file:", "big.obj:9: face index 100000000000000000000 out of range: the file has 8 "
+      "vertices"]),
+    ("a NaN vertex in a mesh file: named neither the file nor the value", edit(lambda d: d.update(fills=[
+        {"shape": "mesh", "file": "nan.obj", "scale": 0.001, "mixture": {"Ho": 1}}])),
+     ["{file}: fills[0].file:", "nan.obj:7: a vertex must be 'v x y z' with 3 finite numbers, got 'v nan 1 1'"]),
 ]
 
 
@@ -133,9 +157,17 @@ def words_in(line, words, **names):
         assert w.format(**names) in line, (w, line)
 
 
+CUBE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+CUBE_FACES = ("f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\n"
+              "f 4 1 5\nf 4 5 8\n")
+
+
 @pytest.fixture()
 def here(tmp_path, monkeypatch):
     (tmp_path / "open.obj").write_text(OPEN_BOX)
+    (tmp_path / "oor.obj").write_text(CUBE + CUBE_FACES.replace("f 1 3 2", "f 9 3 2"))
+    (tmp_path / "big.obj").write_text(CUBE + CUBE_FACES.replace("f 1 3 2", "f 100000000000000000000 3 2"))
+    (tmp_path / "nan.obj").write_text(CUBE.replace("v 1 1 1", "v nan 1 1") + CUBE_FACES)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))  # a crash log, if any, stays here
     return tmp_path
 
@@ -205,6 +237,36 @@ COMMANDS = [
      ["--preview x.jpg: must be a .png file"]),
     ("bake names the scene file", ["bake", "bad.json", "--out", "out"],
      ["bad.json: surfacing.half_width: must be <= 32 [voxels]"]),
+    # issue 31: internal errors (exit 70) and accepted nonsense
+    ("bake --progress-json=-1: created a file named -1", ["bake", "ok.json", "--out", "out", "--progress-json=-1"],
+     ["--progress-json -1: a file descriptor is a whole number >= 0 (give ./-1 for a file of that name)"]),
+    ("bake --progress-json of 20 digits: an OverflowError",
+     ["bake", "ok.json", "--out", "out", "--progress-json", "12345678901234567890"],
+     ["--progress-json 12345678901234567890: not an open file descriptor of this process"]),
+    ("bake --progress-json a descriptor not open", ["bake", "ok.json", "--out", "out", "--progress-json", "97"],
+     ["--progress-json 97: not an open file descriptor of this process (Bad file descriptor)"]),
+    ("scene check 100 levels deep", ["scene", "check", "deep100.json"],
+     ["deep100.json: not a scene file: its JSON is nested too deeply (100 levels of lists and objects; at most 64)"]),
+    ("bake 100 levels deep", ["bake", "deep100.json", "--out", "out"],
+     ["deep100.json: not a scene file: its JSON is nested too deeply (100 levels"]),
+    ("presets: a preset file 100 levels deep", ["--presets", "deeppresets", "presets", "list"],
+     ["deeppresets/deep.json: not a preset file: its JSON is nested too deeply (100 levels"]),
+    ("measure front: bake.json 900 levels deep", ["measure", "front", "deepbake"],
+     ["deepbake/bake.json: not a readable bake manifest (its JSON is nested too deeply: 900 levels of lists and "
+      "objects, at most 64)"]),
+    ("bake into a folder whose bake.json is 900 levels deep", ["bake", "ok.json", "--out", "deepbake", "--overwrite"],
+     ["deepbake/bake.json: not a readable bake manifest (its JSON is nested too deeply: 900 levels"]),
+    ("measure front: a bake.json whose settings is a string (a TypeError)",
+     ["measure", "front", "settingsbake", "--direction", "1,0,0", "--origin", "0,0,0"],
+     ["settingsbake/bake.json: settings: must be an object, got 'x'"]),
+    ("measure arrangement: a bake.json whose completed holds text",
+     ["measure", "arrangement", "completedbake"],
+     ["completedbake/bake.json: completed: must be a list of whole numbers, got ['1']"]),
+    ("fit --save-preset of 301 characters: a file name too long",
+     ["--presets", "mine", "fit", "curve.csv", "--save-preset", "A" * 301],
+     ["label: must be a label of letters, digits and _ starting with a letter, at most 64 characters"]),
+    ("presets: a user preset labelled with 301 characters", ["--presets", "longpresets", "presets", "list"],
+     ["longpresets/long.json: label: must be a label of letters, digits and _ starting with a letter, at most 64"]),
 ]
 
 
@@ -220,6 +282,17 @@ def files(here):
     (here / "binpresets" / "bin.json").write_bytes(bytes(range(256)) * 4)
     (here / "sheets").mkdir()
     (here / "baked").mkdir()
+    (here / "deep100.json").write_text('{"format": "saucepan.scene/1", "x": ' + "[" * 99 + "]" * 99 + "}")
+    (here / "deeppresets").mkdir()
+    (here / "deeppresets" / "deep.json").write_text('{"schema": ' + "[" * 99 + "]" * 99 + "}")
+    for name, m in (("deepbake", '{"format": "saucepan.bake/1", "frames": ' + "[" * 899 + "]" * 899 + "}"),
+                    ("settingsbake", json.dumps({"format": "saucepan.bake/1", "settings": "x", "completed": [1]})),
+                    ("completedbake", json.dumps({"format": "saucepan.bake/1", "completed": ["1"]}))):
+        (here / name).mkdir()
+        (here / name / "bake.json").write_text(m)
+    (here / "longpresets").mkdir()
+    long = json.loads((ROOT / "presets" / "sauces" / "Ho.json").read_text())
+    (here / "longpresets" / "long.json").write_text(json.dumps(long | {"label": "A" * 301, "aliases": []}))
     for name in ("checkpoints/mine.txt", "checkpoints/frame_0007.ckpt", "surface_9999.vdb", "notes.txt"):
         (here / "users" / name).parent.mkdir(parents=True, exist_ok=True)
         (here / "users" / name).write_text(f"the user's own {name}")
@@ -233,6 +306,19 @@ def test_bad_command_line_input_is_one_line(files, case):
                                        "XDG_CONFIG_HOME": str(files / "config")})
     words_in(one_error_line(r), words)
     assert not (files / "out").exists() and not (files / "mine").exists() and not (files / "x.zip").exists()
+    assert not (files / "-1").exists()
     assert not (files / "cache").exists()
     users = sorted(str(q.relative_to(files / "users")) for q in (files / "users").rglob("*") if q.is_file())
     assert users == ["checkpoints/frame_0007.ckpt", "checkpoints/mine.txt", "notes.txt", "surface_9999.vdb"]
+
+
+def test_progress_json_on_stdout_leaves_stdout_to_the_summary(files):
+    """--progress-json 1 closed the process's stdout at the end of the bake, and printing the summary then failed
+    (EBADF, exit 70): stdout carries the events and then the summary."""
+    r = run_cli("bake", "ok.json", "--out", "out", "--progress-json", "1", cwd=files,
+                env={"XDG_CACHE_HOME": str(files / "cache")})
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    events = [json.loads(line)["event"] for line in lines if line.startswith("{")]
+    assert events[0] == "start" and events[-1] == "finished" and events.count("frame") == 2
+    assert any(line.startswith("baked 2 frame(s) into out") for line in lines), r.stdout

@@ -32,8 +32,8 @@ from ..cache.folder import (BAKE_FORMAT, CHECKPOINTS, FRAME_KINDS, MANIFEST, cle
 from ..errors import USER_ERRORS, InputError, SaucepanError, io_message
 from ..presets import Library, load_library
 from ..scene import Scene, load_scene
-from ..schema import MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, MAX_THREADS, check_simulation, time_step_message
-from .memory import check_memory, estimate_memory
+from ..schema import MAX_FRAMES, MAX_SUBSTEPS_PER_FRAME, MAX_THREADS, time_step_message
+from .memory import check_scene_memory
 from .progress import PROGRESS_FORMAT, Eta, FrameRecord, Progress
 from .steps import STOP_CHECKPOINT, STOP_SYNC, Steps, restore_signals
 
@@ -189,8 +189,7 @@ class Baker:
         sc = self.scene
         last = self.frames[1] if self.frames else sc.frame_end
         try:  # the whole scene is checked and built before the folder is touched (as scene check builds it)
-            checked = check_simulation(sc.data, self.library or load_library())
-            check_memory(estimate_memory(checked, sc.time_of(last)), self.force)
+            check_scene_memory(sc, self.library or load_library(), last, self.force)
             return sc.simulation(self.library, cancel=self.steps.token)
         except InputError as e:  # named as scene check names it
             raise InputError(f"{sc.source}: {e}" if sc.source != "<scene>" else str(e)) from None

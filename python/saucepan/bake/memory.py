@@ -150,3 +150,16 @@ def check_memory(est: MemoryEstimate, force: bool = False) -> None:
         f"{est.grid / gb:.3g} GB and up to {est.particles:,} particles from the fills and emitters "
         f"{2 * est.particles * est.particle_bytes / gb:.3g} GB (docs/scenes.md, Memory). Use a larger cell size, a "
         "smaller domain or fewer particles, or pass --force to bake anyway")
+
+
+def check_scene_memory(scene, library, last: int | None = None, force: bool = False):
+    """The memory refusal of a bake's setup, before anything is seeded: @a scene (a :class:`saucepan.scene.Scene`)
+    checked against @a library and its peak memory up to frame @a last (default its last frame) estimated and
+    refused unless @a force (check_memory). Both ``saucepan bake`` and ``saucepan scene check`` call it, so check
+    refuses what bake refuses, and neither fills the memory seeding a scene that cannot fit. Returns the checked
+    simulation."""
+    from ..schema import check_simulation
+
+    checked = check_simulation(scene.data, library)
+    check_memory(estimate_memory(checked, scene.time_of(scene.frame_end if last is None else last)), force)
+    return checked

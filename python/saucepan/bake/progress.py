@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass
 
 from ..errors import InputError
@@ -101,11 +102,31 @@ class Eta:
         return per_frame * max(0, self.total - done)
 
 
+def _writable_fd(text: str) -> int:
+    """The file descriptor @a text names, if it is open for writing in this process; otherwise InputError naming
+    it (before the bake: a descriptor found unwritable after it lost the bake's events, or its summary)."""
+    import fcntl
+
+    fd = int(text)
+    if fd < 0:
+        raise InputError(f"--progress-json {text}: a file descriptor is a whole number >= 0 (give ./{text} for a "
+                         "file of that name)")
+    try:
+        flags = fcntl.fcntl(fd, fcntl.F_GETFL)
+    except (OSError, OverflowError, ValueError) as e:
+        why = e.strerror if isinstance(e, OSError) and e.strerror else "no such descriptor"
+        raise InputError(f"--progress-json {text}: not an open file descriptor of this process ({why})") from None
+    if flags & os.O_ACCMODE not in (os.O_WRONLY, os.O_RDWR):
+        raise InputError(f"--progress-json {text}: the file descriptor is open for reading only, not for writing")
+    return fd
+
+
 class JsonLines:
     """The bake's events as JSON Lines (one object per line, flushed at once) on a file descriptor or a file.
 
-    ``target`` is a whole number (an open, writable file descriptor such as a pipe's, which this object then owns)
-    or a path (created or truncated). Every object has ``event``; the events are
+    ``target`` is a whole number (an open, writable file descriptor such as a pipe's, which this object then owns;
+    1 and 2 stay the process's stdout and stderr) or a path (created or truncated); a number that is no writable
+    descriptor of this process is refused (InputError), never taken for a file name. Every object has ``event``; the events are
     ``start`` (format, scene, out, first, last, total, resumed_from, particles, threads),
     ``frame`` (frame, index, total, written, time [s], substeps, particles, seconds, sim_seconds, substeps_per_s,
     elapsed_s, eta_s; the record's fields are null for a frame only simulated, not written),
@@ -115,14 +136,22 @@ class JsonLines:
 
     def __init__(self, target: str | int):
         text = str(target).strip()
+        self._file = None
+        if isinstance(target, int) or re.fullmatch(r"[+-]?\d+", text):  # a number is a descriptor, never a file name
+            fd = _writable_fd(text)
+            try:
+                # stdout and stderr stay the process's (the bake's summary and messages still go there): a copy
+                # of them is written and closed; any other descriptor is this object's, closed at the end
+                self._file = os.fdopen(os.dup(fd) if fd in (1, 2) else fd, "w", encoding="utf-8", buffering=1)
+            except OSError as e:
+                raise InputError(f"--progress-json {text}: cannot write to this file descriptor "
+                                 f"({e.strerror or e})") from None
+            return
         try:
-            if isinstance(target, int) or text.isdigit():
-                self._file = os.fdopen(int(text), "w", encoding="utf-8", buffering=1)
-            else:
-                self._file = open(text, "w", encoding="utf-8", buffering=1)
-        except OSError as e:
-            what = "file descriptor" if text.isdigit() else "file"
-            raise InputError(f"--progress-json {text}: cannot write to this {what} ({e.strerror or e})") from None
+            self._file = open(text, "w", encoding="utf-8", buffering=1)
+        except (OSError, ValueError) as e:  # (ValueError: a NUL in the name)
+            why = e.strerror if isinstance(e, OSError) and e.strerror else e
+            raise InputError(f"--progress-json {text}: cannot write to this file ({why})") from None
 
     def __call__(self, event: dict) -> None:
         if self._file is None:

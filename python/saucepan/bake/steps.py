@@ -16,6 +16,7 @@ import time
 from typing import Callable
 
 from .. import _core
+from ..signals import end_process_now, interrupt_on_terminate, restore_signals  # noqa: F401 (re-exported)
 
 #: A command-line bake ends within this long [s] of SIGINT or SIGTERM, whatever it is doing (Baker's stop_seconds).
 STOP_SECONDS = 2.0
@@ -42,6 +43,7 @@ class Steps:
         self.sim = None  # the solver advancing now, told to stop too
         self.omp_threads: int | None = None  # OpenMP threads of every worker thread (a per-thread setting)
         self._polling = False  # the main thread waits in call(), which polls stop_at: a signal must not raise there
+        self._workers: list[threading.Thread] = []  # the worker threads started, for running()
         self._trace = bool(os.environ.get(TRACE_ENV))
 
     @property
@@ -94,10 +96,15 @@ class Steps:
                 finished.set()
 
         worker = threading.Thread(target=work, name=f"saucepan-{phase}", daemon=True)
+        # polling from before the thread starts: a signal then only passes the stop on. Raised inside start(), its
+        # KeyboardInterrupt left a thread that had started but did not count as alive yet (is_alive() is False until
+        # start() sees it run), so the bake ended at once while the step ran on in the core; Python's finalisation
+        # then ended that thread as it took the GIL back, which aborted the process (SIGABRT, issue 31)
+        self._polling = True
         try:
-            worker.start()
-            self._polling = True
             try:
+                worker.start()
+                self._workers.append(worker)
                 while not finished.wait(0.05):
                     if self.stop_at is not None:  # a signal, or stop() from another thread
                         self._wait_for(worker)
@@ -114,6 +121,13 @@ class Steps:
         if self.stop_at is not None:  # a stop came while the step ran, which then ended: the stop wins
             raise _core.Cancelled(f"{phase}: cancelled")
         return out[0]
+
+    def running(self) -> bool:
+        """Whether a step this object started still runs (in the core, in a worker thread): only after a bounded stop
+        left it behind (``abandoned``). A process must then end with end_process_now, not by returning from main:
+        Python's finalisation would end the thread as it takes the GIL back."""
+        self._workers = [w for w in self._workers if w.is_alive()]
+        return bool(self._workers)
 
     def _wait_for(self, worker: threading.Thread) -> None:
         """After a stop: pass it on to the running step and wait for it to end, or until 0.4 stop_seconds."""
@@ -155,35 +169,3 @@ class Steps:
             except (ValueError, OSError):
                 pass
         return previous
-
-
-def interrupt_on_terminate() -> dict:
-    """SIGTERM, and SIGINT even if this process inherited it ignored, raise KeyboardInterrupt in the main thread, as
-    Ctrl-C does: the command line's bake from its start, so that a stop while a large scene is read ends alike (exit
-    status 130). Returns the handlers it replaced, for restore_signals (none off the main thread)."""
-    if threading.current_thread() is not threading.main_thread():
-        return {}
-
-    def on_term(signum, frame):
-        raise KeyboardInterrupt
-
-    return {signal.SIGTERM: signal.signal(signal.SIGTERM, on_term),
-            signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
-
-
-def restore_signals(previous: dict | None) -> None:
-    """Put back the handlers interrupt_on_terminate (or Steps.install_signals) replaced."""
-    for sig, handler in (previous or {}).items():
-        signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
-
-
-def end_process_now(code: int) -> None:
-    """Flush stdout and stderr and end the process at once with @a code (os._exit): after a bounded stop that left a
-    step running in a worker thread (Steps.abandoned), which must not outlive the bake. Whatever file that step was
-    writing stays under its temporary name, which clear_bake and the next bake of the frame replace."""
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass
-    os._exit(code)

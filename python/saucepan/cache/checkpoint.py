@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__
+from ..schema.fields import json_depth
+from ..schema.limits import MAX_JSON_DEPTH
 from .atomic import sha256, write_atomic
 
 CHECKPOINTS = "checkpoints"
@@ -55,13 +57,23 @@ def read_checkpoint(out: Path, frame: int, digest: str, stop: Callable[[], bool]
             return None
         rest = data[len(MAGIC):]
         nl = rest.index(b"\n")
-        header = json.loads(rest[:nl])
+        text = rest[:nl].decode("utf-8")
+        if json_depth(text) > MAX_JSON_DEPTH:  # before json.loads, which recurses once per level
+            return None
+        header = json.loads(text)
         state = rest[nl + 1:]
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # (UnicodeDecodeError and JSONDecodeError are ValueErrors)
         return None
-    if not isinstance(header, dict):
+    if not _header_ok(header):
         return None
-    if header.get("scene_sha256") != digest or header.get("frame") != frame or len(state) != header.get("bytes") \
-            or sha256(state, stop) != header.get("state_sha256"):
+    if header["scene_sha256"] != digest or header["frame"] != frame or len(state) != header["bytes"] \
+            or sha256(state, stop) != header["state_sha256"]:
         return None
     return state
+
+
+def _header_ok(header) -> bool:
+    """A checkpoint header of the shape write_checkpoint writes (any other is a damaged checkpoint, skipped)."""
+    whole = lambda v: isinstance(v, int) and not isinstance(v, bool)  # noqa: E731
+    return isinstance(header, dict) and whole(header.get("frame")) and whole(header.get("bytes")) \
+        and isinstance(header.get("scene_sha256"), str) and isinstance(header.get("state_sha256"), str)

@@ -16,10 +16,13 @@ Only a bake's own files are ever deleted or replaced: those its bake.json lists 
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
 from ..errors import InputError
+from ..schema.fields import json_depth
+from ..schema.limits import MAX_JSON_DEPTH
 from .checkpoint import CHECKPOINTS, checkpoint_path, is_our_checkpoint
 
 BAKE_FORMAT = "saucepan.bake/1"
@@ -48,8 +51,16 @@ def read_record(path: Path, fmt: str, what: str, advice: str) -> dict | None:
     if not p.exists():
         return None
     try:
-        r = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, ValueError, UnicodeDecodeError, RecursionError) as e:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"{p}: not a readable {what} ({e}); {advice}") from None
+    depth = json_depth(text)  # before json.loads, which recurses once per level
+    if depth > MAX_JSON_DEPTH:
+        raise InputError(f"{p}: not a readable {what} (its JSON is nested too deeply: {depth} levels of lists and "
+                         f"objects, at most {MAX_JSON_DEPTH}); {advice}")
+    try:
+        r = json.loads(text)
+    except (ValueError, RecursionError) as e:
         why = "nested too deeply" if isinstance(e, RecursionError) else e
         raise InputError(f"{p}: not a readable {what} ({why}); {advice}") from None
     if not isinstance(r, dict) or r.get("format") != fmt:
@@ -57,10 +68,86 @@ def read_record(path: Path, fmt: str, what: str, advice: str) -> dict | None:
     return r
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+# What each field of bake.json must be, by its path: a test and its words. Absent fields are allowed (a bake of an
+# earlier version, or a record written by hand for a reader, may lack them); a field present is what the bake writes.
+_STRING = (lambda v: isinstance(v, str), "a string")
+_OBJECT = (lambda v: isinstance(v, dict), "an object")
+_NUMBER = (_is_number, "a finite number")
+_POSITIVE = (lambda v: _is_number(v) and v > 0, "a number > 0")
+_WHOLE = (_is_int, "a whole number")
+_WHOLES = (lambda v: isinstance(v, list) and all(_is_int(x) for x in v), "a list of whole numbers")
+_STRINGS = (lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v), "a list of strings")
+_POINT = (lambda v: isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v), "a list of 3 numbers")
+MANIFEST_SHAPE: dict[str, tuple] = {
+    "saucepan_version": _STRING, "openvdb_version": _STRING, "status": _STRING, "error": _STRING,
+    "scene": _OBJECT, "scene.path": _STRING, "scene.name": _STRING, "scene.sha256": _STRING,
+    "settings": _OBJECT, "settings.fps": _POSITIVE, "settings.frame_start": _WHOLE, "settings.frame_end": _WHOLE,
+    "settings.threads": _WHOLE, "settings.cell_size": _POSITIVE, "settings.checkpoint_every": _WHOLE,
+    "settings.domain": _OBJECT, "settings.domain.min": _POINT, "settings.domain.max": _POINT,
+    "settings.blending": _STRING, "settings.outputs": _STRINGS, "settings.mesh": _OBJECT,
+    "settings.surfacing": _OBJECT, "settings.surfacing.voxel_size": _POSITIVE,
+    "settings.surfacing.smoothing_radius": _NUMBER, "settings.surfacing.half_width": _NUMBER,
+    "settings.surfacing.keep_volume": (lambda v: isinstance(v, bool), "true or false"),
+    "settings.surfacing.particle_spacing": _POSITIVE,
+    "materials": (lambda v: isinstance(v, list), "a list"), "files": _OBJECT,
+    "completed": _WHOLES, "checkpoints": _WHOLES, "frames": _OBJECT,
+    "writing": (lambda v: v is None or _is_int(v), "a whole number or null"),
+}
+_MATERIAL_SHAPE = {"label": _STRING, "name": _STRING, "color": _STRING, "h": _NUMBER, "eta": _NUMBER,
+                   "sigma_y": _NUMBER, "density": _NUMBER}
+_FRAME_SHAPE = {"frame": _WHOLE, "time": _NUMBER, "substeps": _WHOLE, "threads": _WHOLE, "particles": _WHOLE,
+                "sim_s": _NUMBER, "surfacing_s": _NUMBER, "write_s": _NUMBER, "wall_s": _NUMBER, "mesh_s": _NUMBER,
+                "state_sha256": _STRING}
+
+
+def check_manifest(m: dict, path: Path) -> dict:
+    """@a m, a bake.json read from @a path, if every field a reader uses has the type the bake writes; otherwise an
+    InputError naming the file and the field, so that no reader meets a KeyError or TypeError in a damaged or
+    hand-edited record."""
+    def bad(field: str, what: str, v) -> InputError:
+        got = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
+        return InputError(f"{path}: {field}: must be {what}, got {got}; a bake.json is written by saucepan bake: "
+                          "bake again into another folder")
+
+    absent = object()
+    for key, (ok, what) in MANIFEST_SHAPE.items():  # a parent comes before its fields: each is an object here
+        node = m
+        for part in key.split("."):
+            node = node.get(part, absent) if isinstance(node, dict) else absent
+        if node is not absent and not ok(node):  # (null too: only "writing" may be null)
+            raise bad(key, what, node)
+    for i, mat in enumerate(m.get("materials") or []):
+        if not isinstance(mat, dict):
+            raise bad(f"materials[{i}]", "an object", mat)
+        for key, (ok, what) in _MATERIAL_SHAPE.items():
+            if key in mat and not ok(mat[key]):
+                raise bad(f"materials[{i}].{key}", what, mat[key])
+    for k, rec in (m.get("frames") or {}).items():
+        if not re.fullmatch(r"-?\d+", k):
+            raise bad(f"frames.{k}", "keyed by frame numbers", k)
+        if not isinstance(rec, dict):
+            raise bad(f"frames.{k}", "an object", rec)
+        for key, (ok, what) in _FRAME_SHAPE.items():
+            if key in rec and not ok(rec[key]):
+                raise bad(f"frames.{k}.{key}", what, rec[key])
+    return m
+
+
 def read_manifest(out: str | Path) -> dict | None:
-    """The folder's bake.json, or None if it has none; InputError if it is not one of ours."""
-    return read_record(Path(out) / MANIFEST, BAKE_FORMAT, "bake manifest",
-                       "saucepan deletes and replaces only the files a bake.json lists, so bake into another folder")
+    """The folder's bake.json, or None if it has none; InputError if it is not one of ours or a field has the wrong
+    type (check_manifest)."""
+    path = Path(out) / MANIFEST
+    m = read_record(path, BAKE_FORMAT, "bake manifest",
+                    "saucepan deletes and replaces only the files a bake.json lists, so bake into another folder")
+    return check_manifest(m, path) if m is not None else None
 
 
 class NoBake(InputError):

@@ -77,7 +77,7 @@ def run_baker(baker, printer, events=None):
     except BakeCancelled as e:
         printer.end()
         print(f"saucepan: {e}", file=sys.stderr)
-        if baker.abandoned:
+        if baker.abandoned or baker.steps.running():  # a step still in the core must not outlive the process
             if events:
                 events.close()
             end_process_now(130)

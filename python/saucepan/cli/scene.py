@@ -6,10 +6,18 @@ from .args import Parser, library, print_json
 
 
 def cmd_check(args) -> int:
+    from ..bake.memory import check_scene_memory
+    from ..errors import InputError
     from ..scene import check_scene, load_scene
 
+    lib = library(args)
     for path in args.scenes:
-        info = check_scene(load_scene(path), library(args))
+        scene = load_scene(path)
+        try:  # what a bake's setup refuses, before anything is seeded: a scene that cannot fit in memory too
+            check_scene_memory(scene, lib)
+        except InputError as e:
+            raise InputError(f"{scene.source}: {e}") from None
+        info = check_scene(scene, lib)
         if args.json:
             print_json(info | {"path": str(path)})
         else:

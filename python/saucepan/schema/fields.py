@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from ..errors import InputError
-from .limits import MIN_LENGTH
+from .limits import MAX_JSON_DEPTH, MIN_LENGTH
 
 # --- fields ---------------------------------------------------------------------------------------------------
 
@@ -191,6 +192,34 @@ def check_choice(v: Any, path: str, allowed: Sequence[str]) -> str:
     return v
 
 
+_JSON_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"')  # a JSON string, escapes included
+
+
+def json_depth(text: str) -> int:
+    """How deeply the lists and objects of the JSON @a text nest (0 for a bare number or string), counted from its
+    brackets outside strings: a scan in C and numpy, linear in the text's length and without recursion, so that it
+    can run before json.loads, which recurses once per level."""
+    import numpy as np
+
+    step = np.zeros(256, np.int8)
+    step[[ord("["), ord("{")]], step[[ord("]"), ord("}")]] = 1, -1
+    b = step[np.frombuffer(_JSON_STRING.sub("", text).encode("utf-8", "surrogatepass"), dtype=np.uint8)]
+    return int(np.cumsum(b[b != 0], dtype=np.int64).max(initial=0))
+
+
+def loads_json(text: str, source: str, what: str) -> Any:
+    """json.loads(@a text), refused with one line naming @a source (a file), @a what it is ("scene file") and the
+    limit if it nests deeper than MAX_JSON_DEPTH (then nothing recurses on it); json.JSONDecodeError as json.loads."""
+    depth = json_depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise InputError(f"{source}: not a {what}: its JSON is nested too deeply ({depth} levels of lists and "
+                         f"objects; at most {MAX_JSON_DEPTH})")
+    try:
+        return json.loads(text)
+    except RecursionError:  # (not reached within MAX_JSON_DEPTH; kept for a caller's deep stack)
+        raise InputError(f"{source}: not a {what}: its JSON is nested too deeply") from None
+
+
 def read_json_file(path: Path, what: str) -> Any:
     """The parsed JSON of the file @a path, a @a what ("scene file", "preset file"); otherwise an InputError that
     names the file and says what is wrong (missing, a folder, not UTF-8, not JSON and where, nested too deeply)."""
@@ -205,11 +234,9 @@ def read_json_file(path: Path, what: str) -> Any:
     except UnicodeDecodeError as e:
         raise InputError(f"{path}: not a {what}: not UTF-8 text (byte {e.start}); a {what} is JSON") from None
     try:
-        return json.loads(text)
+        return loads_json(text, str(path), what)
     except json.JSONDecodeError as e:
         raise InputError(f"{path}:{e.lineno}:{e.colno}: not valid JSON: {e.msg}") from None
-    except RecursionError:
-        raise InputError(f"{path}: not a {what}: its JSON is nested too deeply") from None
 
 
 def check_output_file(path: Any, flag: str, suffixes: Sequence[str]) -> Path:

@@ -25,6 +25,24 @@ MAX_FRAMES = 100_000
 #: example scenes takes about 500).
 MAX_SUBSTEPS_PER_FRAME = 100_000
 
+#: The deepest nesting of lists and objects in any JSON file saucepan reads (scenes, presets, bake.json, wedge.json,
+#: render.json, checkpoint headers). Ours nest at most 6 deep (a collider's motion keyframes); Python's parser and
+#: every reader after it recurse once per level, and a file 1,000 deep made them raise RecursionError (exit 70).
+MAX_JSON_DEPTH = 64
+#: The most emitters, fills and colliders one scene may hold. Every emitter is polled and every collider's distance
+#: is taken at every particle in every substep, so their count multiplies the cost of a bake: 10,000 emitters did
+#: not finish frame 2 in a minute, and a million took `scene check` 55 s to accept. The example scenes hold 1 emitter,
+#: 1-3 fills and 1-4 colliders; a scene built by hand or by the add-on from a Blender file rarely holds more than a
+#: few dozen. 256 emitters or colliders and 1,024 fills (a fill is only seeded once, at setup) are ten times beyond
+#: any such scene and keep both `scene check` and a bake's setup within seconds; the counts are checked before
+#: anything per item is read.
+MAX_EMITTERS = 256
+MAX_FILLS = 1024
+MAX_COLLIDERS = 256
+#: The longest material label [characters]: a label names grids (mix_<label>) and mesh properties in every frame
+#: file, and OpenVDB and PLY readers need no more.
+MAX_LABEL_LENGTH = 64
+
 #: The largest coordinate of any point of a scene [m] (domain corners, shapes, emitters, keyframe positions): a
 #: kilometre each way, far beyond any kitchen; larger values are typos that lose the grid's precision.
 MAX_COORDINATE = 1000.0

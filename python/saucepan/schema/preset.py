@@ -8,7 +8,7 @@ import re
 
 from ..materials import DEFAULT_KAPPA, DEFAULT_MU
 from .fields import Field
-from .limits import MAX_ETA, MAX_H, MAX_MODULUS, MAX_SIGMA_Y
+from .limits import MAX_ETA, MAX_H, MAX_LABEL_LENGTH, MAX_MODULUS, MAX_SIGMA_Y
 
 PRESET_FORMAT = "saucepan.preset/1"
 
@@ -17,16 +17,23 @@ _ALIAS = re.compile(r"^[a-z][a-z0-9-]*$")
 _COLOR = re.compile(r"^#[0-9A-Fa-f]{6}$")
 
 
-def is_label(s: str) -> bool:
-    return bool(_LABEL.match(s))
+#: What a material label may be, in words (presets and a scene's inline materials alike).
+LABEL_ALLOWED = (f"a label of letters, digits and _ starting with a letter, at most {MAX_LABEL_LENGTH} characters "
+                 "(e.g. Ho_b)")
+
+
+def is_label(s) -> bool:
+    """A material label: it names grids (mix_<label>) and mesh properties in every frame file, and a user preset's
+    file (<label>.json), so it holds no space, quote, slash or control character, and is short."""
+    return isinstance(s, str) and len(s) <= MAX_LABEL_LENGTH and bool(_LABEL.fullmatch(s))
 
 
 def is_alias_list(v: list[str]) -> bool:
-    return all(_ALIAS.match(s) for s in v)
+    return all(_ALIAS.fullmatch(s) for s in v)  # (fullmatch: "$" also matches before a final newline)
 
 
 def is_color(s: str) -> bool:
-    return bool(_COLOR.match(s))
+    return bool(_COLOR.fullmatch(s))
 
 
 #: The groups of the Blender add-on's preset picker ("" for a preset of no group, listed under Other).
@@ -37,7 +44,7 @@ PRESET_LOOKS = ("", "clear", "creamy", "glossy")
 #: The one schema every preset file is validated against.
 PRESET_SCHEMA: dict[str, Field] = {
     "schema": Field("string", choices=(PRESET_FORMAT,), doc="format version"),
-    "label": Field("string", check=is_label, allowed="a label of letters, digits and _ starting with a letter",
+    "label": Field("string", check=is_label, allowed=LABEL_ALLOWED,
                    doc="the paper's label, superscripts written with an underscore (Ho_b)"),
     "name": Field("string", check=lambda s: bool(s.strip()), allowed="a non-empty string", doc="display name"),
     "aliases": Field("list[string]", default=[], check=is_alias_list,

@@ -17,9 +17,10 @@ from ..materials import DEFAULT_KAPPA, DEFAULT_MU, Material
 from ..meshio import open_edges
 from .fields import (Field, _is_number, check_field, check_fields, check_known, check_nonzero, check_number,
                      check_object, check_section, check_vec3, field_path)
-from .limits import (BOUNDARIES, COLLIDER_BOUNDARIES, MAX_CONSTITUENTS, MAX_COORDINATE, MAX_ETA, MAX_GRAVITY,
-                     MAX_GRID_CELLS, MAX_H, MAX_MODULUS, MAX_SIGMA_Y, MAX_SPEED, MAX_SUBSTEPS_PER_FRAME, MAX_THREADS,
+from .limits import (BOUNDARIES, COLLIDER_BOUNDARIES, MAX_COLLIDERS, MAX_CONSTITUENTS, MAX_COORDINATE,
+                     MAX_EMITTERS, MAX_ETA, MAX_FILLS, MAX_GRAVITY, MAX_GRID_CELLS, MAX_H, MAX_MODULUS, MAX_SIGMA_Y, MAX_SPEED, MAX_SUBSTEPS_PER_FRAME, MAX_THREADS,
                      MESH_VOXELS_PER_CELL_MAX, MIN_CELL_SIZE, MIN_VOXEL_SIZE, WALLS)
+from .preset import LABEL_ALLOWED, is_label
 
 if TYPE_CHECKING:
     from ..presets import Library
@@ -59,8 +60,8 @@ WALL: dict[str, Field] = {
 }
 
 MATERIAL: dict[str, Field] = {  # an inline material of a scene (a preset file is PRESET_SCHEMA)
-    "label": Field("string", check=bool, allowed="a non-empty string", one_message=True,
-                   doc="the label mixtures name"),
+    "label": Field("string", check=is_label, allowed=LABEL_ALLOWED, one_message=True,
+                   doc="the label mixtures name (as a preset's: it names the frame files' mix_<label> grids)"),
     "name": Field("any", default=lambda got: got["label"], doc="display name (default the label)"),
     "h": Field("number", lo=0, hi=MAX_H, lo_open=True, unit="-", doc="flow index h"),
     "eta": Field("number", lo=0, hi=MAX_ETA, lo_open=True, unit="Pa s^h", doc="consistency eta"),
@@ -329,8 +330,12 @@ def check_mesh(vertices: Any, triangles: Any, path: str) -> tuple[np.ndarray, np
         verts = np.asarray(vertices, dtype=float)
     except (TypeError, ValueError):
         verts = np.zeros(0)
-    if verts.ndim != 2 or verts.shape[1] != 3 or not np.all(np.isfinite(verts)):
+    if verts.ndim != 2 or verts.shape[1] != 3:
         raise InputError(f"{field_path(path, 'vertices')}: must be a list of [x, y, z] [m]")
+    if not np.all(np.isfinite(verts)):
+        i = int(np.flatnonzero(~np.isfinite(verts).all(axis=1))[0])
+        raise InputError(f"{field_path(path, 'vertices')}[{i}]: must be 3 finite numbers [m], got "
+                         f"{verts[i].tolist()}")
     if verts.size and np.abs(verts).max() > MAX_COORDINATE:
         raise InputError(f"{field_path(path, 'vertices')}: every coordinate must be from {-MAX_COORDINATE:g} to "
                          f"{MAX_COORDINATE:g} [m], got {float(np.abs(verts).max()):g}")
@@ -341,8 +346,9 @@ def check_mesh(vertices: Any, triangles: Any, path: str) -> tuple[np.ndarray, np
     if tris.ndim != 2 or tris.shape[1] != 3 or tris.dtype.kind not in "iu":
         raise InputError(f"{field_path(path, 'triangles')}: must be a list of [i, j, k] vertex indices")
     if tris.size and (tris.min() < 0 or tris.max() >= len(verts)):
-        raise InputError(f"{field_path(path, 'triangles')}: index {int(tris.max())} out of range for {len(verts)} "
-                         "vertices")
+        bad = int(tris.min()) if tris.min() < 0 else int(tris.max())
+        raise InputError(f"{field_path(path, 'triangles')}: index {bad} out of range: {len(verts)} vertices, "
+                         f"indices 0 to {len(verts) - 1}")
     bad, edges = open_edges(tris)
     if bad:
         raise InputError(f"{field_path(path, 'triangles')}: not a closed surface: {bad} of its {edges} edges do not "
@@ -390,8 +396,25 @@ def check_motion(mo: Any, path: str) -> dict[str, list]:
     return {"times": times, "positions": pos, "rotations": rots}
 
 
+#: The most items of each list of a scene (schema/limits.py says why these counts).
+MAX_ITEMS = {"fills": MAX_FILLS, "emitters": MAX_EMITTERS, "colliders": MAX_COLLIDERS}
+
+
+def check_counts(d: Any) -> None:
+    """How many fills, emitters and colliders @a d (a scene or a simulation description) holds, checked before
+    anything per item is read or built: each costs time at every substep (emitters, colliders) or at setup (fills),
+    and a file of a million of them otherwise ran for minutes or filled the memory."""
+    if not isinstance(d, dict):
+        return
+    for name, limit in MAX_ITEMS.items():
+        items = d.get(name)
+        if isinstance(items, list) and len(items) > limit:
+            raise InputError(f"{name}: at most {limit} {name} in a scene, got {len(items):,}")
+
+
 def check_simulation(d: Any, library: Library) -> CheckedSimulation:
     """Check a whole simulation description (dicts and lists, as parsed from JSON); ``library`` resolves presets."""
+    check_counts(d)
     top = check_fields(check_object(d, ""), "", SIMULATION)
     domain, walls = check_domain(top["domain"])
     constituents = Constituents(top["materials"], library)
