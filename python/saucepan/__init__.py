@@ -17,14 +17,32 @@ import os as _os
 if "OMP_WAIT_POLICY" not in _os.environ:
     _os.environ.setdefault("GOMP_SPINCOUNT", "1000")
 
-from . import _core  # noqa: E402
-from .blending import Blend, blend, get_model, parse_mixture  # noqa: E402
-from .errors import InputError, SaucepanError  # noqa: E402
-from .fitting import fit_file, fit_flow_curve, read_flow_curve  # noqa: E402
-from .materials import Material  # noqa: E402
-from .presets import load_library, load_preset_file  # noqa: E402
+# The public names load on first use (PEP 562), so that ``import saucepan.__main__`` (the command line's entry point)
+# is quick and can take SIGTERM before the compiled core, numpy and the presets load (saucepan.__main__).
+_API = {
+    "Blend": "blending", "blend": "blending", "get_model": "blending", "parse_mixture": "blending",
+    "InputError": "errors", "SaucepanError": "errors",
+    "fit_file": "fitting", "fit_flow_curve": "fitting", "read_flow_curve": "fitting",
+    "Material": "materials", "load_library": "presets", "load_preset_file": "presets",
+}
 
 __all__ = [
     "Blend", "InputError", "Material", "SaucepanError", "blend", "fit_file", "fit_flow_curve", "get_model",
     "load_library", "load_preset_file", "parse_mixture", "read_flow_curve", "_core",
 ]
+
+
+def __getattr__(name: str):
+    import importlib
+
+    if name == "_core":
+        return importlib.import_module("._core", __name__)
+    if name in _API:
+        value = getattr(importlib.import_module(f".{_API[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'saucepan' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -1,8 +1,24 @@
-"""``python -m saucepan``: the command line (what the Blender add-on runs in its own process)."""
+"""``python -m saucepan`` and the ``saucepan`` command (what the Blender add-on runs in its own process).
+
+SIGTERM and SIGINT stop the command as Ctrl-C does from its first instant (exit status 130, one line): the handler is
+installed here, before the package's heavy imports (the compiled core, numpy, the presets), which take most of a
+second on a busy machine; ``saucepan.cli.main`` keeps it for the command itself.
+"""
 
 import sys
 
-from .cli import main
+
+def main() -> int:
+    from .signals import interrupt_on_terminate
+
+    interrupt_on_terminate()
+    try:
+        from .cli import main as run
+    except KeyboardInterrupt:  # stopped while it loaded: nothing was written yet
+        print("saucepan: interrupted", file=sys.stderr)
+        return 130
+    return run()
+
 
 if __name__ == "__main__":
     sys.exit(main())

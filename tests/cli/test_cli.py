@@ -159,3 +159,23 @@ def test_a_bug_of_ours_is_one_line_and_a_log_to_report(tmp_path, monkeypatch, ca
     assert str(log) in err
     text = log.read_text()
     assert "Traceback" in text and "ZeroDivisionError: a bug" in text and "presets list" in text
+
+
+@pytest.mark.parametrize("delay", [0.25, 0.5, 1.0])
+def test_sigterm_from_the_first_instant_is_130_and_one_line(delay):
+    """A command stopped while it still loads (the compiled core, numpy, the presets: most of a second on a busy
+    machine) ends as one stopped later does: exit status 130 and one line, not the default SIGTERM death (-15).
+    (Only the interpreter's own start, some 50 ms before saucepan.__main__ runs, is too early to catch.)"""
+    import signal
+    import subprocess
+    import time
+
+    from tests.helpers import SAUCEPAN
+
+    p = subprocess.Popen([str(SAUCEPAN), "rheometer", "Ho=1", "--rates", "1,2,5,10,20,50"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 130, (p.returncode, err)
+    assert err.count("\n") == 1 and err.startswith("saucepan: ") and "Traceback" not in err, err

@@ -16,6 +16,7 @@ from typing import Sequence
 from .. import __version__
 from ..blending import get_model
 from ..errors import USER_ERRORS
+from ..signals import interrupt_on_terminate, restore_signals
 from . import bake, blend, blender, fit, main_job, measure, presets, render, rheometer, scene, wedge
 from .args import Parser
 
@@ -36,7 +37,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    """Run one command; returns its exit status: 0, 2 (bad input, one line), 130 (stopped: SIGINT or SIGTERM, one
+    line) or 70 (a bug of ours, one line naming the log with the traceback)."""
+    # every command stops alike: SIGTERM (and SIGINT, even if inherited ignored) raise KeyboardInterrupt in the main
+    # thread, which each command's own clean-up (a Blender child, a Dask cluster, a temporary file) sees on its way
+    # out, and which ends here as exit status 130 (the bake installs its own bounded stop over this one)
+    previous = interrupt_on_terminate()
+    try:
+        return _run(build_parser(), argv)
+    finally:
+        restore_signals(previous)
+
+
+def _run(parser, argv) -> int:
     try:
         args = parser.parse_args(argv)
         if getattr(args, "prepare", None):
