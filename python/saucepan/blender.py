@@ -93,6 +93,9 @@ def _signal_group(pgid: int, sig: int) -> None:
 
 
 def find_blender(blender: str | None) -> str:
+    if blender is not None and not str(blender).strip():
+        raise InputError("--blender: is empty; give the Blender program's path, or leave --blender out to use $BLENDER "
+                         "or blender on PATH")
     exe = blender or os.environ.get("BLENDER") or shutil.which("blender")
     if not exe:
         raise InputError("--blender: no Blender found on PATH; give --blender PATH (or set BLENDER)")
@@ -112,7 +115,7 @@ def _run_blender(exe: str, expr: str, env: dict | None = None, factory: bool = T
     args = [exe, "-b"] + (["--factory-startup"] if factory else []) + ["--python-exit-code", "1", "--python-expr", expr]
     try:
         r = subprocess.run(args,
-                           capture_output=True, text=True, env=e, timeout=300)
+                           capture_output=True, text=True, errors="replace", env=e, timeout=300)
     except OSError as err:
         raise InputError(f"--blender {exe}: cannot run it ({err.strerror or err})") from None
     if r.returncode != 0:

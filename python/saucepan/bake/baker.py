@@ -126,6 +126,10 @@ class Baker:
     # ---
     def _prepare_folder(self, digest: str) -> dict | None:
         out = self.out
+        for link in (out, out / CHECKPOINTS):  # a bake writes and deletes only in its own folder, never through a link
+            if link.is_symlink():
+                raise InputError(f"--out {out}: {link} is a symbolic link (to {os.readlink(link)}); saucepan writes only "
+                                 "in a folder of its own, so give the folder itself")
         if out.exists() and not out.is_dir():
             raise InputError(f"--out {out}: is a file, not a folder")
         try:

@@ -59,8 +59,8 @@ def _run(parser, argv) -> int:
                 if m != "labels" or args.command != "rheometer":
                     get_model(m)  # validate early, with a message naming the model
         return args.func(args)
-    except USER_ERRORS as e:
-        print(f"saucepan: error: {e}", file=sys.stderr)
+    except USER_ERRORS as e:  # one line, whatever the input held (argparse echoes an argument with its newlines)
+        print(f"saucepan: error: {one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("saucepan: interrupted", file=sys.stderr)
@@ -73,6 +73,11 @@ def _run(parser, argv) -> int:
         print(f"saucepan: internal error: {type(e).__name__}: {e}. This is a bug in saucepan, not in your input: "
               f"please report it{' with that file' if log else ''}{where}", file=sys.stderr)
         return 70  # EX_SOFTWARE
+
+
+def one_line(e: BaseException) -> str:
+    """@a e's message on one line: line breaks and other control characters shown escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(e))
 
 
 def _write_crash_log(argv) -> str | None:
