@@ -8,6 +8,7 @@ stop (Ctrl-C, SIGTERM) exits with 130; a bug of ours is one line naming a log wi
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 from pathlib import Path
@@ -68,6 +69,12 @@ def _run(parser, argv) -> int:
     except BrokenPipeError:
         return 0
     except Exception as e:  # not bad input: a bug of ours. One line, and the traceback in a log to report
+        if isinstance(e, OSError) and e.errno in (errno.ENAMETOOLONG, errno.ELOOP):  # a path no file system holds
+            name = str(e.filename)
+            name = name if len(name) <= 80 else name[:77] + "..."
+            print(f"saucepan: error: {one_line(name)}: {e.strerror}; give a path the file system can hold",
+                  file=sys.stderr)
+            return 2
         log = _write_crash_log(argv)
         where = f"; the details are in {log}" if log else ""
         print(f"saucepan: internal error: {type(e).__name__}: {e}. This is a bug in saucepan, not in your input: "

@@ -31,9 +31,9 @@ def cmd_main(args) -> int:
     # out/main is the main job's own folder: a bake of an older default scene there is replaced, not refused
     stale = old is not None and old.get("scene", {}).get("sha256") != scene.digest()
     printer = ProgressPrinter()
-    printer.log(f"baking {DEFAULT_SCENE} into {out}")
     baker = Baker(scene, out, resume=not stale, overwrite=stale, threads=args.threads, library=library(args),
-                  progress=printer, log=printer.log, stop_seconds=STOP_SECONDS)
+                  progress=printer, log=printer.log, stop_seconds=STOP_SECONDS)  # bad settings: one line, before it
+    printer.log(f"baking {DEFAULT_SCENE} into {out}")
     result, stopped = run_baker(baker, printer)  # as saucepan bake: a stop is 130
     if stopped is not None:
         return stopped
