@@ -33,6 +33,7 @@ from . import _core
 from .cache.folder import MANIFEST, frame_path, open_bake
 from .errors import InputError
 from .geometry import rotate
+from .schema import MAX_COORDINATE
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # [m/s^2], as in the scene format
 
@@ -147,6 +148,21 @@ def front(bake_dir: str | Path, direction: Sequence[float] | None = None, origin
     return measure_front(bake_dir, direction, origin, frames)[1]
 
 
+def check_axis(direction, origin) -> None:
+    """The fronts' @a direction and @a origin [m] (three numbers each, or None): finite, within the scene's
+    coordinates (|x| <= MAX_COORDINATE), a direction not zero. InputError naming the option otherwise."""
+    for name, v in (("--direction", direction), ("--origin", origin)):
+        if v is None:
+            continue
+        xs = [float(x) for x in v]
+        if len(xs) != 3 or not all(math.isfinite(x) and abs(x) <= MAX_COORDINATE for x in xs):
+            raise InputError(f"{name}: must be three finite numbers X,Y,Z within +-{MAX_COORDINATE:g}"
+                             f"{' [m]' if name == '--origin' else ''} (the scene's coordinates), got "
+                             f"{','.join(f'{x:g}' for x in xs)}")
+        if name == "--direction" and not any(xs):
+            raise InputError("--direction: must not be zero (the fronts are measured along it), got 0,0,0")
+
+
 def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None,
                   origin: Sequence[float] | None = None, frames: Sequence[int] | None = None,
                   source: str = "surface") -> tuple[Axis, list[tuple[int, float, float]]]:
@@ -154,6 +170,7 @@ def measure_front(bake_dir: str | Path, direction: Sequence[float] | None = None
     "points" (particles_####.vdb, :func:`front_of_points`)."""
     if source not in FRONT_SOURCES:
         raise InputError(f"source: must be one of {', '.join(FRONT_SOURCES)}, got {source!r}")
+    check_axis(direction, origin)
     bake_dir, m = open_bake(bake_dir)
     if direction is None or origin is None:
         scene = bake_axis(bake_dir)

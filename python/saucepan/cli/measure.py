@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import InputError
-from ..schema import MAX_COORDINATE, MAX_FRAMES
+from ..schema import MAX_FRAMES
 from .args import Parser, parse_frames, parse_vector, print_json
 
 
@@ -12,9 +12,6 @@ def cmd_front(args) -> int:
 
     direction = parse_vector(args.direction, "--direction") if args.direction is not None else None
     origin = parse_vector(args.origin, "--origin") if args.origin is not None else None
-    for flag, v in (("--direction", direction), ("--origin", origin)):
-        if v is not None and float(abs(v).max()) > MAX_COORDINATE:
-            raise InputError(f"{flag}: each of X,Y,Z must be within {MAX_COORDINATE:g} (m for --origin), got {list(v)}")
     axis, rows = measure_front(args.bake, direction, origin)
     if args.json:
         print_json({"bake": str(args.bake), "origin_m": axis.origin.tolist(), "direction": axis.direction.tolist(),

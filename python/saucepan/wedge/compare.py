@@ -5,14 +5,13 @@ a reader sees the old picture or the new one."""
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
 from ..cache.folder import NoBake, frame_path, open_bake
 from ..errors import InputError
-from ..schema import MAX_COORDINATE
+from ..measure import check_axis
 from .record import COMPARE, COMPARE_FILES, compare_owned, no_link, read_result, save_result, status
 
 #: The contact sheet's frames, evenly spread over those every variant finished.
@@ -86,21 +85,6 @@ def compare(out: str | Path, frames: Sequence[int] | None = None, direction=None
             v["front"] = fronts[v["name"]]
     save_result(out, raw)
     return comparison
-
-
-def check_axis(direction, origin) -> None:
-    """The fronts' @a direction and @a origin [m] (three numbers each, or None): finite, within the scene's
-    coordinates (|x| <= MAX_COORDINATE), a direction not zero. InputError naming the option otherwise."""
-    for name, v in (("--direction", direction), ("--origin", origin)):
-        if v is None:
-            continue
-        xs = [float(x) for x in v]
-        if len(xs) != 3 or not all(math.isfinite(x) and abs(x) <= MAX_COORDINATE for x in xs):
-            raise InputError(f"{name}: must be three finite numbers X,Y,Z within +-{MAX_COORDINATE:g}"
-                             f"{' [m]' if name == '--origin' else ''} (the scene's coordinates), got "
-                             f"{','.join(f'{x:g}' for x in xs)}")
-        if name == "--direction" and not any(xs):
-            raise InputError("--direction: must not be 0,0,0 (the fronts are measured along it)")
 
 
 def _check_compare_folder(out: Path, r: dict) -> set[str]:
