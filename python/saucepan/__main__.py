@@ -14,10 +14,12 @@ def main() -> int:
     interrupt_on_terminate()
     try:
         from .cli import main as run
-    except KeyboardInterrupt:  # stopped while it loaded: nothing was written yet
+
+        return run()
+    except KeyboardInterrupt:  # stopped while it loaded, or between two of the command's own steps (building the
+        # parser, putting the handlers back) where no clean-up of its own is due: nothing was written there
         print("saucepan: interrupted", file=sys.stderr)
         return 130
-    return run()
 
 
 if __name__ == "__main__":

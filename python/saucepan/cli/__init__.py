@@ -45,14 +45,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     # out, and which ends here as exit status 130 (the bake installs its own bounded stop over this one)
     previous = interrupt_on_terminate()
     try:
-        return _run(build_parser(), argv)
+        return _run(argv)
     finally:
         restore_signals(previous)
 
 
-def _run(parser, argv) -> int:
+def _run(argv) -> int:
     try:
-        args = parser.parse_args(argv)
+        args = build_parser().parse_args(argv)
         if getattr(args, "prepare", None):
             args.prepare(args)
         if getattr(args, "model", None):
