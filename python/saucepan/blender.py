@@ -261,10 +261,7 @@ def build_extension(out: str | Path, wheels: str | Path | None = None, log=lambd
     matplotlib and its dependencies). It installs with no build and needs no other Python: bakes run in a
     subprocess of Blender's own Python. @a wheels is a folder of those wheels (build_wheels); without it they are
     built into a temporary folder from this saucepan's source tree."""
-    try:
-        out = check_output_file(out, "--out", (".zip",))
-    except OSError as e:  # a name too long, a loop of symlinks on the way
-        raise InputError(f"--out {str(out)[:80]}: not a path a zip can be written to ({e.strerror or e})") from None
+    out = check_output_file(out, "--out", (".zip",))  # a name too long, a loop of symlinks on the way: refused too
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="saucepan-wheels-") as tmp:

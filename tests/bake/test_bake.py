@@ -263,6 +263,66 @@ def test_unwritable_folder_is_a_clear_error(tmp_path):
         assert "Traceback" not in r.stderr
 
 
+LONG = "x" * 300  # a name no file system holds (ENAMETOOLONG)
+
+
+def odd_places(tmp_path):
+    """A file where a folder should be, a loop of symlinks, a folder: the places the refusals below name."""
+    (tmp_path / "afile").write_text("not a folder")
+    (tmp_path / "loop").symlink_to("loop")
+    (tmp_path / "folder").mkdir()
+
+
+@pytest.mark.parametrize("preview, said", [
+    ("/proc/self/p.png", "--preview /proc/self/p.png: the folder /proc/self is not writable"),
+    ("/proc/p.png", "--preview /proc/p.png: the folder /proc is not writable"),
+    ("afile/p.png", "--preview afile/p.png: afile is not a folder"),
+    ("missing/p.png", "--preview missing/p.png: the folder missing does not exist"),
+    ("folder", "--preview folder: is a folder"),
+    ("loop/p.png", "--preview loop/p.png: Too many levels of symbolic links"),
+    (LONG + ".png", f"--preview {LONG[:100]}"),
+    ("", "--preview: is empty")])
+def test_a_preview_that_cannot_be_written_is_refused_before_the_bake(tmp_path, preview, said):
+    """Issue 31: --preview into a place no file can be written was refused only after the bake, which had written
+    its folder by then."""
+    p = write_scene(tmp_path, scene(frames=2))
+    odd_places(tmp_path)
+    r = run_cli("bake", p, "--out", "out", "--preview", preview, cwd=tmp_path)
+    assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("saucepan: error: ") and said in lines[0], r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("out, said", [(LONG, f"--out {LONG[:100]}"), (f"folder/{LONG}/x", "--out folder/xxx"),
+                                       ("loop/x", "--out loop/x: Too many levels of symbolic links")])
+def test_an_out_no_file_system_holds_is_one_line(tmp_path, out, said):
+    """A name too long for the file system, a loop of symlinks: the bake's own refusal naming --out, not the
+    command line's net for what nothing checked."""
+    p = write_scene(tmp_path, scene(frames=2))
+    odd_places(tmp_path)
+    r = run_cli("bake", p, "--out", out, cwd=tmp_path)
+    assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("saucepan: error: ") and said in lines[0], r.stderr
+    assert "give a path the file system can hold" in lines[0]
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["afile", "folder", "loop", "scene.json"]
+
+
+@pytest.mark.parametrize("command", [["measure", "front"], ["measure", "arrangement"], ["preview"], ["render"]])
+@pytest.mark.parametrize("where", [LONG, f"folder/{LONG}", "loop", "loop/x"])
+def test_a_bake_folder_no_file_system_holds_is_one_line(tmp_path, command, where):
+    """open_bake, every reader's way in, names the folder and says why (it was the command line's net)."""
+    odd_places(tmp_path)
+    extra = ["--out", "p.png"] if command == ["preview"] else ["--blender", "/bin/true"] if command == ["render"] \
+        else []
+    r = run_cli(*command, where, *extra, cwd=tmp_path)
+    assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"saucepan: error: {where[:100]}"), r.stderr
+    assert "not a bake folder" in lines[0] and "give a path the file system can hold" in lines[0]
+
+
 def test_another_scenes_folder_is_refused_without_overwrite(tmp_path):
     a = write_scene(tmp_path, scene(frames=2), "a.json")
     b = write_scene(tmp_path, scene(frames=2, blending="linear"), "b.json")

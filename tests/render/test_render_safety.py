@@ -394,6 +394,6 @@ def test_paths_no_file_can_have_are_one_line(bake, tmp_path, fake):
     one_line_error(run_cli("render", bake, "--out", tmp_path / long / "r", "--blender", fake), "--out",
                    "not a path a render can write to")
     one_line_error(run_cli("blender", "extension", "--out", tmp_path / f"{long}.zip", "--wheels", tmp_path), "--out",
-                   "not a path a zip can be written to")
+                   "File name too long")
     one_line_error(run_cli("blender", "extension", "--out", tmp_path / "a.zip", "--wheels", tmp_path / long),
                    "--wheels", "cannot read the folder")

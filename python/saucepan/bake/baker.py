@@ -27,8 +27,8 @@ import numpy as np
 from .. import __version__, _core
 from ..cache.atomic import Late, write_atomic
 from ..cache.checkpoint import read_checkpoint, write_checkpoint
-from ..cache.folder import (BAKE_FORMAT, CHECKPOINTS, FRAME_KINDS, MANIFEST, clear_bake, frame_path, listed_files,
-                            read_manifest, unlisted_bake_names, whole_numbers)
+from ..cache.folder import (BAKE_FORMAT, CHECKPOINTS, FRAME_KINDS, MANIFEST, check_bake_folder, frame_path,
+                            prepare_bake_folder, whole_numbers)
 from ..errors import USER_ERRORS, InputError, SaucepanError, io_message
 from ..presets import Library, load_library
 from ..scene import Scene, load_scene
@@ -124,45 +124,10 @@ class Baker:
         return self.steps.abandoned
 
     # ---
-    def _prepare_folder(self, digest: str) -> dict | None:
-        out = self.out
-        for link in (out, out / CHECKPOINTS):  # a bake writes and deletes only in its own folder, never through a link
-            if link.is_symlink():
-                raise InputError(f"--out {out}: {link} is a symbolic link (to {os.readlink(link)}); saucepan writes only "
-                                 "in a folder of its own, so give the folder itself")
-        if out.exists() and not out.is_dir():
-            raise InputError(f"--out {out}: is a file, not a folder")
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            probe = out / f".saucepan-probe-{os.getpid()}"
-            probe.write_bytes(b"")
-            probe.unlink()
-        except OSError as e:
-            raise InputError(f"--out {out}: the folder is not writable ({e.strerror or e})") from None
-        # Only our own files are ever deleted or replaced: those the folder's bake.json lists. An unreadable
-        # bake.json lists nothing, so it is refused even with --overwrite (read_manifest's InputError).
-        old = read_manifest(out)
-        scene = old.get("scene") if old is not None and isinstance(old.get("scene"), dict) else {}
-        if old is not None and scene.get("sha256") != digest and not self.overwrite:
-            raise InputError(f"--out {out}: holds the bake of another scene ('{scene.get('name', '?')}', "
-                             f"{scene.get('path', '?')}); pass --overwrite to replace it or bake into another folder")
-        # checked before anything is deleted: a refused bake leaves the folder as it was
-        strangers = unlisted_bake_names(out, set(listed_files(out, old)) if old is not None else set())
-        if strangers:
-            names = ", ".join(str(q.relative_to(out)) for q in strangers[:3]) + (", ..." if len(strangers) > 3 else "")
-            raise InputError(f"--out {out}: holds {len(strangers)} file(s) named like a bake's ({names}) that no "
-                             f"{MANIFEST} lists; saucepan never deletes or replaces files it did not write, so bake "
-                             "into another folder or move them away")
-        if old is None:
-            return None
-        if scene.get("sha256") != digest or self.overwrite:
-            clear_bake(out)
-            return None
-        if not self.resume and old.get("completed"):
-            done = old["completed"]
-            raise InputError(f"--out {out}: already holds frames {done[0]}-{done[-1]} of this scene's bake; pass "
-                             "--resume to continue it or --overwrite to bake it anew")
-        return old
+    def check_folder(self) -> dict | None:
+        """Every refusal of the bake's folder (cache.folder.check_bake_folder), writing nothing there; run() makes
+        them again. For a caller that has more to say before the bake starts (saucepan main): a refusal first."""
+        return check_bake_folder(self.out, self.scene.digest(), self.overwrite, self.resume)
 
     def run(self) -> BakeResult:
         """Bake; ``events`` hears ``error`` (then the exception propagates) however the bake stops early."""
@@ -212,7 +177,7 @@ class Baker:
             sim = self.steps.call("setup", None, self._build)
         except (_core.Cancelled, KeyboardInterrupt):
             raise BakeCancelled(f"cancelled before the bake started; nothing was written in {self.out}") from None
-        old = self._prepare_folder(digest)
+        old = prepare_bake_folder(self.out, digest, self.overwrite, self.resume)
         out = self.out
         threads = self.threads or sim.threads
         if threads:

@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import stat
 from pathlib import Path
 
-from ..errors import InputError
-from ..schema.fields import json_depth
+from ..errors import InputError, bad_path_message, is_bad_path, short_path
+from ..schema.fields import json_depth, probe_writable
 from ..schema.limits import MAX_JSON_DEPTH
 from .checkpoint import CHECKPOINTS, checkpoint_path, is_our_checkpoint
 
@@ -33,7 +35,7 @@ _SUFFIX = {"surface": ".vdb", "particles": ".vdb", "mesh": ".ply"}
 _FRAME_FILE = re.compile(r"^(surface|particles|mesh)_(-?\d+)\.(?:vdb|ply)$")  # frame_path's names (and near misses)
 
 __all__ = ["BAKE_FORMAT", "MANIFEST", "CHECKPOINTS", "FRAME_KINDS", "frame_path", "read_record", "read_manifest",
-           "open_bake",
+           "open_bake", "check_bake_folder", "prepare_bake_folder",
            "listed_files", "unlisted_bake_names", "clear_bake", "whole_numbers"]
 
 
@@ -159,12 +161,90 @@ def open_bake(bake_dir: str | Path) -> tuple[Path, dict]:
     and its bake.json. NoBake if there is no such folder or it holds no bake.json, InputError if its bake.json is not
     one of ours."""
     bake_dir = Path(bake_dir)
-    if not bake_dir.is_dir():
-        raise NoBake(f"{bake_dir}: no such bake folder")
-    m = read_manifest(bake_dir)
+    try:
+        try:
+            is_folder = stat.S_ISDIR(os.stat(bake_dir).st_mode)
+        except (FileNotFoundError, NotADirectoryError):
+            is_folder = False
+        if not is_folder:
+            raise NoBake(f"{bake_dir}: no such bake folder")
+        m = read_manifest(bake_dir)
+    except OSError as e:  # a name too long, a loop of symlinks: no folder can be there
+        advice = "; give a path the file system can hold" if is_bad_path(e) else ""
+        raise NoBake(f"{short_path(bake_dir)}: not a bake folder ({e.strerror or e}){advice}") from None
     if m is None:
         raise NoBake(f"{bake_dir}: not a bake folder (no {MANIFEST}); give a folder that saucepan bake wrote")
     return bake_dir, m
+
+
+def check_bake_folder(out: str | Path, digest: str, overwrite: bool = False, resume: bool = False) -> dict | None:
+    """Every refusal of a bake of the scene of sha256 @a digest into the folder @a out (``--out``), before anything
+    is written there (a probe file aside) and before any long work: a symbolic link (the folder or its
+    checkpoints/: a bake writes and deletes only in its own folder), a file, a path no file system holds, a folder
+    (or, if it is still to be made, its nearest existing parent) that cannot be written to, a bake.json that is not
+    one of ours or (without @a overwrite) of another scene, files named like a bake's that no bake.json lists,
+    (without @a resume or @a overwrite) this scene's finished frames. Returns the folder's bake.json or None."""
+    out = Path(out)
+    try:
+        for link in (out, out / CHECKPOINTS):
+            if os.path.islink(link):
+                raise InputError(f"--out {out}: {link} is a symbolic link (to {os.readlink(link)}); saucepan writes "
+                                 "only in a folder of its own, so give the folder itself")
+        there = out
+        while True:  # the folder, or the nearest parent that exists: where the bake's folder is to be made
+            try:
+                mode = os.stat(there).st_mode
+                break
+            except FileNotFoundError:
+                if there.parent == there:
+                    raise
+                there = there.parent
+        if not stat.S_ISDIR(mode):
+            if there == out:
+                raise InputError(f"--out {out}: is a file, not a folder")
+            raise InputError(f"--out {out}: the folder is not writable ({there} is a file, not a folder)")
+        probe_writable(there)
+    except OSError as e:
+        if is_bad_path(e):
+            raise InputError(bad_path_message(e, out, "--out")) from None
+        raise InputError(f"--out {out}: the folder is not writable ({e.strerror or e})") from None
+    if there != out:
+        return None
+    # Only our own files are ever deleted or replaced: those the folder's bake.json lists. An unreadable
+    # bake.json lists nothing, so it is refused even with --overwrite (read_manifest's InputError).
+    old = read_manifest(out)
+    scene = old.get("scene") if old is not None and isinstance(old.get("scene"), dict) else {}
+    if old is not None and scene.get("sha256") != digest and not overwrite:
+        raise InputError(f"--out {out}: holds the bake of another scene ('{scene.get('name', '?')}', "
+                         f"{scene.get('path', '?')}); pass --overwrite to replace it or bake into another folder")
+    strangers = unlisted_bake_names(out, set(listed_files(out, old)) if old is not None else set())
+    if strangers:
+        names = ", ".join(str(q.relative_to(out)) for q in strangers[:3]) + (", ..." if len(strangers) > 3 else "")
+        raise InputError(f"--out {out}: holds {len(strangers)} file(s) named like a bake's ({names}) that no "
+                         f"{MANIFEST} lists; saucepan never deletes or replaces files it did not write, so bake "
+                         "into another folder or move them away")
+    if old is not None and scene.get("sha256") == digest and not overwrite and not resume and old.get("completed"):
+        done = old["completed"]
+        raise InputError(f"--out {out}: already holds frames {done[0]}-{done[-1]} of this scene's bake; pass "
+                         "--resume to continue it or --overwrite to bake it anew")
+    return old
+
+
+def prepare_bake_folder(out: str | Path, digest: str, overwrite: bool = False, resume: bool = False) -> dict | None:
+    """The folder @a out made ready for a bake of the scene of sha256 @a digest, once check_bake_folder has no
+    refusal (checked before anything is deleted: a refused bake leaves the folder as it was): made if it is not
+    there, another scene's bake (with @a overwrite, this scene's too) cleared. Returns the bake.json of this scene's
+    bake to continue, or None."""
+    out = Path(out)
+    old = check_bake_folder(out, digest, overwrite, resume)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"--out {out}: the folder is not writable ({e.strerror or e})") from None
+    if old is not None and (old.get("scene", {}).get("sha256") != digest or overwrite):
+        clear_bake(out)
+        return None
+    return old
 
 
 def whole_numbers(values) -> list[int]:

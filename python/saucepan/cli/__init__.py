@@ -8,7 +8,6 @@ stop (Ctrl-C, SIGTERM) exits with 130; a bug of ours is one line naming a log wi
 from __future__ import annotations
 
 import argparse
-import errno
 import os
 import sys
 from pathlib import Path
@@ -16,7 +15,7 @@ from typing import Sequence
 
 from .. import __version__
 from ..blending import get_model
-from ..errors import USER_ERRORS
+from ..errors import USER_ERRORS, bad_path_message, is_bad_path
 from ..signals import interrupt_on_terminate, restore_signals
 from . import bake, blend, blender, fit, main_job, measure, presets, render, rheometer, scene, wedge
 from .args import Parser
@@ -69,11 +68,8 @@ def _run(argv) -> int:
     except BrokenPipeError:
         return 0
     except Exception as e:  # not bad input: a bug of ours. One line, and the traceback in a log to report
-        if isinstance(e, OSError) and e.errno in (errno.ENAMETOOLONG, errno.ELOOP):  # a path no file system holds
-            name = str(e.filename)
-            name = name if len(name) <= 80 else name[:77] + "..."
-            print(f"saucepan: error: {one_line(name)}: {e.strerror}; give a path the file system can hold",
-                  file=sys.stderr)
+        if is_bad_path(e):  # a path no file system holds, met where no check named it (each should: a net)
+            print(f"saucepan: error: {one_line(bad_path_message(e, e.filename))}", file=sys.stderr)
             return 2
         log = _write_crash_log(argv)
         where = f"; the details are in {log}" if log else ""

@@ -95,7 +95,7 @@ def cmd_bake(args) -> int:
     try:
         try:
             frames = parse_frames(args.frames) if args.frames else None
-            if args.preview:
+            if args.preview is not None:
                 check_output_file(args.preview, "--preview", (".png",))  # before the bake, not after it
             baker = Baker(args.scene, args.out, frames=frames, resume=args.resume, overwrite=args.overwrite,
                           threads=args.threads, library=library(args), progress=printer, log=printer.log,
@@ -112,7 +112,7 @@ def cmd_bake(args) -> int:
         if events:
             events.close()
     print(bake_summary(result))
-    if args.preview:
+    if args.preview is not None:
         from ..preview import contact_sheet
 
         print(f"contact sheet: {contact_sheet(result.out, args.preview, flag='--preview')}")

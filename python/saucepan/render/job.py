@@ -138,10 +138,7 @@ def render_bake(bake_dir: str | Path, frames: Sequence[int] | None = None, out: 
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
         raise InputError(f"--threads: must be a whole number >= 1, got {threads}")
     w, h = check_resolution(resolution)
-    try:
-        bake_dir, m = open_bake(bake_dir)
-    except OSError as e:  # a name too long, say: the path is not one that can be a folder here
-        raise InputError(f"{bake_dir}: not a bake folder ({e.strerror or e})") from None
+    bake_dir, m = open_bake(bake_dir)  # (a name too long, a loop of symlinks: its InputError too)
     available = surface_frames(bake_dir, m)
     if frames is None:
         frames = default_frames(with_sauce(m, available), count)

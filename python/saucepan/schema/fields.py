@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from ..errors import InputError
+from ..errors import InputError, bad_path_message, is_bad_path
 from .limits import MAX_JSON_DEPTH, MIN_LENGTH
 
 # --- fields ---------------------------------------------------------------------------------------------------
@@ -239,17 +241,45 @@ def read_json_file(path: Path, what: str) -> Any:
         raise InputError(f"{path}:{e.lineno}:{e.colno}: not valid JSON: {e.msg}") from None
 
 
+def probe_writable(folder: Path) -> None:
+    """OSError (as the file system says why) unless a file can be created in the existing @a folder: a hidden probe
+    file of a fresh name, created and removed at once (a folder's mode does not tell: root, read-only mounts,
+    /proc)."""
+    import tempfile
+
+    fd, name = tempfile.mkstemp(prefix=".saucepan-probe-", dir=folder)
+    os.close(fd)
+    os.unlink(name)
+
+
 def check_output_file(path: Any, flag: str, suffixes: Sequence[str]) -> Path:
     """A file the command line is to write: not a folder, ending in one of @a suffixes, in a folder that exists
-    (a typo in a path must not create folders silently)."""
+    (a typo in a path must not create folders silently) and can be written to (probe_writable): refused before the
+    command's work, not after it. A path no file system holds (a name too long, a loop of symbolic links) is an
+    InputError naming @a flag too."""
+    if not str(path):
+        raise InputError(f"{flag}: is empty; give a file path ending in {' or '.join(suffixes)}")
     p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{flag} {p}: is a folder; give a file path ending in {' or '.join(suffixes)}")
-    if p.suffix.lower() not in suffixes:
-        raise InputError(f"{flag} {p}: must be a {' or '.join(suffixes)} file")
+    what = f"{flag} {p}"
     parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"{flag} {p}: the folder {parent} does not exist; create it first")
+    try:
+        if p.is_dir():
+            raise InputError(f"{what}: is a folder; give a file path ending in {' or '.join(suffixes)}")
+        if p.suffix.lower() not in suffixes:
+            raise InputError(f"{what}: must be a {' or '.join(suffixes)} file")
+        try:
+            is_folder = stat.S_ISDIR(os.stat(parent).st_mode)
+        except FileNotFoundError:
+            raise InputError(f"{what}: the folder {parent} does not exist; create it first") from None
+        except NotADirectoryError:
+            is_folder = False
+        if not is_folder:
+            raise InputError(f"{what}: {parent} is not a folder; give a file path in a folder")
+        probe_writable(parent)
+    except OSError as e:
+        if is_bad_path(e):
+            raise InputError(bad_path_message(e, p, flag)) from None
+        raise InputError(f"{what}: the folder {parent} is not writable ({e.strerror or e})") from None
     return p
 
 
