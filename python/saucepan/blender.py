@@ -100,12 +100,16 @@ def find_blender(blender: str | None) -> str:
     if not exe:
         raise InputError("--blender: no Blender found on PATH; give --blender PATH (or set BLENDER)")
     try:
-        found = Path(exe).is_file() or shutil.which(exe)
+        is_file = Path(exe).is_file()
+        found = is_file or shutil.which(exe)
     except (OSError, ValueError) as e:  # a name too long, a NUL in it
         raise InputError(f"--blender {exe[:80]}: not a program's path ({getattr(e, 'strerror', None) or e})") \
             from None
     if not found:
         raise InputError(f"--blender: no such program: {exe}")
+    if is_file and not os.access(exe, os.X_OK):  # found out before a bake of minutes, not when it is to render
+        raise InputError(f"--blender {exe}: is not a program (the file has no execute permission); give the Blender "
+                         "program")
     return exe
 
 

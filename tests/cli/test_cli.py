@@ -134,6 +134,37 @@ def test_demo_is_the_main_job_until_a_bake_exists(tmp_path):
     assert "nonlinear blend" in r.stdout and "linear blend" in r.stdout
 
 
+MAIN_REFUSALS = [
+    (["--out", "afile"], "--out afile: is a file, not a folder"),
+    (["--out", "afile/x"], "--out afile/x: the folder is not writable"),
+    (["--out", "/proc/self/fuzz"], "--out /proc/self/fuzz: the folder is not writable"),
+    (["--out", "loop/x"], "--out loop/x: Too many levels of symbolic links"),
+    (["--out", "x" * 300], "--out xxxxxxxxxx"),
+    (["--out", "linked"], "--out linked: linked is a symbolic link"),
+    (["--threads", "0"], "--threads: must be a whole number from 1 to 1024, got 0"),
+    (["--blender", "afile"], "--blender afile: is not a program"),
+    (["--blender", "no-such-blender"], "--blender: no such program: no-such-blender"),
+    (["--blender", ""], "--blender: is empty"),
+]
+
+
+@pytest.mark.parametrize("args,msg", MAIN_REFUSALS, ids=[" ".join(a)[:30] for a, _ in MAIN_REFUSALS])
+def test_main_refuses_before_it_logs_or_bakes(args, msg, tmp_path):
+    """Issue 31: saucepan main logged "baking ... into ..." before its --out was refused (the folder's checks ran
+    inside the bake), and a --blender given that is no program was found out only after minutes of baking."""
+    (tmp_path / "afile").write_text("not a folder\n")
+    (tmp_path / "loop").symlink_to("loop")
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "linked").symlink_to("elsewhere")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    r = run_cli("main", *args, cwd=tmp_path, env={"BLENDER": ""})
+    assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("saucepan: error: ") and msg in lines[0], r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no out/main made
+    assert list((tmp_path / "elsewhere").iterdir()) == []
+
+
 def test_models_lists_every_model():
     r = run_cli("models", "--json")
     names = {m["name"] for m in json.loads(r.stdout)}

@@ -18,6 +18,7 @@ MAIN_RENDER = {"samples": 32, "resolution": (640, 480), "count": 6}  # saucepan 
 def cmd_main(args) -> int:
     """The main job: bake the default scene (preview resolution), draw its contact sheet and render it."""
     from ..bake import STOP_SECONDS, Baker, read_manifest
+    from ..blender import find_blender
     from ..presets import builtin_dir
     from ..preview import contact_sheet
     from ..scene import load_scene
@@ -26,13 +27,18 @@ def cmd_main(args) -> int:
     out = Path(args.out)
     try:
         old = read_manifest(out) if out.is_dir() else None
-    except InputError:
+    except (InputError, OSError):  # not one of ours, or no path a folder can have: the folder's check says which
         old = None
     # out/main is the main job's own folder: a bake of an older default scene there is replaced, not refused
     stale = old is not None and old.get("scene", {}).get("sha256") != scene.digest()
     printer = ProgressPrinter()
     baker = Baker(scene, out, resume=not stale, overwrite=stale, threads=args.threads, library=library(args),
-                  progress=printer, log=printer.log, stop_seconds=STOP_SECONDS)  # bad settings: one line, before it
+                  progress=printer, log=printer.log, stop_seconds=STOP_SECONDS)  # --threads: refused here
+    # every refusal before the first line (a refusal is the only line) and the minutes of baking: --out, and a
+    # --blender given (a Blender that is not there at all still bakes, and says why it did not render)
+    baker.check_folder()
+    if args.blender is not None:
+        find_blender(args.blender)
     printer.log(f"baking {DEFAULT_SCENE} into {out}")
     result, stopped = run_baker(baker, printer)  # as saucepan bake: a stop is 130
     if stopped is not None:
@@ -97,5 +103,6 @@ def add_parser(sub) -> None:
     mj.add_argument("--out", default="out/main", help="output folder (default out/main)")
     mj.add_argument("--threads", type=int, help="OpenMP threads (default: all cores)")
     mj.add_argument("--blender", help="the Blender that renders the bake at the end (default: $BLENDER, or blender on "
-                                      "PATH; without one the job bakes and says why it did not render)")
+                                      "PATH; without one the job bakes and says why it did not render; one "
+                                      "given that is no program is refused before the bake)")
     mj.set_defaults(func=cmd_main)
