@@ -265,6 +265,65 @@ def test_a_stopped_render_ends_blender_and_leaves_the_folder_as_it_was(bake, tmp
     no_leftovers(out, tmp)
 
 
+def test_a_render_removes_the_hidden_folders_of_killed_renders_and_nothing_else(bake, tmp_path, fake):
+    """A render killed with kill -9 left its hidden folder .saucepan-render-* in the output folder for good. The
+    next render there removes such folders: of exactly our names, real folders (not a symlink, not followed), that
+    no render holds (a render still running holds its own); everything else stays."""
+    from saucepan.render.stage import close_stage, make_stage
+
+    out = tmp_path / "out"
+    before = ok_render(bake, out, fake)
+    tmp, pids = tmp_path / "tmp", tmp_path / "pids"
+    proc = start([SAUCEPAN, "render", bake, "--frames", "1,8", "--out", out, "--blender", fake],
+                 {"FAKE_MODE": "sleep", "FAKE_PIDS": str(pids), "TMPDIR": str(tmp)})
+    deadline = time.monotonic() + 60
+    while not pids.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.1)
+    family = psutil.Process(proc.pid).children(recursive=True)
+    proc.kill()  # kill -9: no clean-up runs; its Blender (a process group of its own) is ended by hand
+    proc.communicate(timeout=10)
+    for p in family:
+        p.kill()
+    killed = [p for p in out.iterdir() if p.name.startswith(".saucepan-render-")]
+    assert len(killed) == 1 and (killed[0] / "frame_0001.png").is_file(), killed
+    fake_stale = out / ".saucepan-render-abcd1234"  # one as a killed render leaves it, a file inside
+    fake_stale.mkdir()
+    (fake_stale / "frame_0008.png").write_bytes(b"half a frame")
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "theirs.txt").write_text("keep me")
+    keep = {".saucepan-render-linktoit": "link", ".saucepan-render-afile123": "file",
+            ".saucepan-render-short": "folder", ".saucepan-render-ABCDEFGH": "folder",
+            ".saucepan-render-abcd12345": "folder", "saucepan-render-abcd1234": "folder"}
+    for name, kind in keep.items():
+        if kind == "link":
+            (out / name).symlink_to(victim)
+        elif kind == "file":
+            (out / name).write_text("a file")
+        else:
+            (out / name).mkdir()
+            (out / name / "inside.txt").write_text("not ours")
+    live, held = make_stage(out)  # a render running now (this process holds it)
+    try:
+        (live / "frame_0001.png").write_bytes(b"being rendered")
+        r = render(bake, out, fake)
+        assert r.returncode == 0, r.stderr
+        assert not killed[0].exists() and not fake_stale.exists()
+        assert (live / "frame_0001.png").read_bytes() == b"being rendered"
+    finally:
+        close_stage(live, held)
+    assert (victim / "theirs.txt").read_text() == "keep me" and (out / ".saucepan-render-linktoit").is_symlink()
+    for name, kind in keep.items():
+        assert (out / name).exists(), name
+        if kind == "folder":
+            assert (out / name / "inside.txt").read_text() == "not ours"
+    after = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file() and not p.is_symlink()}
+    assert set(after) == set(before) | {n for n, k in keep.items() if k == "file"}
+    assert {p.name for p in out.iterdir()} == set(after) | set(keep)
+    assert after["render.json"] == before["render.json"] and after["frame_0008.png"] == before["frame_0008.png"]
+
+
 @pytest.mark.slow
 def test_a_stopped_render_ends_the_real_blender(bake, tmp_path):
     import threading

@@ -13,6 +13,7 @@ concern:
   ends), its log, the key of the record render.json;
 - :mod:`.record`: render.json (format saucepan.render/1), the files a render owns in its folder;
 - :mod:`.sheet`: the contact sheet of the rendered frames;
+- :mod:`.stage`: the hidden folder Blender renders into first, held while it runs, and those of killed renders;
 - :mod:`.job`: :func:`render_bake`, which does all of it.
 
 docs/render.md has the numbers.

@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import operator
 import os
-import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from .camera import plan
 from .frames import DEFAULT_COUNT, default_frames, ranges, surface_frames, with_sauce
 from .record import LOG, OWN_NAME, RENDER_RECORD, SHEET, RenderRecord, check_ownership, read_render_record
 from .sheet import render_sheet
+from .stage import close_stage, make_stage, remove_stale_stages
 
 DEFAULT_SAMPLES = 32            # Cycles samples per pixel
 DEFAULT_RESOLUTION = (640, 480)  # [px]
@@ -161,14 +161,15 @@ def render_bake(bake_dir: str | Path, frames: Sequence[int] | None = None, out: 
     job.update(addon=ADDON_MODULE, bake=str(bake_dir.resolve()), frames=list(frames),
                outputs=[str(p.resolve()) for p in images], samples=samples, threads=threads or 0)
     key = render_key(job, exe, [frame_path(bake_dir, "surface", f) for f in frames])
+    where = folder if folder is not None else images[0].parent
+    remove_stale_stages(where)  # hidden folders of renders killed there (kill -9): ours, and no render holds them
     if reuse and old is not None and old.status == "complete" and old.key == key and all(
             p.is_file() and old.owns(p.name) for p in [*images, *([sheet_path] if sheet_path else [])]):
         return RenderResult(frames=list(frames), images=images, sheet=sheet_path, seconds=time.perf_counter() - t0,
                             frame_seconds=list(old.frame_seconds), blender=exe, version=old.version,
                             denoiser=old.denoiser, log=folder / LOG, reused=True)
-    where = folder if folder is not None else images[0].parent
     try:
-        stage = Path(tempfile.mkdtemp(prefix=".saucepan-render-", dir=where))
+        stage, held = make_stage(where)
     except OSError as e:
         raise InputError(f"--out {out if out is not None else where}: cannot write there ({e.strerror or e})") \
             from None
@@ -176,7 +177,7 @@ def render_bake(bake_dir: str | Path, frames: Sequence[int] | None = None, out: 
         fd, name = tempfile.mkstemp(prefix="saucepan-blender-", suffix=".log")
         os.close(fd)
     except OSError as e:
-        shutil.rmtree(stage, ignore_errors=True)
+        close_stage(stage, held)
         raise InputError(f"{tempfile.gettempdir()}: cannot write Blender's log there ({e.strerror or e})") from None
     log_path, progress, moving = Path(name), RenderProgress(), False
     staged = [stage / p.name for p in images]
@@ -216,7 +217,7 @@ def render_bake(bake_dir: str | Path, frames: Sequence[int] | None = None, out: 
             log_path.unlink(missing_ok=True)
         raise
     finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        close_stage(stage, held)
     result.seconds = time.perf_counter() - t0
     return result
 
