@@ -21,7 +21,9 @@ DEFAULT_MU = 1.0e5
 class Material:
     """A sauce material.
 
-    Units: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3], kappa [Pa], mu [Pa]; color is sRGB "#RRGGBB".
+    Units: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3], kappa [Pa], mu [Pa], surface_tension [N/m];
+    color is sRGB "#RRGGBB". ``surface_tension`` (gamma, default 0: none) drives the solver's continuum surface
+    force (docs/solver.md, "Surface tension"); a mixture's is the mass-fraction mean of its constituents'.
     """
 
     label: str
@@ -32,6 +34,7 @@ class Material:
     density: float
     kappa: float = DEFAULT_KAPPA
     mu: float = DEFAULT_MU
+    surface_tension: float = 0.0
     color: str = "#c8c8c8"
     group: str = ""  # the add-on's preset picker: "sweet", "savoury", "condiments" or "" (other)
     look: str = ""   # the add-on's default material: "clear", "creamy", "glossy" or "" (glossy)
@@ -70,6 +73,7 @@ UNITS = {
     "density": "kg/m^3",
     "kappa": "Pa",
     "mu": "Pa",
+    "surface_tension": "N/m",
     "temperature_c": "degC",
 }
 

@@ -51,7 +51,8 @@ def load_preset_file(path: str | os.PathLike) -> Material:
     d = validate(data, PRESET_SCHEMA, str(path))
     return Material(
         label=d["label"], name=d["name"], h=float(d["h"]), eta=float(d["eta"]), sigma_y=float(d["sigma_y"]),
-        density=float(d["density"]), kappa=float(d["kappa"]), mu=float(d["mu"]), color=d["color"],
+        density=float(d["density"]), kappa=float(d["kappa"]), mu=float(d["mu"]),
+        surface_tension=float(d["surface_tension"]), color=d["color"],
         group=d["group"], look=d["look"],
         aliases=tuple(d["aliases"]), specimen=d["specimen"], brand=d["brand"], temperature_c=d["temperature_c"],
         geometry=d["geometry"], source=d["source"], density_source=d["density_source"],

@@ -72,6 +72,10 @@ MAX_H = 10.0
 MAX_ETA = 1e6
 MAX_SIGMA_Y = 1e6
 MAX_MODULUS = 1e12
+#: A material's largest surface tension coefficient gamma [N/m]: that of a water-air surface is of the order of
+#: 0.07 N/m, and 1 N/m is beyond the liquids a sauce simulator meets (liquid metals reach about that); the capillary
+#: time-step bound falls as 1 / sqrt(gamma) (docs/solver.md, "Surface tension").
+MAX_SURFACE_TENSION = 1.0
 
 #: The widest narrow band a surface file may have [voxels] (OpenVDB's default is 3).
 SURFACE_HALF_WIDTH_MAX = 32.0

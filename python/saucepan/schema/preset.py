@@ -8,7 +8,7 @@ import re
 
 from ..materials import DEFAULT_KAPPA, DEFAULT_MU
 from .fields import Field
-from .limits import MAX_ETA, MAX_H, MAX_LABEL_LENGTH, MAX_MODULUS, MAX_SIGMA_Y
+from .limits import MAX_ETA, MAX_H, MAX_LABEL_LENGTH, MAX_MODULUS, MAX_SIGMA_Y, MAX_SURFACE_TENSION
 
 PRESET_FORMAT = "saucepan.preset/1"
 
@@ -57,6 +57,8 @@ PRESET_SCHEMA: dict[str, Field] = {
                    doc="bulk modulus (section 4.6)"),
     "mu": Field("number", default=DEFAULT_MU, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa",
                 doc="shear modulus (section 4.6)"),
+    "surface_tension": Field("number", default=0.0, lo=0, hi=MAX_SURFACE_TENSION, unit="N/m",
+                             doc="surface tension coefficient gamma, 0: none (docs/solver.md, 'Surface tension')"),
     "color": Field("string", check=is_color, allowed='an sRGB colour "#RRGGBB"', doc="display colour"),
     "group": Field("string", default="", choices=PRESET_GROUPS,
                    doc="where the add-on's preset picker lists it (\"\": under Other)"),

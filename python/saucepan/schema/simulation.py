@@ -18,7 +18,8 @@ from ..meshio import open_edges
 from .fields import (Field, _is_number, check_field, check_fields, check_known, check_nonzero, check_number,
                      check_object, check_section, check_vec3, field_path)
 from .limits import (BOUNDARIES, COLLIDER_BOUNDARIES, MAX_COLLIDERS, MAX_CONSTITUENTS, MAX_COORDINATE,
-                     MAX_EMITTERS, MAX_ETA, MAX_FILLS, MAX_GRAVITY, MAX_GRID_CELLS, MAX_H, MAX_MODULUS, MAX_SIGMA_Y, MAX_SPEED, MAX_SUBSTEPS_PER_FRAME, MAX_THREADS,
+                     MAX_EMITTERS, MAX_ETA, MAX_FILLS, MAX_GRAVITY, MAX_GRID_CELLS, MAX_H, MAX_MODULUS, MAX_SIGMA_Y, MAX_SPEED, MAX_SUBSTEPS_PER_FRAME,
+                     MAX_SURFACE_TENSION, MAX_THREADS,
                      MESH_VOXELS_PER_CELL_MAX, MIN_CELL_SIZE, MIN_VOXEL_SIZE, WALLS)
 from .preset import LABEL_ALLOWED, is_label
 
@@ -69,6 +70,8 @@ MATERIAL: dict[str, Field] = {  # an inline material of a scene (a preset file i
     "density": Field("number", lo=100, hi=5000, unit="kg/m^3", doc="density (as in a preset file)"),
     "kappa": Field("number", default=DEFAULT_KAPPA, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa", doc="bulk modulus"),
     "mu": Field("number", default=DEFAULT_MU, lo=0, hi=MAX_MODULUS, lo_open=True, unit="Pa", doc="shear modulus"),
+    "surface_tension": Field("number", default=0.0, lo=0, hi=MAX_SURFACE_TENSION, unit="N/m",
+                             doc="surface tension coefficient gamma, 0: none (docs/solver.md, 'Surface tension')"),
     "color": Field("any", default="#c8c8c8", doc="display colour #RRGGBB"),
 }
 
@@ -235,7 +238,8 @@ def check_material(d: Any, path: str) -> Material:
     """An inline material of a scene (rheometer values: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3])."""
     v = check_section(d, path, MATERIAL, "a preset label or an object with label, h, eta, sigma_y, density")
     return Material(label=v["label"], name=str(v["name"]), h=v["h"], eta=v["eta"], sigma_y=v["sigma_y"],
-                    density=v["density"], kappa=v["kappa"], mu=v["mu"], color=str(v["color"]))
+                    density=v["density"], kappa=v["kappa"], mu=v["mu"], surface_tension=v["surface_tension"],
+                    color=str(v["color"]))
 
 
 class Constituents:
