@@ -54,6 +54,8 @@ MaterialSpec materialSpec(const py::handle& m, std::size_t i)
     spec.density = number("density");
     spec.kappa = number("kappa");
     spec.mu = number("mu");
+    // gamma [N/m]; optional, so that an object without it (an older Material-like one) has none
+    if (py::hasattr(m, "surface_tension")) spec.surfaceTension = number("surface_tension");
     return spec;
 }
 
@@ -196,7 +198,8 @@ void bindMpm(py::module_& m)
              "lo, hi: the domain's corners [m]; dx: cell width [m]; walls: 6 (type, friction [-], velocity [m/s]) for "
              "-x, +x, -y, +y, -z, +z, type sticky, slip, separate or periodic; gravity [m/s^2]; materials: "
              "saucepan.materials.Material objects (or any with the attributes label, h [-], eta [Pa s^h], sigma_y "
-             "[Pa], density [kg/m^3], kappa [Pa], mu [Pa]), at most MAX_CONSTITUENTS; mixing: 'blend' or 'labels'; "
+             "[Pa], density [kg/m^3], kappa [Pa], mu [Pa], optionally surface_tension [N/m]), at most "
+             "MAX_CONSTITUENTS; mixing: 'blend' or 'labels'; "
              "model: a Model (None: nonlinear); calibration: 'measured' (h, eta, sigma_y are rheometer values, "
              "converted to the model's) or 'paper' (the model's values); cfl [-]; dt_max [s]; particle_half_width "
              "[cells]; moduli_scale [-] (factor on kappa and mu); max_speed [m/s] (faster counts as unstable); seed; "
@@ -267,7 +270,12 @@ void bindMpm(py::module_& m)
             return withoutGil([&] { return s.sim->substep(dtLimit); });
         }, py::arg("dt_limit") = 1e30, "One substep of at most dt_limit [s]; returns the dt taken [s].")
         .def("stable_dt", [](PySimulation& s) { return s.sim->stableDt(); },
-             "The substep [s] the CFL and elastic wave-speed bounds allow now.")
+             "The substep [s] the CFL and wave-speed bounds (and with surface tension the capillary one) allow now.")
+        .def("stable_dt_bound", [](PySimulation& s) {
+            DtBound b = DtBound::None;
+            s.sim->stableDt(&b);
+            return std::string(dtBoundName(b));
+        }, "The bound that sets stable_dt() now: 'cfl', 'capillary' or 'dt_max'.")
         .def("save_state", [](PySimulation& s, const CancelToken* cancel) {
             std::string bytes;
             withoutGil([&] { bytes = s.sim->saveState(cancel); });
@@ -300,6 +308,20 @@ void bindMpm(py::module_& m)
         .def_property_readonly("team_size", [](PySimulation& s) { return s.sim->stats().team; },
                                "threads that ran the last substep's particle update (0 before the first)")
         .def_property_readonly("last_dt", [](PySimulation& s) { return s.sim->stats().lastDt; })
+        .def_property_readonly("last_dt_bound",
+                               [](PySimulation& s) { return std::string(dtBoundName(s.sim->lastDtBound())); },
+                               "the bound that set the last substep: 'cfl' (the wave speed and max |v|), 'capillary' "
+                               "(surface tension's capillary waves), 'dt_max', 'limit' (advance landing on its time), "
+                               "or '' before the first substep and after load_state")
+        .def_property_readonly("has_surface_tension", [](PySimulation& s) { return s.sim->hasSurfaceTension(); },
+                               "whether any material has surface_tension > 0 (the grid update's surface force)")
+        .def("particle_surface_tension", [](PySimulation& s) {
+            const std::size_t n = s.sim->numParticles();
+            py::array_t<double> out(static_cast<py::ssize_t>(n));
+            for (std::size_t p = 0; p < n; ++p) out.mutable_data()[p] = s.sim->particleSurfaceTension(p);
+            return out;
+        }, "(n,) each particle's surface tension gamma_p [N/m], a copy: the mass-fraction mean of its (dynamic) "
+           "mixture's constituents' surface_tension")
         .def_property_readonly("max_speed", [](PySimulation& s) { return s.sim->stats().maxSpeed; })
         .def_property_readonly("bytes_per_particle", [](PySimulation& s) { return s.sim->bytesPerParticle(); })
         .def_property_readonly("grid_bytes", [](PySimulation& s) { return s.sim->gridBytes(); })

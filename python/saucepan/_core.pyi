@@ -268,7 +268,10 @@ class Simulation:
     def substep(self, dt_limit: float = 1e30) -> float:
         """One substep of at most ``dt_limit`` [s]; returns the step taken [s]."""
     def stable_dt(self) -> float:
-        """The step [s] the CFL bound allows now (docs/physics.md, Time step)."""
+        """The step [s] the CFL bound (and with surface tension the capillary one) allows now (docs/physics.md,
+        Time step; docs/solver.md, Surface tension)."""
+    def stable_dt_bound(self) -> str:
+        """The bound that sets ``stable_dt()`` now: "cfl", "capillary" or "dt_max"."""
     def save_state(self, cancel: CancelToken | None = None) -> bytes:
         """The whole evolving state (a checkpoint); releases the GIL, ``cancel`` is polled between the arrays."""
     def load_state(self, state: bytes) -> None:
@@ -299,6 +302,15 @@ class Simulation:
     @property
     def last_dt(self) -> float:
         """The last substep [s]."""
+    @property
+    def last_dt_bound(self) -> str:
+        """The bound that set the last substep: "cfl" (wave speed and max |v|), "capillary" (surface tension),
+        "dt_max", "limit" (advance landing on its time), or "" before the first substep and after load_state."""
+    @property
+    def has_surface_tension(self) -> bool:
+        """Whether any material has surface_tension > 0 [N/m]."""
+    def particle_surface_tension(self) -> NDArray[np.float64]:
+        """(n,) each particle's surface tension gamma_p [N/m] (a copy)."""
     @property
     def max_speed(self) -> float:
         """The largest particle speed of the last substep [m/s]."""

@@ -69,13 +69,148 @@ struct Bore {
     double radius;  // [m]
 };
 
+/// Surface tension: passes of the 27-node (1, 2, 1)^3 / 64 box filter over the volume fraction c before its normal
+/// and curvature are taken (docs/solver.md, "Surface tension": what the passes measured).
+constexpr int kTensionSmoothing = 1;
+/// Surface tension: a node's distance to the c~ = 1/2 surface, (c~ - 1/2) / |grad c~|, is taken at most this many
+/// cells either way when its curvature is carried there, and the carrying divides kappa by at most 1 / this factor
+/// (the smoothed band is about 2-3 cells either side; 1.5 cells read the 5-cell drop's Laplace pressure 12% high)
+constexpr double kTensionReach = 3.0;
+constexpr double kTensionCarry = 0.5;
+/// Surface tension: |grad c| below this over dx has no normal (n = 0): c is flat there, inside or outside the sauce.
+constexpr double kTensionFlat = 1e-3;
+
 } // namespace
+
+void Simulation::surfaceTensionImpulse(double dt)
+{
+    // The continuum surface force (Brackbill, Kothe & Zemach 1992, "A continuum method for modeling surface
+    // tension", J. Comput. Phys. 100:335, section 2): the surface tension, a force on the interface, as a volume
+    // force in the band where the volume fraction c goes from 1 (sauce) to 0 (air),
+    //     f = gamma kappa grad c,    n = grad c / |grad c|,    kappa = -div n            [N/m^3, -, 1/m]
+    // (their F_sv = sigma kappa grad c~ / [c], with the jump [c] = 1), in their density-weighted form: the force
+    // scaled by rho / <rho>, the density over the mean of the two phases', which for sauce (rho c) against air of no
+    // mass is 2 c, so that f = 2 c gamma kappa grad c. Its integral across the band is still gamma kappa (the jump
+    // of c^2 is that of c, 1), the Laplace pressure jump, but its acceleration f / (rho c) is bounded where c -> 0:
+    // a node at the surface with a little mass is not flung off. On the nodes, by central differences:
+    //     c_i = min(1, V_i / dx^3),  V_i = sum_p V0 w_ip  (the nodes' volume of eq. 43's denominator),
+    //     c~ = kTensionSmoothing passes of the (1,2,1)^3/64 box filter over c,
+    //     g_i = grad c~ (central), n_i = g_i / |g_i|, kappa_i = -div n (central, from the neighbours' n),
+    //     kappa_i carried to the surface c~ = 1/2 (below),
+    //     dv_i = dt 2 c_i gamma_i kappa_i g_i dx^3 / m_i                                                   [m/s]
+    // with gamma_i the volume-weighted mean of the particles' gamma_p around the node (a mixture's gamma_p is the
+    // mass-fraction mean of its constituents'). Each pass writes its own nodes and gathers from the last pass's, so
+    // the result is the same for any thread count.
+    const double dx = mDomain.dx, cellVolume = dx * dx * dx; // [m], [m^3]
+    const std::size_t slots = mActiveBlocks.size(), nodes = 64 * slots;
+    // each active slot's 27 neighbouring blocks (offsets -1..1 per axis, periodic axes wrap), kNoBlock if inactive
+    mSlotNeighbours.assign(27 * slots, kNoBlock);
+    for (std::size_t s = 0; s < slots; ++s) {
+        int b[3];
+        blockCoords(mActiveBlocks[s], b);
+        for (int e = 0; e < 27; ++e) {
+            int q[3] = {b[0] + e % 3 - 1, b[1] + (e / 3) % 3 - 1, b[2] + e / 9 - 1};
+            bool ok = true;
+            for (int a = 0; a < 3; ++a)
+                if (q[a] < 0 || q[a] >= mNumBlocks[a]) {
+                    if (mPeriodic[a]) q[a] = (q[a] + mNumBlocks[a]) % mNumBlocks[a];
+                    else ok = false;
+                }
+            if (!ok) continue;
+            const std::uint32_t key = static_cast<std::uint32_t>((q[2] * mNumBlocks[1] + q[1]) * mNumBlocks[0] + q[0]);
+            const auto it = std::lower_bound(mActiveBlocks.begin(), mActiveBlocks.end(), key);
+            if (it != mActiveBlocks.end() && *it == key)
+                mSlotNeighbours[27 * s + e] = static_cast<std::uint32_t>(it - mActiveBlocks.begin());
+        }
+    }
+    // the storage index of the node at local coordinates (i, j, k), each -1..4, of slot s; kNoNode if inactive
+    auto node = [&](std::size_t s, int i, int j, int k) -> std::size_t {
+        const std::uint32_t t = mSlotNeighbours[27 * s + ((i >> 2) + 1) + 3 * ((j >> 2) + 1) + 9 * ((k >> 2) + 1)];
+        if (t == kNoBlock) return kNoNode;
+        return 64 * static_cast<std::size_t>(t) + static_cast<std::size_t>(((k & 3) << 4) | ((j & 3) << 2) | (i & 3));
+    };
+    // fn(s, i, j, k, n) over every node of every active slot (local coordinates 0..3), in parallel by slot
+    auto forNodes = [&](auto&& fn) {
+#pragma omp parallel for schedule(dynamic, 4)
+        for (long long t = 0; t < static_cast<long long>(slots); ++t)
+            for (int k = 0; k < 4; ++k)
+                for (int j = 0; j < 4; ++j)
+                    for (int i = 0; i < 4; ++i)
+                        fn(static_cast<std::size_t>(t), i, j, k,
+                           64 * static_cast<std::size_t>(t) + static_cast<std::size_t>((k << 4) | (j << 2) | i));
+    };
+    internal::fitGrid(mTensionFraction, nodes);
+    internal::fitGrid(mTensionGradient, nodes);
+    internal::fitGrid(mTensionNormal, nodes);
+    internal::fitGrid(mTensionDv, nodes);
+    std::vector<double>& c = mTensionFraction;
+    forNodes([&](std::size_t, int, int, int, std::size_t n) { c[n] = std::min(1.0, mNodeVolume[n] / cellVolume); });
+    if (kTensionSmoothing > 0) internal::fitGrid(mTensionScratch, nodes);
+    for (int pass = 0; pass < kTensionSmoothing; ++pass) { // c~ = (1,2,1)^3/64 * c; no node outside: c = 0 there
+        const std::vector<double>& from = pass == 0 ? c : mTensionScratch;
+        std::vector<double>& to = pass % 2 == 0 ? mTensionScratch : c;
+        forNodes([&](std::size_t s, int i, int j, int k, std::size_t n) {
+            double sum = 0;
+            for (int dk = -1; dk <= 1; ++dk)
+                for (int dj = -1; dj <= 1; ++dj)
+                    for (int di = -1; di <= 1; ++di) {
+                        const std::size_t q = node(s, i + di, j + dj, k + dk);
+                        if (q == kNoNode) continue;
+                        const double w = (di ? 1.0 : 2.0) * (dj ? 1.0 : 2.0) * (dk ? 1.0 : 2.0) / 64.0;
+                        sum += w * from[q];
+                    }
+            to[n] = sum;
+        });
+    }
+    // the smoothed fraction (the weight 2 c_i below takes the raw one from mNodeVolume)
+    const std::vector<double>& smooth = kTensionSmoothing % 2 == 1 ? mTensionScratch : c;
+    auto at = [&](const std::vector<double>& a, std::size_t q) { return q == kNoNode ? 0.0 : a[q]; };
+    forNodes([&](std::size_t s, int i, int j, int k, std::size_t n) { // g = grad c~, n = g / |g|
+        const Vec3 g(at(smooth, node(s, i + 1, j, k)) - at(smooth, node(s, i - 1, j, k)),
+                     at(smooth, node(s, i, j + 1, k)) - at(smooth, node(s, i, j - 1, k)),
+                     at(smooth, node(s, i, j, k + 1)) - at(smooth, node(s, i, j, k - 1)));
+        mTensionGradient[n] = g / (2 * dx);
+        const double len = g.norm() / (2 * dx); // [1/m]
+        mTensionNormal[n] = len > kTensionFlat / dx ? Vec3(mTensionGradient[n] / len) : Vec3::Zero();
+    });
+    const double gammaScene = mTensionGammaMax; // [N/m], every constituent's when they are the same
+    const double kappaMax = 2.0 / dx;           // [1/m]: a sphere of one cell's radius; beyond it is not resolved
+    auto normalAt = [&](std::size_t q, int a) { return q == kNoNode ? 0.0 : mTensionNormal[q][a]; };
+    forNodes([&](std::size_t s, int i, int j, int k, std::size_t n) {
+        const double m = mNodeMass[n];
+        mTensionDv[n] = Vec3::Zero();
+        if (!(m > 0) || mTensionNormal[n].isZero()) return;
+        // kappa = -div n, central differences [1/m]
+        const double div = (normalAt(node(s, i + 1, j, k), 0) - normalAt(node(s, i - 1, j, k), 0) +
+                            normalAt(node(s, i, j + 1, k), 1) - normalAt(node(s, i, j - 1, k), 1) +
+                            normalAt(node(s, i, j, k + 1), 2) - normalAt(node(s, i, j, k - 1), 2)) / (2 * dx);
+        const double kappa0 = std::clamp(-div, -kappaMax, kappaMax);
+        const double gamma = mTensionPerParticle ? (mNodeVolume[n] > 0 ? mNodeGamma[n] / mNodeVolume[n] : 0.0)
+                                                 : gammaScene; // [N/m]
+        const double weight = 2.0 * std::min(1.0, mNodeVolume[n] / cellVolume); // rho / <rho> = 2 c [-]
+        // The curvature at the node is that of the level set of c~ through it, which lies d = (c~ - 1/2) / |g|
+        // inside the surface c~ = 1/2 (d < 0: outside); carried along n to the surface as for a sphere, where both
+        // principal curvatures are kappa/2 and the level set at depth d has 2 / (r0 - d):
+        //     kappa_0 = kappa / (1 + kappa d / 2)                                                          [1/m]
+        // (exact for a sphere; the parallel surface's mean curvature otherwise, to first order in d). Without it
+        // the force, which the weight 2 c puts mostly on the band's inner side (d > 0, larger kappa), read the
+        // resting 5-cell drop's Laplace pressure 37% high (docs/solver.md, "Surface tension").
+        const double len = mTensionGradient[n].norm(); // [1/m]
+        const double d = std::clamp((smooth[n] - 0.5) / len, -kTensionReach * dx, kTensionReach * dx); // [m]
+        const double kappa = std::clamp(kappa0 / std::max(kTensionCarry, 1.0 + 0.5 * kappa0 * d), -kappaMax,
+                                        kappaMax); // [1/m]
+        // dv = dt f dx^3 / m_i, f = 2 c gamma kappa grad c [N/m^3]
+        mTensionDv[n] = (dt * weight * gamma * kappa * cellVolume / m) * mTensionGradient[n];
+    });
+}
 
 void Simulation::gridUpdate(double dt)
 {
     const double dx = mDomain.dx;
     const std::size_t K = mNumMaterials; // constituents
     const bool mixing = mMixingNodes;
+    const bool tension = mTension;
+    if (tension) surfaceTensionImpulse(dt); // mTensionDv: the surface tension's velocity change [m/s]
     mPosedColliders.clear();
     for (const Collider& c : mColliders) mPosedColliders.push_back(internal::poseCollider(c, mTime + dt, mTime));
     const std::vector<internal::PosedCollider>& posed = mPosedColliders;
@@ -198,6 +333,7 @@ void Simulation::gridUpdate(double dt)
                                                                        sh.momentum);
                 }
             }
+            if (tension) v += mTensionDv[n]; // before the conditions (and the pressure solve, which balances it)
             if (ghost) {
                 fixed = true; // the pressure leaves it to extrapolateGhosts
             } else {

@@ -84,6 +84,8 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
         if (!(m.mu > 0)) throw DomainError(who + ": mu must be > 0 [Pa], got " + fmt(m.mu));
         if (!(m.measured.h > 0 && m.measured.eta >= 0 && m.measured.sigmaY >= 0))
             throw DomainError(who + ": needs h > 0, eta >= 0, sigma_y >= 0");
+        if (!(m.surfaceTension >= 0 && std::isfinite(m.surfaceTension)))
+            throw DomainError(who + ": surface_tension must be finite and >= 0 [N/m], got " + fmt(m.surfaceTension));
         double mu = m.mu * mSettings.moduliScale; // [Pa]
         if (mSettings.elasticStrain > 0) { // the rule: the flow stress at the reference rate over the strain
             mu = m.measured.stress(mSettings.referenceRate) / mSettings.elasticStrain;
@@ -100,6 +102,28 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
         mBlender = std::make_unique<blend::Blender>(std::move(cs), mSettings.model);
     }
     chooseMixingNodes();
+    // surface tension (grid.cpp): on if any constituent has gamma > 0; per particle if their gammas differ; the
+    // capillary bound of stableDt takes the largest gamma with the smallest density, which bounds every mixture's
+    // (a blend's gamma is the mass-fraction mean, its density the volume-additive one: neither beyond those)
+    mTensionRhoMin = mMaterials[0].density;
+    for (const MaterialSpec& m : mMaterials) {
+        mTensionGammaMax = std::max(mTensionGammaMax, m.surfaceTension);
+        mTensionRhoMin = std::min(mTensionRhoMin, m.density);
+        if (m.surfaceTension != mMaterials[0].surfaceTension) mTensionPerParticle = true;
+    }
+    mTension = mTensionGammaMax > 0;
+    mTensionPerParticle = mTension && mTensionPerParticle;
+}
+
+const char* dtBoundName(DtBound b)
+{
+    switch (b) {
+    case DtBound::DtMax: return "dt_max";
+    case DtBound::Cfl: return "cfl";
+    case DtBound::Capillary: return "capillary";
+    case DtBound::Limit: return "limit";
+    default: return "";
+    }
 }
 
 void Simulation::chooseMixingNodes()
@@ -128,7 +152,10 @@ void applyThreads(int n)
 double Simulation::substep(double dtLimit)
 {
     applyThreads(mThreads);
-    const double dt = std::min(stableDt(), dtLimit);
+    DtBound bound = DtBound::None;
+    const double stable = stableDt(&bound);
+    const double dt = std::min(stable, dtLimit);
+    mLastDtBound = dtLimit < stable ? DtBound::Limit : bound;
     emit(mTime);               // particles.cpp: the nozzles add the layers that are due
     if (!mPositions.empty()) {
         sortIntoBlocks(true);  // transfer.cpp: block order for P2G's colours, active blocks, now and then a reorder
@@ -218,7 +245,7 @@ double Simulation::shearWaveSpeed2(const double* weights) const
     return c2;
 }
 
-double Simulation::stableDt() const
+double Simulation::stableDt(DtBound* bound) const
 {
     double vmax = mStats.maxSpeed, jmax = std::max(1.0, mMaxJ);
     for (const Emitter& e : mEmitters) vmax = std::max(vmax, e.speed);
@@ -241,7 +268,22 @@ double Simulation::stableDt() const
         }
     }
     // dt <= C dx / (c + max |v|)
-    return std::min(mSettings.dtMax, mSettings.cfl * mDomain.dx / (c + vmax));
+    const double dtCfl = mSettings.cfl * mDomain.dx / (c + vmax); // [s]
+    double dt = mSettings.dtMax;
+    DtBound which = DtBound::DtMax;
+    if (dtCfl < dt) dt = dtCfl, which = DtBound::Cfl;
+    if (mTension) {
+        // the capillary wave bound dt <= sqrt(<rho> dx^3 / (2 pi gamma)) (Brackbill, Kothe & Zemach 1992, eq. 61),
+        // <rho> the mean of the two phases' densities: the sauce's and the air's, which the solver does not
+        // carry (0), so <rho> = rho / 2; times the same C as the wave bound, with the scene's smallest density and
+        // largest gamma (the shortest capillary wave). With rho itself (<rho> = rho) a resting drop blew up.
+        const double rhoMean = 0.5 * mTensionRhoMin; // [kg/m^3]
+        const double dtCap = mSettings.cfl * std::sqrt(rhoMean * mDomain.dx * mDomain.dx * mDomain.dx /
+                                                       (2.0 * M_PI * mTensionGammaMax)); // [s]
+        if (dtCap < dt) dt = dtCap, which = DtBound::Capillary;
+    }
+    if (bound) *bound = which;
+    return dt;
 }
 
 } // namespace mpm

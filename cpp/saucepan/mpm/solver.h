@@ -87,6 +87,9 @@ struct MaterialSpec {
     double density = 1000;    ///< [kg/m^3]
     double kappa = 1e6;       ///< bulk modulus [Pa]
     double mu = 1e5;          ///< shear modulus [Pa]
+    /// surface tension coefficient gamma [N/m], >= 0; 0: none (the continuum surface force of the grid update,
+    /// grid.cpp, docs/solver.md "Surface tension"); a mixture's is the mass-fraction mean of its constituents'
+    double surfaceTension = 0;
 };
 
 /// @brief How the volumetric part of the stress (the kappa term of eq. 40) is integrated (docs/solver.md).
@@ -219,6 +222,17 @@ inline Vec3 coulomb(const Vec3& tangential, double drop)
 } // namespace internal
 
 /// @brief Per-substep statistics.
+/// @brief Which bound of Simulation::stableDt set a substep (docs/solver.md, "Time step", "Surface tension").
+enum class DtBound {
+    None,      ///< no substep taken yet (or since loadState)
+    DtMax,     ///< Settings::dtMax
+    Cfl,       ///< C dx / (c + max |v|): the wave speed (shear with "projection", elastic with "explicit") and advection
+    Capillary, ///< C sqrt(rho dx^3 / (2 pi gamma)), Brackbill, Kothe & Zemach 1992 eq. (61)
+    Limit,     ///< the caller's limit (advance() landing on its target time)
+};
+/// @brief The name of @a b as the bindings report it: "", "dt_max", "cfl", "capillary", "limit".
+const char* dtBoundName(DtBound b);
+
 struct StepStats {
     std::int64_t substeps = 0; ///< substeps taken since the start
     double lastDt = 0;    ///< [s]
@@ -253,8 +267,17 @@ public:
     void advance(double seconds, const std::atomic<bool>* cancel = nullptr);
     /// @brief One substep of at most @a dtLimit [s]; returns the dt taken [s].
     double substep(double dtLimit);
-    /// @brief The substep the CFL and wave-speed bounds allow now [s].
-    double stableDt() const;
+    /// @brief The substep the CFL and wave-speed bounds (and with surface tension the capillary one) allow now [s];
+    ///        @a bound, if given, is set to the bound that sets it.
+    double stableDt(DtBound* bound = nullptr) const;
+    /// @brief The bound that set the last substep (DtBound::None before the first and after loadState: it is not
+    ///        part of the state).
+    DtBound lastDtBound() const { return mLastDtBound; }
+    /// @brief Whether any constituent has a surface tension gamma > 0 (the grid update then applies the CSF force).
+    bool hasSurfaceTension() const { return mTension; }
+    /// @brief Surface tension gamma_p [N/m] of particle @a p: with blending the mass-fraction mean of its dynamic
+    ///        mixture's constituents' gamma, otherwise its pure constituent's (the largest initial ratio, as params).
+    double particleSurfaceTension(std::size_t p) const;
     /// @brief mu / rho [m^2/s^2] of the sauce made from constituent @a weights (mass weights, one per constituent):
     ///        blended as updateParameters blends a particle's, or with labels (or one constituent) the fastest of the
     ///        pure constituents with weight.
@@ -392,7 +415,11 @@ private:
     /// P2G's scatter of the particles of occupied block @a b. @a KC is the constituent count of the sums of eq.
     /// (43) as a constant, so the compiler unrolls their loops and drops the branch: 0 without them (one
     /// constituent, or Mixing::Labels), 2 or 3, or kAnyK for mNumMaterials. Every KC gives the same sums.
-    template <std::size_t KC> void p2gBlock(std::uint32_t b, double dt, bool withForces);
+    /// @a TS: 0 no surface tension; 1 the node volumes for it (one gamma for the scene); 2 also sum_p V_p w_ip gamma_p
+    /// (mNodeGamma: the constituents' gamma differ).
+    template <std::size_t KC, int TS> void p2gBlock(std::uint32_t b, double dt, bool withForces);
+    /// p2gBlock with @a KC chosen from the constituent count (as in p2g), for surface tension mode @a TS
+    template <int TS> void p2gBlockAnyK(std::uint32_t b, double dt, bool withForces);
     /// Gathers v_p, B_p and the dynamic mixing ratios of eq. (44) for particle @a p; returns grad v_p [1/s].
     Mat3 g2p(std::size_t p);
     template <std::size_t KC> Mat3 g2pOf(std::size_t p); ///< g2p, with @a KC as in p2gBlock
@@ -401,6 +428,10 @@ private:
     // grid.cpp
     /// Momentum to velocity, gravity over @a dt [s], colliders, nozzle bores, walls, eq. (43) normalisation.
     void gridUpdate(double dt);
+    /// The continuum surface force (Brackbill, Kothe & Zemach 1992) from the nodes' volume fraction: each node's
+    /// velocity change over @a dt [s] in mTensionDv (grid.cpp, docs/solver.md "Surface tension"); gridUpdate adds
+    /// it before the boundary conditions (and so before the pressure solve).
+    void surfaceTensionImpulse(double dt);
     /// One boundary condition on node velocity @a v [m/s]: wall normal @a n, wall velocity @a vWall [m/s].
     void applyBoundary(Vec3& v, const Vec3& n, const Vec3& vWall, Boundary type, double friction) const;
     /// The inward unit normal of the domain wall on axis @a a (0 x, 1 y, 2 z), @a side 0 (low) or 1 (high): the
@@ -488,6 +519,13 @@ private:
     // the particle update's maximum, raised by each particle added since (appendParticle), recomputed by loadState
     double mMaxShearWave2 = 0.0;
     StepStats mStats;
+    DtBound mLastDtBound = DtBound::None;       // the bound of the last substep (not part of the state)
+    // surface tension (grid.cpp): whether any constituent has gamma > 0; whether their gammas differ (then the nodes
+    // carry sum_p V_p w_ip gamma_p); the scene's largest gamma [N/m] and smallest density [kg/m^3] for stableDt
+    bool mTension = false;
+    bool mTensionPerParticle = false;
+    double mTensionGammaMax = 0;
+    double mTensionRhoMin = 0;
     int mThreads = 0;                           // setThreads(); 0: OpenMP's default
     std::uint64_t mRandomState;                 // splitmix64 state: jitter of fills, picks of Mixing::Labels
     std::size_t mNumMaterials;                  // constituents K
@@ -524,8 +562,16 @@ private:
     bool mMixingNodes = false;                  // the node arrays of eq. (43): Mixing::Blend and K > 1
     std::vector<double> mNodeMass;              // m_i [kg]
     std::vector<Vec3> mNodeVelocity;            // m_i v_i [kg m/s] after P2G, v_i [m/s] after gridUpdate
-    // blending only (Mixing::Blend, K > 1):
+    // blending only (Mixing::Blend, K > 1), or surface tension:
     std::vector<double> mNodeVolume;            // sum_p V_p w_ip, eq. (43)'s denominator [m^3]
+    // surface tension only (grid.cpp, surfaceTensionImpulse; scratch, sized each substep):
+    std::vector<double> mNodeGamma;             // sum_p V_p w_ip gamma_p [N m^2], when the gammas differ
+    std::vector<double> mTensionFraction;       // volume fraction c_i [-], then smoothed
+    std::vector<double> mTensionScratch;        // the smoothing's other buffer [-]
+    std::vector<Vec3> mTensionGradient;         // grad c at the nodes [1/m]
+    std::vector<Vec3> mTensionNormal;           // n = grad c / |grad c| [-]
+    std::vector<Vec3> mTensionDv;               // the force's velocity change over the substep [m/s]
+    std::vector<std::uint32_t> mSlotNeighbours; // per active slot, the slots of its 27 neighbour blocks (kNoBlock)
     std::vector<float> mNodeMixture;            // sum_p V_p w_ip alpha_p, then the nodal ratios of eq. (43) [-]
     // Integrator::Projection only (pressure.cpp): per node the boundary conditions gridUpdate applied, as the
     // subspace the pressure may change the velocity in. Both integrators (assignCells, for the pressure solve or

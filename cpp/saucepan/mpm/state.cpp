@@ -122,6 +122,7 @@ void Simulation::loadState(const std::string& bytes)
     mTime = time;
     mMaxJ = maxJ;
     mStats = stats;
+    mLastDtBound = DtBound::None; // not part of the state
     mRandomState = rng;
     mNextId = nextId;
     mSortedCount = static_cast<std::size_t>(sorted);
@@ -209,7 +210,10 @@ std::size_t Simulation::gridBytes() const
     // explicit one's VolumeRatio::Cell with the particles' J at the substep's start)
     return held(mNodeMass) + held(mNodeVelocity) + held(mNodeVolume) + held(mNodeMixture) + held(mNodeConstraint) +
            held(mCellSlot) + held(mNodeSlot) + held(mParticleCell) + held(mCellBlock) + held(mJStart) + held(mNodeGhost) + held(mGhosts) +
-           held(mOccupied) + held(mBlockStart) + held(mActiveBlocks) + held(mNeighbourBase);
+           held(mOccupied) + held(mBlockStart) + held(mActiveBlocks) + held(mNeighbourBase) +
+           // surface tension's scratch (empty without it)
+           held(mNodeGamma) + held(mTensionFraction) + held(mTensionScratch) + held(mTensionGradient) +
+           held(mTensionNormal) + held(mTensionDv) + held(mSlotNeighbours);
 }
 
 } // namespace mpm

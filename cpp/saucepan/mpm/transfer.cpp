@@ -176,10 +176,9 @@ void Simulation::findActiveBlocks()
     const std::size_t nodes = 64 * mActiveBlocks.size();
     internal::fitGrid(mNodeMass, nodes);
     internal::fitGrid(mNodeVelocity, nodes);
-    if (mMixingNodes) {
-        internal::fitGrid(mNodeVolume, nodes);
-        internal::fitGrid(mNodeMixture, nodes * mNumMaterials);
-    }
+    if (mMixingNodes || mTension) internal::fitGrid(mNodeVolume, nodes); // eq. (43); surface tension's c
+    if (mMixingNodes) internal::fitGrid(mNodeMixture, nodes * mNumMaterials);
+    if (mTensionPerParticle) internal::fitGrid(mNodeGamma, nodes);
     if (mSettings.integrator == Integrator::Projection) internal::fitGrid(mNodeConstraint, nodes);
 }
 
@@ -196,6 +195,8 @@ void Simulation::p2g(double dt, bool withForces)
     const std::size_t K = mNumMaterials; // constituents
     const bool mixing = mMixingNodes;
     const bool projection = mSettings.integrator == Integrator::Projection;
+    const bool tension = mTension; // the node volumes for the surface tension's volume fraction (grid.cpp)
+    const int ts = !mTension ? 0 : mTensionPerParticle ? 2 : 1; // p2gBlock's surface tension mode
 #pragma omp parallel for schedule(dynamic, 8)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t) { // every node of the slot
         const std::size_t n0 = 64 * static_cast<std::size_t>(t);
@@ -204,7 +205,10 @@ void Simulation::p2g(double dt, bool withForces)
         if (mixing) {
             std::fill(&mNodeVolume[n0], &mNodeVolume[n0] + 64, 0.0);
             std::fill(&mNodeMixture[n0 * K], &mNodeMixture[n0 * K] + 64 * K, 0.0f);
+        } else if (tension) {
+            std::fill(&mNodeVolume[n0], &mNodeVolume[n0] + 64, 0.0);
         }
+        if (mTensionPerParticle) std::fill(&mNodeGamma[n0], &mNodeGamma[n0] + 64, 0.0);
         if (projection) std::fill(&mNodeConstraint[n0], &mNodeConstraint[n0] + 64, NodeConstraint{});
     }
     // the occupied blocks by colour (the parities of their block coordinates), each list in key order
@@ -220,20 +224,30 @@ void Simulation::p2g(double dt, bool withForces)
 #pragma omp parallel for schedule(dynamic, 1)
         for (long long bi = 0; bi < static_cast<long long>(blocks.size()); ++bi) {
             const std::uint32_t b = blocks[bi];
-            switch (mixing ? K : 0) { // the constituent count as a constant where it is common: the same sums
-            case 0: p2gBlock<0>(b, dt, withForces); break;
-            case 2: p2gBlock<2>(b, dt, withForces); break;
-            case 3: p2gBlock<3>(b, dt, withForces); break;
-            default: p2gBlock<kAnyK>(b, dt, withForces); break;
+            switch (ts) { // without surface tension (ts 0) the code of every build before it
+            case 0: p2gBlockAnyK<0>(b, dt, withForces); break;
+            case 1: p2gBlockAnyK<1>(b, dt, withForces); break;
+            default: p2gBlockAnyK<2>(b, dt, withForces); break;
             }
         }
     }
 }
 
-template <std::size_t KC> void Simulation::p2gBlock(std::uint32_t b, double dt, bool withForces)
+template <int TS> void Simulation::p2gBlockAnyK(std::uint32_t b, double dt, bool withForces)
+{
+    switch (mMixingNodes ? mNumMaterials : 0) { // the constituent count as a constant where it is common: the same sums
+    case 0: p2gBlock<0, TS>(b, dt, withForces); break;
+    case 2: p2gBlock<2, TS>(b, dt, withForces); break;
+    case 3: p2gBlock<3, TS>(b, dt, withForces); break;
+    default: p2gBlock<kAnyK, TS>(b, dt, withForces); break;
+    }
+}
+
+template <std::size_t KC, int TS> void Simulation::p2gBlock(std::uint32_t b, double dt, bool withForces)
 {
     const std::size_t K = KC == kAnyK ? mNumMaterials : KC; // constituents
     constexpr bool mixing = KC != 0;                         // the sums of eq. (43)
+    constexpr bool volume = mixing || TS > 0;                // sum_p V_p w_ip (eq. 43; surface tension's c)
     for (std::uint32_t q = mBlockStart[b]; q < mBlockStart[b + 1]; ++q) {
         const std::size_t p = mBlockOrder[q];
         Stencil W;
@@ -245,6 +259,7 @@ template <std::size_t KC> void Simulation::p2gBlock(std::uint32_t b, double dt, 
         const Vec3 mpV = mp * mVelocities[p];
         const Mat3 S = withForces ? Mat3(-dt * mV0 * stress(p)) : Mat3::Zero();
         const float* alpha = mixing ? &mMixture[p * K] : nullptr;
+        const double gammaP = TS == 2 ? particleSurfaceTension(p) : 0.0; // gamma_p [N/m]
         const double V0 = mV0;
         const double dx0[3] = {W.d[0][0], W.d[0][1], W.d[0][2]};
         // Per row, node i's share of momentum component c is
@@ -270,11 +285,14 @@ template <std::size_t KC> void Simulation::p2gBlock(std::uint32_t b, double dt, 
                 momentum[0] += wx * A[0] + wd * B[0] + g * E[0];
                 momentum[1] += wx * A[1] + wd * B[1] + g * E[1];
                 momentum[2] += wx * A[2] + wd * B[2] + g * E[2];
-                if (mixing) { // eq. (43), Nagasawa 2019: sum_p V_p w_ip alpha_p and sum_p V_p w_ip
+                if (volume) { // eq. (43), Nagasawa 2019: sum_p V_p w_ip alpha_p and sum_p V_p w_ip
                     const double vw = wx * vwyz;
                     mNodeVolume[n] += vw;
-                    float* nodeAlpha = &mNodeMixture[n * K];
-                    for (std::size_t c = 0; c < K; ++c) nodeAlpha[c] += static_cast<float>(vw * alpha[c]);
+                    if (TS == 2) mNodeGamma[n] += vw * gammaP; // surface tension: sum_p V_p w_ip gamma_p
+                    if (mixing) {
+                        float* nodeAlpha = &mNodeMixture[n * K];
+                        for (std::size_t c = 0; c < K; ++c) nodeAlpha[c] += static_cast<float>(vw * alpha[c]);
+                    }
                 }
             }
         });

@@ -51,6 +51,24 @@ EhbParams Simulation::params(std::size_t p) const
     return mPureParameters[i];
 }
 
+double Simulation::particleSurfaceTension(std::size_t p) const
+{
+    const std::size_t K = mNumMaterials;
+    if (mBlender) { // the mass-fraction mean over the dynamic mixture (eq. 44), as updateParameters blends kappa, mu
+        const float* ah = &mDynamicMixture[p * K];
+        double sum = 0, gamma = 0; // [-], [N/m]
+        for (std::size_t i = 0; i < K; ++i) sum += std::max(0.0f, ah[i]);
+        if (!(sum > 0)) return 0.0;
+        for (std::size_t i = 0; i < K; ++i) gamma += std::max(0.0f, ah[i]) * mMaterials[i].surfaceTension;
+        return gamma / sum;
+    }
+    const float* alpha = &mMixture[p * K];
+    std::size_t i = 0; // the largest initial ratio, as params()
+    for (std::size_t c = 1; c < K; ++c)
+        if (alpha[c] > alpha[i]) i = c;
+    return mMaterials[i].surfaceTension;
+}
+
 void Simulation::pushOut(Vec3& x, Vec3& v) const
 {
     for (const internal::PosedCollider& pc : mPosedColliders) {
