@@ -114,6 +114,10 @@ def test_progress_json_reports_errors_and_cancels(tmp_path):
     assert r.returncode == 2 and e["event"] == "error" and "missing.json" in e["message"]
     r = run_cli("bake", p, "--out", out, "--progress-json", "987654")
     assert r.returncode == 2 and "--progress-json 987654: not an open file descriptor of this process" in r.stderr
+    for mistyped in ("3.5", "1e3", ".5"):  # a descriptor mistyped made a file of that name (the fuzzing found it)
+        r = run_cli("bake", p, "--out", tmp_path / "other", "--progress-json", mistyped, cwd=tmp_path)
+        assert r.returncode == 2 and f"--progress-json {mistyped}: a file descriptor is a whole number" in r.stderr
+        assert not (tmp_path / mistyped).exists() and not (tmp_path / "other").exists()
     # a cancel (SIGINT, as the add-on's Esc sends) ends with an error event that says so
     s = write_scene(tmp_path, scene(frames=200), "long.json")
     log = tmp_path / "c.jsonl"

@@ -126,7 +126,8 @@ class JsonLines:
 
     ``target`` is a whole number (an open, writable file descriptor such as a pipe's, which this object then owns;
     1 and 2 stay the process's stdout and stderr) or a path (created or truncated); a number that is no writable
-    descriptor of this process is refused (InputError), never taken for a file name. Every object has ``event``; the events are
+    descriptor of this process, or one that is not whole (3.5, 1e3), is refused (InputError), never taken for a
+    file name (./3.5 is one). Every object has ``event``; the events are
     ``start`` (format, scene, out, first, last, total, resumed_from, particles, threads),
     ``frame`` (frame, index, total, written, time [s], substeps, particles, seconds, sim_seconds, substeps_per_s,
     elapsed_s, eta_s; the record's fields are null for a frame only simulated, not written),
@@ -147,6 +148,9 @@ class JsonLines:
                 raise InputError(f"--progress-json {text}: cannot write to this file descriptor "
                                  f"({e.strerror or e})") from None
             return
+        if re.fullmatch(r"[+-]?[\d.]*\d[\d.]*(?:[eE][+-]?\d+)?", text):  # 3.5, 1e3: a descriptor mistyped
+            raise InputError(f"--progress-json {text}: a file descriptor is a whole number >= 0 (give ./{text} for a "
+                             "file of that name)")
         try:
             self._file = open(text, "w", encoding="utf-8", buffering=1)
         except (OSError, ValueError) as e:  # (ValueError: a NUL in the name)
