@@ -604,7 +604,6 @@ BAKE_SLOTS = {
 @example(a={"scene": "scene.json", "out": "bake_linked", "frames": [], "threads": ["--threads", "1"],
             "switches": ["--overwrite"], "preview": [], "progress": []}, raw=b"", damage=("none", None, None),
          data=None)
-@pytest.mark.xfail(strict=False, reason="issue 31 open: --preview into an unwritable place is refused only after the bake")
 @given(a=fz.slots(BAKE_SLOTS), raw=fz.damaged_json(SCENE), damage=damaged_bake_folder(), data=st.data())
 def test_bake(assets, env, capfd, a, raw, damage, data):
     """Tiny bakes (10 x 10 x 10 cells, 2 frames) with odd arguments, damaged scenes, into damaged bake folders
@@ -908,7 +907,6 @@ def test_blender_install(assets, env, capfd, blender):
                    threads=st.sampled_from(["0", "-1", "nan", "1e308", "1025", "99999999999999999999", "", "x"]),
                    blender=st.sampled_from(["missing-blender", "afile"])),
        junk=st.sampled_from([["--frames", "1:2"], ["extra"], ["--no-such-flag"], []]))
-@pytest.mark.xfail(strict=False, reason="issue 31 open: main logs before an --out file is refused")
 def test_main_refuses_bad_arguments(assets, env, capfd, extra, junk):
     """saucepan main bakes the preview scene for minutes: only its refusals (a bad --out, --threads or a junk
     argument) are fuzzed."""
