@@ -165,6 +165,20 @@ def test_main_refuses_before_it_logs_or_bakes(args, msg, tmp_path):
     assert list((tmp_path / "elsewhere").iterdir()) == []
 
 
+def test_main_refuses_a_users_frame_in_its_render_folder_before_it_bakes(tmp_path):
+    """Issue 31: a frame_0001.png of the user's in out/main/render (no render.json lists it) was refused only by the
+    render, after minutes of baking, with exit 1; now main refuses it first, and it stays as it was."""
+    render = tmp_path / "out" / "main" / "render"
+    render.mkdir(parents=True)
+    (render / "frame_0001.png").write_bytes(b"the user's picture")
+    r = run_cli("main", cwd=tmp_path, env={"BLENDER": ""})
+    assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and "holds frame_0001.png, which saucepan render did not write" in lines[0], r.stderr
+    assert sorted(p.name for p in (tmp_path / "out" / "main").iterdir()) == ["render"]
+    assert (render / "frame_0001.png").read_bytes() == b"the user's picture"
+
+
 def test_models_lists_every_model():
     r = run_cli("models", "--json")
     names = {m["name"] for m in json.loads(r.stdout)}

@@ -21,6 +21,7 @@ def cmd_main(args) -> int:
     from ..blender import find_blender
     from ..presets import builtin_dir
     from ..preview import contact_sheet
+    from ..render.record import check_render_folder
     from ..scene import load_scene
 
     scene = load_scene(builtin_dir() / "scenes" / DEFAULT_SCENE)
@@ -39,6 +40,7 @@ def cmd_main(args) -> int:
     baker.check_folder()
     if args.blender is not None:
         find_blender(args.blender)
+    check_render_folder(out / "render")  # a user's frame_0001.png there: refused now, not after the bake
     printer.log(f"baking {DEFAULT_SCENE} into {out}")
     result, stopped = run_baker(baker, printer)  # as saucepan bake: a stop is 130
     if stopped is not None:

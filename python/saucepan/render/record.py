@@ -129,3 +129,21 @@ def check_ownership(folder: Path, names: list[str], record: RenderRecord | None)
         if record is None or not record.owns(name):
             why = "no render.json there lists it" if record is None else "its render.json does not list it"
             raise InputError(f"--out {folder}: holds {name}, which saucepan render did not write ({why}); {_ADVICE}")
+
+
+_RENDER_NAME = re.compile(r"frame_\d{4,}\.png")
+
+
+def check_render_folder(folder: Path) -> None:
+    """Before a render whose frames are not known yet (saucepan main's, chosen from a bake still to come): the same
+    InputError as :func:`check_ownership` if @a folder is a symlink or not a folder, or holds, under any name a
+    render writes (frame_NNNN.png, the contact sheet, blender.log), a file no render.json there lists."""
+    folder = Path(folder)
+    if folder.is_symlink():
+        raise InputError(f"--out {folder}: is a symlink; saucepan render never writes through one; {_ADVICE}")
+    if not folder.exists():
+        return
+    if not folder.is_dir():
+        raise InputError(f"--out {folder}: is not a folder; {_ADVICE}")
+    names = sorted(p.name for p in folder.iterdir() if _RENDER_NAME.fullmatch(p.name) or p.name in (SHEET, LOG))
+    check_ownership(folder, names, read_render_record(folder))
