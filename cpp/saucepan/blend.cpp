@@ -1,5 +1,6 @@
 #include "blend.h"
 #include "errors.h"
+#include "parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -249,18 +250,22 @@ void Blender::blendMany(const double* alpha, std::size_t n, HerschelBulkley* out
 {
     const std::size_t k = size();
     const long long rows = static_cast<long long>(n);
+    saucepan::internal::FirstError errors; // std::bad_alloc, the model's errors (parallel.h)
 #pragma omp parallel
     {
-        std::vector<double> a(k);
+        std::vector<double> a;
+        errors.guard([&] { a.resize(k); });
 #pragma omp for schedule(static)
-        for (long long r = 0; r < rows; ++r) {
-            const double* row = alpha + r * k;
-            double s = 0;
-            for (std::size_t i = 0; i < k; ++i) s += row[i];
-            for (std::size_t i = 0; i < k; ++i) a[i] = row[i] / s;
-            out[r] = blendNormalized(a.data());
-        }
+        for (long long r = 0; r < rows; ++r)
+            errors.guard([&] { // (returns at once after an error: then a may be empty)
+                const double* row = alpha + r * k;
+                double s = 0;
+                for (std::size_t i = 0; i < k; ++i) s += row[i];
+                for (std::size_t i = 0; i < k; ++i) a[i] = row[i] / s;
+                out[r] = blendNormalized(a.data());
+            });
     }
+    errors.rethrow();
 }
 
 double specificVolume(const double* fractions, const double* densities, std::size_t n)

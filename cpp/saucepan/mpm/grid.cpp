@@ -2,6 +2,7 @@
 /// @brief The grid update: node momentum to velocity plus gravity, the boundary conditions (SDF colliders at their
 ///        pose after the step, the nozzle bore, the domain walls) and the normalisation of eq. (43), Nagasawa 2019.
 #include "solver.h"
+#include "../parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -135,12 +136,14 @@ void Simulation::gridUpdate(double dt)
         internal::fitGrid(mNodeGhost, mNodeMass.size());
         std::fill(mNodeGhost.begin(), mNodeGhost.end(), std::uint8_t(0));
         mGhosts.clear();
+        saucepan::internal::FirstError errors; // an allocation, a collider's signed distance (parallel.h)
 #pragma omp parallel
         {
             std::vector<Ghost> found; // this thread's
 #pragma omp for schedule(dynamic, 4)
             for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
-                forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
+                errors.guard([&] {
+                    forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
                     if (!(mNodeMass[n] > 0)) return;
                     const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]};
                     const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]);
@@ -156,18 +159,20 @@ void Simulation::gridUpdate(double dt)
                         found.push_back(g);
                         mNodeGhost[n] = 1;
                     }
-                });
+                }); });
 #pragma omp critical(saucepan_ghosts)
-            mGhosts.insert(mGhosts.end(), found.begin(), found.end());
+            errors.guard([&] { mGhosts.insert(mGhosts.end(), found.begin(), found.end()); });
         }
+        errors.rethrow();
         // in node order, so every sum below runs in the same order for any thread count
         std::sort(mGhosts.begin(), mGhosts.end(), [](const Ghost& a, const Ghost& b) { return a.node < b.node; });
         ghostCoupling(dt);
     }
 
+    saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
-        forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
+        errors.guard([&] { forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
             const double m = mNodeMass[n];
             if (m <= 0) return;
             Vec3 normals[4];
@@ -242,7 +247,8 @@ void Simulation::gridUpdate(double dt)
                 float* nodeAlpha = &mNodeMixture[n * K];
                 for (std::size_t c = 0; c < K; ++c) nodeAlpha[c] = static_cast<float>(nodeAlpha[c] * inv);
             }
-        });
+        }); });
+    errors.rethrow();
     if (ghosts) extrapolateGhosts();
 }
 

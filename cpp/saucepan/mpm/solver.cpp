@@ -2,6 +2,7 @@
 /// @brief Simulation: construction (checks and the grid's shape), the order of one substep, advance() and the stable
 ///        time step. The phases themselves live in particles.cpp, transfer.cpp, grid.cpp and update.cpp.
 #include "solver.h"
+#include "../parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -163,19 +164,22 @@ void Simulation::g2pAndUpdate(double dt)
     double maxSpeed = 0, maxJ = 0, maxWave2 = 0;
     long long unstable = 0;
     int team = 1;
+    saucepan::internal::FirstError errors; // nodeNear's internal errors, a collider's (parallel.h)
 #pragma omp parallel for schedule(dynamic, kChunk) reduction(max : maxSpeed, maxJ, maxWave2, team) \
     reduction(+ : unstable)
-    for (long long p = 0; p < n; ++p) {
+    for (long long p = 0; p < n; ++p)
+        errors.guard([&] {
 #ifdef _OPENMP
-        if (p == 0) team = omp_get_num_threads(); // any thread of the team can say its size; once is enough
+            if (p == 0) team = omp_get_num_threads(); // any thread of the team can say its size; once is enough
 #endif
-        const Mat3 gradV = g2p(p);                            // G2P: v_p, B_p, eq. (44); returns grad v_p
-        const ParticleCheck c = updateParticle(p, gradV, dt); // advect, blend, return map, stress
-        maxJ = std::max(maxJ, c.J);
-        maxWave2 = std::max(maxWave2, c.wave2);
-        if (c.stable) maxSpeed = std::max(maxSpeed, c.speed);
-        else ++unstable;
-    }
+            const Mat3 gradV = g2p(p);                            // G2P: v_p, B_p, eq. (44); returns grad v_p
+            const ParticleCheck c = updateParticle(p, gradV, dt); // advect, blend, return map, stress
+            maxJ = std::max(maxJ, c.J);
+            maxWave2 = std::max(maxWave2, c.wave2);
+            if (c.stable) maxSpeed = std::max(maxSpeed, c.speed);
+            else ++unstable;
+        });
+    errors.rethrow();
     mStats.team = team;
     mMaxShearWave2 = maxWave2;
     if (fbar && unstable == 0) maxJ = averageDilatation(); // update.cpp: F-bar

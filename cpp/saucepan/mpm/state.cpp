@@ -2,6 +2,7 @@
 /// @brief The state as a whole: checkpoints (saveState, loadState), totals of mass and (angular) momentum on the
 ///        particles and on the grid, memory figures, and the transfer round trip the conservation tests use.
 #include "solver.h"
+#include "../parallel.h"
 
 #include <algorithm>
 #include <cstring>
@@ -143,8 +144,10 @@ void Simulation::transferRoundTrip()
     for (std::size_t n = 0; n < mNodeMass.size(); ++n)
         if (mNodeMass[n] > 0) mNodeVelocity[n] /= mNodeMass[n];
     const long long n = static_cast<long long>(mPositions.size());
+    saucepan::internal::FirstError errors; // nodeNear's internal errors (parallel.h)
 #pragma omp parallel for schedule(static)
-    for (long long p = 0; p < n; ++p) g2p(p);
+    for (long long p = 0; p < n; ++p) errors.guard([&] { g2p(p); });
+    errors.rethrow();
 }
 
 void Simulation::gridTotals(double& mass, Vec3& momentum, Vec3& angular) const

@@ -13,6 +13,7 @@
 /// nodes of b and its +1 neighbours, so no two threads write the same node and no atomics are needed. Within a block
 /// particles are visited in a fixed order, so the sums, and the results, are the same for any thread count.
 #include "solver.h"
+#include "../parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -217,16 +218,19 @@ void Simulation::p2g(double dt, bool withForces)
 
     for (int colour = 0; colour < 8; ++colour) {
         const std::vector<std::uint32_t>& blocks = byColour[colour]; // blocks of this colour (all hold particles)
+        saucepan::internal::FirstError errors; // nodeNear's internal errors (parallel.h)
 #pragma omp parallel for schedule(dynamic, 1)
-        for (long long bi = 0; bi < static_cast<long long>(blocks.size()); ++bi) {
-            const std::uint32_t b = blocks[bi];
-            switch (mixing ? K : 0) { // the constituent count as a constant where it is common: the same sums
-            case 0: p2gBlock<0>(b, dt, withForces); break;
-            case 2: p2gBlock<2>(b, dt, withForces); break;
-            case 3: p2gBlock<3>(b, dt, withForces); break;
-            default: p2gBlock<kAnyK>(b, dt, withForces); break;
-            }
-        }
+        for (long long bi = 0; bi < static_cast<long long>(blocks.size()); ++bi)
+            errors.guard([&] {
+                const std::uint32_t b = blocks[bi];
+                switch (mixing ? K : 0) { // the constituent count as a constant where it is common: the same sums
+                case 0: p2gBlock<0>(b, dt, withForces); break;
+                case 2: p2gBlock<2>(b, dt, withForces); break;
+                case 3: p2gBlock<3>(b, dt, withForces); break;
+                default: p2gBlock<kAnyK>(b, dt, withForces); break;
+                }
+            });
+        errors.rethrow();
     }
 }
 

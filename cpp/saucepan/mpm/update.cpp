@@ -3,6 +3,7 @@
 ///        from the dynamic mixing ratios (blend.h), the return mapping and the Kirchhoff stress (ehb.h), and the
 ///        instability check.
 #include "solver.h"
+#include "../parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -94,12 +95,15 @@ std::vector<double> Simulation::colliderDistances(const double* x, std::size_t n
     for (const Collider& c : mColliders) posed.push_back(internal::poseCollider(c, mTime, mTime));
     const std::size_t k = posed.size();
     std::vector<double> phi(n * k);
+    saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
 #pragma omp parallel for schedule(static)
-    for (long long i = 0; i < static_cast<long long>(n); ++i) {
-        const Vec3 xi(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-        for (std::size_t j = 0; j < k; ++j)
-            phi[static_cast<std::size_t>(i) * k + j] = posed[j].collider->sdf->phi(posed[j].toLocal(xi));
-    }
+    for (long long i = 0; i < static_cast<long long>(n); ++i)
+        errors.guard([&] {
+            const Vec3 xi(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+            for (std::size_t j = 0; j < k; ++j)
+                phi[static_cast<std::size_t>(i) * k + j] = posed[j].collider->sdf->phi(posed[j].toLocal(xi));
+        });
+    errors.rethrow();
     return phi;
 }
 

@@ -4,6 +4,7 @@
 #include "mesh.h"
 #include "io.h"
 #include "../errors.h"
+#include "../parallel.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/VolumeToMesh.h>
@@ -149,26 +150,33 @@ MeshResult writeSurfaceMesh(const std::string& vdbPath, const std::string& plyPa
     const std::size_t nv = points.size(), k = mixes.size();
     const std::size_t stride = 3 + (velocity ? 3 : 0) + k; // floats per vertex
     std::vector<float> data(nv * stride);
+    saucepan::internal::FirstError errors; // std::bad_alloc from an accessor (parallel.h)
 #pragma omp parallel if (nv >= 20000) // a small mesh samples faster than a thread team starts on a busy machine
     {
         std::unique_ptr<Vec3fGrid::ConstAccessor> va;
-        if (velocity) va = std::make_unique<Vec3fGrid::ConstAccessor>(velocity->getConstAccessor());
         std::vector<FloatGrid::ConstAccessor> ma;
-        for (auto& g : mixes) ma.push_back(g->getConstAccessor());
+        errors.guard([&] {
+            if (velocity) va = std::make_unique<Vec3fGrid::ConstAccessor>(velocity->getConstAccessor());
+            for (auto& g : mixes) ma.push_back(g->getConstAccessor());
+        });
 #pragma omp for schedule(static)
-        for (long long i = 0; i < static_cast<long long>(nv); ++i) {
-            if (stopRequested(cancel)) continue; // checked after the loop
-            const Vec3d p(points[static_cast<std::size_t>(i)]);
-            float* row = data.data() + static_cast<std::size_t>(i) * stride;
-            row[0] = static_cast<float>(p[0]), row[1] = static_cast<float>(p[1]), row[2] = static_cast<float>(p[2]);
-            std::size_t c = 3;
-            if (va) {
-                const openvdb::Vec3f u = sampleActive(*va, velocity->transform().worldToIndex(p));
-                row[c++] = u[0], row[c++] = u[1], row[c++] = u[2];
-            }
-            for (std::size_t j = 0; j < k; ++j) row[c++] = sampleActive(ma[j], mixes[j]->transform().worldToIndex(p));
-        }
+        for (long long i = 0; i < static_cast<long long>(nv); ++i)
+            errors.guard([&] { // (returns at once after an error: then the accessors may be missing)
+                if (stopRequested(cancel)) return; // checked after the loop
+                const Vec3d p(points[static_cast<std::size_t>(i)]);
+                float* row = data.data() + static_cast<std::size_t>(i) * stride;
+                row[0] = static_cast<float>(p[0]), row[1] = static_cast<float>(p[1]);
+                row[2] = static_cast<float>(p[2]);
+                std::size_t c = 3;
+                if (va) {
+                    const openvdb::Vec3f u = sampleActive(*va, velocity->transform().worldToIndex(p));
+                    row[c++] = u[0], row[c++] = u[1], row[c++] = u[2];
+                }
+                for (std::size_t j = 0; j < k; ++j)
+                    row[c++] = sampleActive(ma[j], mixes[j]->transform().worldToIndex(p));
+            });
     }
+    errors.rethrow();
     checkCancel(cancel, "meshing");
     const auto t3 = Clock::now();
 

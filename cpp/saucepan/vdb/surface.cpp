@@ -4,6 +4,7 @@
 #include "surface.h"
 #include "io.h"
 #include "../errors.h"
+#include "../parallel.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Filter.h>
@@ -19,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <optional>
 #include <unordered_map>
 #ifdef _OPENMP
 #include <omp.h>
@@ -227,36 +229,41 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
         for (auto it = fog->cbeginValueOn(); it; ++it)
             if (it.isVoxelValue()) coarse.push_back(it.getCoord());
         const double bandWorld = (s.halfWidth + 1) * vs; // [m]
-        std::vector<std::vector<std::pair<Coord, float>>> found(1);
+        // one list per thread, merged in thread order; sized before the team starts (a team is never larger)
+        std::vector<std::vector<std::pair<Coord, float>>> found(static_cast<std::size_t>(omp_get_max_threads()));
+        saucepan::internal::FirstError errors; // std::bad_alloc from a list or an accessor (parallel.h)
 #pragma omp parallel
         {
-#pragma omp single
-            found.resize(static_cast<std::size_t>(omp_get_num_threads()));
             auto& mine = found[static_cast<std::size_t>(omp_get_thread_num())];
-            auto fa = fog->getConstAccessor();
-            auto pa = localLevel->getConstAccessor();
+            std::optional<FloatGrid::ConstAccessor> fa, pa;
+            errors.guard([&] {
+                fa.emplace(fog->getConstAccessor());
+                pa.emplace(localLevel->getConstAccessor());
+            });
 #pragma omp for schedule(dynamic, 1024)
-            for (long long c = 0; c < static_cast<long long>(coarse.size()); ++c) {
-                if (stopRequested(cancel)) continue; // (no break out of an OpenMP loop) checked after it
-                const Coord cc = coarse[static_cast<std::size_t>(c)];
-                const float f0 = fa.getValue(cc);
-                // the gradient of fog [1/m] at the coarse voxel bounds how far away the level can be
-                const Vec3d g((fa.getValue(cc.offsetBy(1, 0, 0)) - fa.getValue(cc.offsetBy(-1, 0, 0))) / (2 * h),
-                              (fa.getValue(cc.offsetBy(0, 1, 0)) - fa.getValue(cc.offsetBy(0, -1, 0))) / (2 * h),
-                              (fa.getValue(cc.offsetBy(0, 0, 1)) - fa.getValue(cc.offsetBy(0, 0, -1))) / (2 * h));
-                const double gl = g.length();
-                const float l0 = pa.getValue(cc);
-                if (std::abs(f0 - l0) > gl * (bandWorld + 2 * h) + 1e-6) continue; // no level nearby
-                for (int q = 0; q < 8; ++q) {
-                    const Coord fc(2 * cc[0] + (q & 1), 2 * cc[1] + ((q >> 1) & 1), 2 * cc[2] + ((q >> 2) & 1));
-                    const Vec3d u = fc.asVec3d() * 0.5; // the fine voxel's centre in coarse index space
-                    const float ff = openvdb::tools::BoxSampler::sample(fa, u);
-                    const float lf = openvdb::tools::BoxSampler::sample(pa, u);
-                    const double phi = (lf - ff) / std::max(gl, 1e-3 / h);
-                    if (std::abs(phi) <= bandWorld) mine.emplace_back(fc, static_cast<float>(phi));
-                }
-            }
+            for (long long c = 0; c < static_cast<long long>(coarse.size()); ++c)
+                errors.guard([&] { // (returns at once after an error: then fa and pa may be empty)
+                    if (stopRequested(cancel)) return; // (no break out of an OpenMP loop) checked after it
+                    const Coord cc = coarse[static_cast<std::size_t>(c)];
+                    const float f0 = fa->getValue(cc);
+                    // the gradient of fog [1/m] at the coarse voxel bounds how far away the level can be
+                    const Vec3d g((fa->getValue(cc.offsetBy(1, 0, 0)) - fa->getValue(cc.offsetBy(-1, 0, 0))) / (2 * h),
+                                  (fa->getValue(cc.offsetBy(0, 1, 0)) - fa->getValue(cc.offsetBy(0, -1, 0))) / (2 * h),
+                                  (fa->getValue(cc.offsetBy(0, 0, 1)) - fa->getValue(cc.offsetBy(0, 0, -1))) / (2 * h));
+                    const double gl = g.length();
+                    const float l0 = pa->getValue(cc);
+                    if (std::abs(f0 - l0) > gl * (bandWorld + 2 * h) + 1e-6) return; // no level nearby
+                    for (int q = 0; q < 8; ++q) {
+                        const Coord fc(2 * cc[0] + (q & 1), 2 * cc[1] + ((q >> 1) & 1), 2 * cc[2] + ((q >> 2) & 1));
+                        const Vec3d u = fc.asVec3d() * 0.5; // the fine voxel's centre in coarse index space
+                        const float ff = openvdb::tools::BoxSampler::sample(*fa, u);
+                        const float lf = openvdb::tools::BoxSampler::sample(*pa, u);
+                        const double phi = (lf - ff) / std::max(gl, 1e-3 / h);
+                        if (std::abs(phi) <= bandWorld) mine.emplace_back(fc, static_cast<float>(phi));
+                    }
+                });
         }
+        errors.rethrow();
         checkCancel(cancel, "surfacing");
         {
             auto sa = surface->getAccessor();
