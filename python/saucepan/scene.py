@@ -229,7 +229,7 @@ def check_scene(scene: Scene, library: Library | None = None) -> dict:
         raise InputError(f"{scene.source}: {e}") from None
     dt = s.core.stable_dt()  # what the bake would meet at its first frame (it checks before every frame)
     if (1.0 / scene.fps) / dt > MAX_SUBSTEPS_PER_FRAME:
-        why = time_step_message(dt, 1.0 / scene.fps, 0.0, scene.data.get("solver"))
+        why = time_step_message(dt, 1.0 / scene.fps, 0.0, scene.data.get("solver"), s.core.stable_dt_bound())
         raise InputError(f"{scene.source}: {why}")
     return {"name": scene.name, "particles": int(s.num_particles), "materials": [m.label for m in s.materials],
             "frames": [scene.frame_start, scene.frame_end], "fps": scene.fps,

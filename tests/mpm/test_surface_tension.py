@@ -140,6 +140,17 @@ def test_capillary_bound_sets_the_step():
     assert sim.core.last_dt_bound == "limit"
 
 
+def test_a_step_too_short_names_the_capillary_bound_when_it_sets_it():
+    """The bake's and scene check's refusal of a frame of too many substeps says which bound set the step: with the
+    capillary one it names surface_tension, not the shear modulus (which the wave bound's message blames)."""
+    from saucepan.schema import time_step_message
+
+    sim = drop(0.001, gamma=1.0, cfl=0.5)
+    why = time_step_message(1e-7, 1 / 24, 0.0, {}, sim.core.stable_dt_bound())
+    assert "the capillary bound" in why and "surface_tension" in why and "shear modulus" not in why
+    assert "shear modulus" in time_step_message(1e-7, 1 / 24, 0.0, {}, "cfl")
+
+
 @pytest.mark.parametrize("value, message", [(-0.01, ">= 0"), (1.5, "<= 1"), (float("nan"), "finite"),
                                             ("0.07", "finite")])
 def test_surface_tension_is_validated(value, message):

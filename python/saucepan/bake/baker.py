@@ -369,7 +369,8 @@ class Baker:
         """A collapsed time step is an error naming its cause, not a silent crawl."""
         dt = sim.core.stable_dt()
         if seconds / dt > MAX_SUBSTEPS_PER_FRAME:
-            why = f"frame {f}: " + time_step_message(dt, seconds, sim.core.max_speed, self.scene.data.get("solver"))
+            why = f"frame {f}: " + time_step_message(dt, seconds, sim.core.max_speed, self.scene.data.get("solver"),
+                                                     sim.core.stable_dt_bound())
             raise BakeError(self._failed(manifest, why, completed))
 
     def _write_frame(self, f: int, sim, labels, sim_s: float, substeps: int, t0: float) -> FrameRecord:

@@ -13,8 +13,9 @@ Every error names the path of the bad field, the value and what is allowed, e.g.
 
 The modules, by concern: :mod:`.limits` (every limit, once), :mod:`.fields` (:class:`Field` and the checks of one
 value and one section, :func:`validate`, and the file helpers of the command line), :mod:`.simulation` (the
-simulation description's sections, :func:`check_simulation` and :func:`time_step_message`), :mod:`.scene` (the
-sections a scene file adds) and :mod:`.preset` (:data:`PRESET_SCHEMA`). Every name is importable from here.
+simulation description's sections and :func:`check_simulation`), :mod:`.timestep` (:func:`time_step_message`),
+:mod:`.scene` (the sections a scene file adds) and :mod:`.preset` (:data:`PRESET_SCHEMA`). Every name is importable
+from here.
 """
 
 from .fields import (REQUIRED, Field, check_choice, check_field, check_fields, check_int, check_known, check_nonzero,
@@ -32,7 +33,8 @@ from .scene import OUTPUT, SCENE, SCENE_FORMAT, SURFACING, TIME, scene_ranges
 from .simulation import (COLLIDER, COLLIDER_SHAPES, DEFAULT_ELASTIC_STRAIN, DOMAIN, EMITTER, FILL, FILL_SHAPES,
                          MATERIAL, MOTION, SHAPES, SIMULATION, SOLVER, WALL, CheckedSimulation, Constituents, Item,
                          check_blending, check_domain, check_emitter, check_material, check_mesh, check_motion,
-                         check_counts, check_shape, check_simulation, time_step_message)
+                         check_counts, check_shape, check_simulation)
+from .timestep import time_step_message
 
 __all__ = [
     # limits
