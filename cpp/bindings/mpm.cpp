@@ -313,6 +313,14 @@ void bindMpm(py::module_& m)
                                "the bound that set the last substep: 'cfl' (the wave speed and max |v|), 'capillary' "
                                "(surface tension's capillary waves), 'dt_max', 'limit' (advance landing on its time), "
                                "or '' before the first substep and after load_state")
+        .def_property_readonly("dt_bound_substeps", [](PySimulation& s) {
+            py::dict d; // in a fixed order: dt_max, cfl, capillary
+            for (DtBound b : {DtBound::DtMax, DtBound::Cfl, DtBound::Capillary})
+                d[dtBoundName(b)] = s.sim->stats().substepsSetBy(b);
+            return d;
+        }, "{'dt_max': n, 'cfl': n, 'capillary': n}: of the substeps since the start (part of the state), how many "
+           "each bound of stable_dt set; a substep cut short to land on advance()'s time counts under the bound it "
+           "was cut from, so the counts sum to substeps")
         .def_property_readonly("has_surface_tension", [](PySimulation& s) { return s.sim->hasSurfaceTension(); },
                                "whether any material has surface_tension > 0 (the grid update's surface force)")
         .def("particle_surface_tension", [](PySimulation& s) {

@@ -307,6 +307,11 @@ class Simulation:
         """The bound that set the last substep: "cfl" (wave speed and max |v|), "capillary" (surface tension),
         "dt_max", "limit" (advance landing on its time), or "" before the first substep and after load_state."""
     @property
+    def dt_bound_substeps(self) -> dict[str, int]:
+        """{"dt_max": n, "cfl": n, "capillary": n}: of the substeps since the start (part of the state), how many
+        each bound of stable_dt set; one cut short to land on advance()'s time counts under the bound it was cut
+        from, so the counts sum to substeps."""
+    @property
     def has_surface_tension(self) -> bool:
         """Whether any material has surface_tension > 0 [N/m]."""
     def particle_surface_tension(self) -> NDArray[np.float64]:

@@ -265,6 +265,35 @@ def test_a_saved_state_continues_bit_for_bit_in_a_fresh_simulation():
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
 
+def test_the_substeps_by_time_step_bound_are_part_of_the_state_and_an_older_checkpoint_loads():
+    """dt_bound_substeps counts each substep under the bound of stable_dt that set it (their sum: substeps, a
+    substep cut short to land on advance()'s time under the bound it was cut from); a saved state carries the
+    counts (checkpoint format 03), and one of the format before (02, the same without them) still loads, its
+    counts from 0, and continues bit for bit."""
+    a = _nozzle_and_dam()
+    a.advance(0.03)
+    counts = a.dt_bound_substeps
+    assert list(counts) == ["dt_max", "cfl", "capillary"] and counts["capillary"] == 0
+    assert sum(counts.values()) == a.substeps > 0
+    state = a.save_state()
+    assert state[:8] == b"SPCKPT03"
+    a.advance(0.03)
+    b = _nozzle_and_dam()
+    b.load_state(state)
+    assert b.dt_bound_substeps == counts
+    b.advance(0.03)
+    assert b.dt_bound_substeps == a.dt_bound_substeps and sum(a.dt_bound_substeps.values()) == a.substeps
+    # format 02: magic, 3 counts and 2 doubles (40 bytes), StepStats of 32 bytes where 03's has 56, the rest
+    old = b"SPCKPT02" + state[8:48] + state[48:80] + state[104:]
+    c = _nozzle_and_dam()
+    c.load_state(old)
+    assert c.substeps == sum(counts.values()) and c.dt_bound_substeps == {"dt_max": 0, "cfl": 0, "capillary": 0}
+    c.advance(0.03)
+    assert sum(c.dt_bound_substeps.values()) == a.substeps - sum(counts.values())  # the substeps since the load
+    for name in ("ids", "positions", "velocities", "affine", "kirchhoff_stress", "J", "dynamic_mixture"):
+        assert np.array_equal(getattr(a, name), getattr(c, name)), name
+
+
 def test_a_bad_checkpoint_is_refused_and_changes_nothing():
     a = _nozzle_and_dam()
     a.advance(0.01)

@@ -168,6 +168,7 @@ double Simulation::substep(double dtLimit)
     }
     mTime += dt;
     ++mStats.substeps;
+    ++mStats.boundSubsteps[static_cast<int>(bound) - static_cast<int>(DtBound::DtMax)]; // stableDt set one of 3
     mStats.lastDt = dt;
     return dt;
 }

@@ -221,7 +221,6 @@ inline Vec3 coulomb(const Vec3& tangential, double drop)
 }
 } // namespace internal
 
-/// @brief Per-substep statistics.
 /// @brief Which bound of Simulation::stableDt set a substep (docs/solver.md, "Time step", "Surface tension").
 enum class DtBound {
     None,      ///< no substep taken yet (or since loadState)
@@ -233,11 +232,22 @@ enum class DtBound {
 /// @brief The name of @a b as the bindings report it: "", "dt_max", "cfl", "capillary", "limit".
 const char* dtBoundName(DtBound b);
 
+/// @brief Per-substep statistics, part of the state (saveState).
 struct StepStats {
     std::int64_t substeps = 0; ///< substeps taken since the start
     double lastDt = 0;    ///< [s]
     double maxSpeed = 0;  ///< [m/s]
     int team = 0;         ///< threads that ran the last particle update (OpenMP team size; 1 without OpenMP)
+    /// of the substeps since the start, how many each stability bound of stableDt set: DtMax, Cfl, Capillary (in
+    /// that order; their sum is substeps). A substep cut short by the caller's limit (advance() landing on its
+    /// time) counts under the bound it was cut from: the limit is the frame's end, not a bound on stability.
+    std::int64_t boundSubsteps[3] = {0, 0, 0};
+    /// The count of @a b, one of DtMax, Cfl, Capillary (0 for None and Limit, which are not counted).
+    std::int64_t substepsSetBy(DtBound b) const
+    {
+        const int i = static_cast<int>(b) - static_cast<int>(DtBound::DtMax);
+        return i >= 0 && i < 3 ? boundSubsteps[i] : 0;
+    }
 };
 
 /// @brief The MPM simulation of one scene: particles, grid, colliders and nozzles (the file comment has the phases).

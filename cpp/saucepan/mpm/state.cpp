@@ -5,6 +5,7 @@
 #include "../parallel.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstring>
 #include <string>
 #include <type_traits>
@@ -15,8 +16,18 @@ namespace mpm {
 namespace {
 // A checkpoint: this magic, the header (constituents, emitters, particles, time, statistics, generator, ids, emitter
 // progress), then every particle array as (count, raw bytes) in forEachParticleArray's order. Another layout needs
-// another magic.
-constexpr char kStateMagic[8] = {'S', 'P', 'C', 'K', 'P', 'T', '0', '2'};
+// another magic. 03: StepStats with the substeps each time-step bound set; 02 (the same without them) still loads,
+// its counts starting from 0, so that a bake checkpointed by the build before resumes.
+constexpr char kStateMagic[8] = {'S', 'P', 'C', 'K', 'P', 'T', '0', '3'};
+constexpr char kStateMagic02[8] = {'S', 'P', 'C', 'K', 'P', 'T', '0', '2'};
+/// StepStats as checkpoint 02 stored it: its first four members, of the same types in the same order.
+struct StepStats02 {
+    std::int64_t substeps;
+    double lastDt, maxSpeed;
+    int team;
+};
+static_assert(sizeof(StepStats02) == 32 && offsetof(StepStats, team) == offsetof(StepStats02, team),
+              "StepStats must begin as 02's did");
 
 struct Writer {
     std::string out;
@@ -91,7 +102,8 @@ void Simulation::loadState(const std::string& bytes)
 {
     Reader r{bytes};
     r.need(sizeof(kStateMagic));
-    if (std::memcmp(bytes.data(), kStateMagic, sizeof(kStateMagic)) != 0)
+    const bool v02 = std::memcmp(bytes.data(), kStateMagic02, sizeof(kStateMagic02)) == 0;
+    if (!v02 && std::memcmp(bytes.data(), kStateMagic, sizeof(kStateMagic)) != 0)
         throw DomainError("checkpoint: not a saucepan solver state (or one of another version)");
     r.at = sizeof(kStateMagic);
     std::uint64_t k = 0, ne = 0, n = 0, sorted = 0;
@@ -108,7 +120,13 @@ void Simulation::loadState(const std::string& bytes)
     std::vector<std::int64_t> layers(ne);
     r.pod(time);
     r.pod(maxJ);
-    r.pod(stats);
+    if (v02) {
+        StepStats02 old;
+        r.pod(old);
+        stats.substeps = old.substeps, stats.lastDt = old.lastDt, stats.maxSpeed = old.maxSpeed, stats.team = old.team;
+    } else {
+        r.pod(stats);
+    }
     r.pod(rng);
     r.pod(nextId);
     r.pod(sorted);
