@@ -39,6 +39,15 @@ def test_a_good_bake_json_reads(tmp_path):
     assert read_manifest(write(tmp_path / "c", {"format": "saucepan.bake/1"})) == {"format": "saucepan.bake/1"}
 
 
+def test_a_frame_record_reads_with_and_without_its_time_step_bounds(tmp_path):
+    """dt_bounds, the substeps each time-step bound set, came with issue 32: a bake.json before it (GOOD) reads, and
+    so does one with it."""
+    m = json.loads(json.dumps(GOOD))
+    m["frames"]["2"] = m["frames"]["1"] | {"frame": 2, "substeps": 101, "dt_bounds": {"cfl": 98, "capillary": 3}}
+    m["frames"]["1"]["dt_bounds"] = {}
+    assert read_manifest(write(tmp_path / "b", m)) == m
+
+
 @pytest.mark.parametrize("field, value, must_be", [
     ("settings", "x", "an object"),  # measure front: a TypeError (exit 70)
     ("settings.fps", "50", "a number > 0"), ("settings.fps", 0, "a number > 0"),
@@ -49,6 +58,9 @@ def test_a_good_bake_json_reads(tmp_path):
     ("checkpoints", [True], "a list of whole numbers"), ("frames", [], "an object"), ("writing", "2", "a whole number"),
     ("materials", {"Ho": 1}, "a list"), ("materials[0]", "Ho", "an object"), ("materials[0].label", 1, "a string"),
     ("frames.1", 3, "an object"), ("frames.1.time", "0", "a finite number"), ("frames.x", {}, "keyed by frame"),
+    ("frames.1.dt_bounds", [3], "an object of whole numbers >= 0"),
+    ("frames.1.dt_bounds", {"cfl": 1.5}, "an object of whole numbers >= 0"),
+    ("frames.1.dt_bounds", {"cfl": -1}, "an object of whole numbers >= 0"),
 ])
 def test_a_field_of_the_wrong_type_is_one_line_naming_the_file_and_the_field(tmp_path, field, value, must_be):
     m = json.loads(json.dumps(GOOD))

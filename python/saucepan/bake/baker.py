@@ -232,7 +232,7 @@ class Baker:
         try:
             for f in range(start, last + 1):
                 t0 = time.perf_counter()
-                steps0 = sim.core.substeps
+                steps0, bounds0 = sim.core.substeps, sim.core.dt_bound_substeps
                 if f > start:
                     self._check_time_step(sim, sc.time_of(f) - sim.time, f, manifest, completed)
                     self.steps.call("stepping", f, sim.core.advance, sc.time_of(f) - sim.time)
@@ -244,6 +244,8 @@ class Baker:
                         manifest["writing"] = f
                         self._save_manifest(manifest)
                         rec = self._write_frame(f, sim, labels, sim_s, sim.core.substeps - steps0, t0)
+                        rec.dt_bounds = {k: n - bounds0[k] for k, n in sim.core.dt_bound_substeps.items()
+                                         if n > bounds0[k]}
                     except OSError as e:
                         raise BakeError(self._failed(manifest, f"frame {f}: {io_message(e, out)}", completed)) \
                             from None

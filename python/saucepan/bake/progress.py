@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..errors import InputError
 
@@ -43,9 +43,22 @@ class FrameRecord:
     wall_s: float        # everything, bookkeeping included [s]
     state_sha256: str    # hash of the particles (ids, positions, velocities) at this frame
     mesh_s: float = 0.0  # wall time of meshing the surface and writing mesh_####.ply (0 without output.mesh) [s]
+    # of the substeps, how many each time-step bound set: {"cfl": 98, "capillary": 3}, the bounds that set none
+    # left out (docs/solver.md, "Time step"; a bake before this field has none)
+    dt_bounds: dict[str, int] = field(default_factory=dict)
+
+    def dt_bounds_text(self) -> str:
+        """The bounds that set the substeps, for a log line ("cfl 98, capillary 3"); "" in the common case of
+        the wave-speed bound alone (cfl, or no substep), so that the usual line stays as it was."""
+        b = self.dt_bounds
+        if not b or list(b) == ["cfl"]:
+            return ""
+        return ", ".join(f"{k} {n}" for k, n in b.items())
 
     def to_json(self) -> dict:
-        return dict(self.__dict__)
+        d = dict(self.__dict__)
+        d["dt_bounds"] = dict(self.dt_bounds)
+        return d
 
 
 @dataclass

@@ -107,7 +107,10 @@ _MATERIAL_SHAPE = {"label": _STRING, "name": _STRING, "color": _STRING, "h": _NU
                    "sigma_y": _NUMBER, "density": _NUMBER}
 _FRAME_SHAPE = {"frame": _WHOLE, "time": _NUMBER, "substeps": _WHOLE, "threads": _WHOLE, "particles": _WHOLE,
                 "sim_s": _NUMBER, "surfacing_s": _NUMBER, "write_s": _NUMBER, "wall_s": _NUMBER, "mesh_s": _NUMBER,
-                "state_sha256": _STRING}
+                "state_sha256": _STRING,
+                # substeps by the time-step bound that set them, {"cfl": 98, "capillary": 3} (absent before it)
+                "dt_bounds": (lambda v: isinstance(v, dict) and all(_is_int(n) and n >= 0 for n in v.values()),
+                              "an object of whole numbers >= 0 (substeps by time-step bound)")}
 
 
 def check_manifest(m: dict, path: Path) -> dict:

@@ -34,8 +34,10 @@ class ProgressPrinter:
             self.stream.write("\r" + " | ".join(parts) + "\033[K")
             self.dirty = True
         elif r:
+            bounds = r.dt_bounds_text()  # only when a bound other than the wave speed's set a substep
+            bounds = f" ({bounds})" if bounds else ""
             self.stream.write(f"frame {p.frame} ({p.frames_done}/{p.frames_total}): {r.particles} particles, "
-                              f"{r.substeps} substeps, sim {r.sim_s:.2f} s, surfacing {r.surfacing_s:.2f} s, "
+                              f"{r.substeps} substeps{bounds}, sim {r.sim_s:.2f} s, surfacing {r.surfacing_s:.2f} s, "
                               f"writing {r.write_s:.2f} s, ETA {duration_text(p.eta_s)}\n")
         else:
             self.stream.write(f"frame {p.frame}: simulated (already baked)\n")
