@@ -87,6 +87,10 @@ void bindBlend(py::module_& m)
     m.def("blend_density", &blend::density, py::arg("fractions"), py::arg("densities"),
           "Density [kg/m^3] of a volume-additive mixture: 1/rho = sum_i fractions[i] / densities[i] (section 4), "
           "fractions: mass fractions [-] (>= 0, not all zero), densities [kg/m^3] (> 0), one each per constituent.");
+    m.def("blend_surface_tension", &blend::surfaceTension, py::arg("fractions"), py::arg("surface_tensions"),
+          "Surface tension gamma [N/m] of a mixture, the mean by mass fraction: sum_i fractions[i] "
+          "surface_tensions[i] / sum_i fractions[i] (the solver's rule per particle); fractions: mass fractions [-] "
+          "(>= 0, not all zero), surface_tensions [N/m] (>= 0), one each per constituent.");
     m.def("nonlinear_h_domain", &blend::nonlinearHDomain,
           "The open interval of h where the paper's f(h) of eq. (31) is negative.");
     m.attr("SIGMA_Y_FLOOR") = blend::kSigmaYFloor;

@@ -130,7 +130,7 @@ template <typename Fn> py::object mapArray(F64 x, Fn fn)
 
 void bindErrors(py::module_& m);   ///< errors.cpp: the exception table and CancelToken (errors.h)
 void bindMaterial(py::module_& m); ///< material.cpp: HerschelBulkley (material.h)
-void bindBlend(py::module_& m);    ///< blend.cpp: Model, Blender, blend, blend_density (blend.h)
+void bindBlend(py::module_& m);    ///< blend.cpp: Model, Blender, blend, blend_density, blend_surface_tension (blend.h)
 void bindFit(py::module_& m);      ///< fit.cpp: FitResult, fit_herschel_bulkley (fit.h)
 void bindVdb(py::module_& m);      ///< vdb.cpp: the OpenVDB caches and their result classes (vdb/)
 void bindMpm(py::module_& m);      ///< mpm.cpp: the MPM solver, its SDFs and kernel (mpm/)

@@ -294,6 +294,27 @@ double density(const std::vector<double>& fractions, const std::vector<double>& 
     return 1.0 / specificVolume(fractions.data(), densities.data(), fractions.size()); // [kg/m^3]
 }
 
+double surfaceTension(const std::vector<double>& fractions, const std::vector<double>& surfaceTensions)
+{
+    if (fractions.size() != surfaceTensions.size() || fractions.empty())
+        throw DomainError("surface tension: got " + std::to_string(fractions.size()) + " fractions for " +
+                          std::to_string(surfaceTensions.size()) +
+                          " surface tensions; give one per constituent (at least one)");
+    double sum = 0, gamma = 0; // [-], [N/m]
+    for (std::size_t i = 0; i < fractions.size(); ++i) {
+        if (!(std::isfinite(fractions[i]) && fractions[i] >= 0))
+            throw DomainError("surface tension: fractions[" + std::to_string(i) +
+                              "] must be a finite number >= 0, got " + fmt(fractions[i]));
+        if (!(std::isfinite(surfaceTensions[i]) && surfaceTensions[i] >= 0))
+            throw DomainError("surface tension: surface_tensions[" + std::to_string(i) +
+                              "] must be a finite number >= 0 [N/m], got " + fmt(surfaceTensions[i]));
+        sum += fractions[i];
+        gamma += fractions[i] * surfaceTensions[i];
+    }
+    if (!(sum > 0)) throw DomainError("surface tension: the fractions must not all be zero");
+    return gamma / sum; // [N/m]
+}
+
 HerschelBulkley blendOnce(const std::vector<Constituent>& constituents, const std::vector<double>& weights,
                           const Model& model)
 {

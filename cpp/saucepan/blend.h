@@ -124,6 +124,13 @@ double specificVolume(const double* fractions, const double* densities, std::siz
 ///         positive sum, and the densities are finite and > 0
 double density(const std::vector<double>& fractions, const std::vector<double>& densities);
 
+/// @brief The surface tension of a mixture, the mean by mass fraction, gamma = sum_i alpha_i gamma_i / sum_i alpha_i
+///        [N/m]: the rule the solver applies to each particle's mixing ratios (Simulation::particleSurfaceTension,
+///        docs/solver.md "Surface tension"), which Python (saucepan._core.blend_surface_tension) shares.
+/// @throws DomainError unless both lists have the same size >= 1, the fractions are finite and >= 0 with a
+///         positive sum, and the surface tensions are finite and >= 0
+double surfaceTension(const std::vector<double>& fractions, const std::vector<double>& surfaceTensions);
+
 /// @brief Convenience: blend @a constituents with mass @a weights under @a model. Constituents of zero weight are
 ///        dropped first (zero law, eq. 5), so they need not lie in the model's domain.
 HerschelBulkley blendOnce(const std::vector<Constituent>& constituents, const std::vector<double>& weights,

@@ -125,6 +125,10 @@ def blend(constituents: Sequence[tuple[str, float, float, float]], weights: Sequ
 def blend_density(fractions: Sequence[float], densities: Sequence[float]) -> float:
     """Density [kg/m^3] of a volume-additive mixture: 1/rho = sum_i fractions[i] / densities[i] (section 4); mass
     fractions [-] >= 0 (not all zero), densities [kg/m^3] > 0, one each per constituent."""
+def blend_surface_tension(fractions: Sequence[float], surface_tensions: Sequence[float]) -> float:
+    """Surface tension gamma [N/m] of a mixture, the mean by mass fraction: sum_i fractions[i] surface_tensions[i]
+    / sum_i fractions[i], the solver's rule per particle; mass fractions [-] >= 0 (not all zero), surface tensions
+    [N/m] >= 0, one each per constituent."""
 
 def nonlinear_h_domain() -> tuple[float, float]:
     """The open interval of h [-] where f(h) of eq. (31) is negative: about (0.0374, 1.1478)."""

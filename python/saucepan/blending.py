@@ -96,7 +96,7 @@ def get_model(spec: str | _core.Model) -> _core.Model:
 
 @dataclass(frozen=True)
 class Blend:
-    """A blended material. Units: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3]."""
+    """A blended material. Units: h [-], eta [Pa s^h], sigma_y [Pa], density [kg/m^3], surface_tension [N/m]."""
 
     h: float
     eta: float
@@ -104,6 +104,7 @@ class Blend:
     density: float
     model: str
     constituents: tuple[tuple[Material, float], ...]  # (material, mass fraction)
+    surface_tension: float = 0.0  # gamma [N/m], the mass-fraction mean (blend())
 
     @property
     def herschel_bulkley(self) -> _core.HerschelBulkley:
@@ -115,16 +116,19 @@ class Blend:
 
     def to_json(self) -> dict:
         return {
-            "h": self.h, "eta": self.eta, "sigma_y": self.sigma_y, "density": self.density, "model": self.model,
+            "h": self.h, "eta": self.eta, "sigma_y": self.sigma_y, "density": self.density,
+            "surface_tension": self.surface_tension, "model": self.model,
             "constituents": [{"label": m.label, "mass_fraction": a} for m, a in self.constituents],
-            "units": {"h": "-", "eta": "Pa s^h", "sigma_y": "Pa", "density": "kg/m^3"},
+            "units": {"h": "-", "eta": "Pa s^h", "sigma_y": "Pa", "density": "kg/m^3", "surface_tension": "N/m"},
         }
 
 
 def blend(materials: Sequence[Material], weights: Sequence[float], model: str | _core.Model = DEFAULT_MODEL) -> Blend:
     """Blend ``materials`` with mass ``weights`` (normalised to mass fractions) under ``model``.
 
-    The density assumes volume-conserving mixing (section 4): 1/rho = sum_i alpha_i / rho_i.
+    The density assumes volume-conserving mixing (section 4): 1/rho = sum_i alpha_i / rho_i. The surface tension
+    is the mean by mass fraction, gamma = sum_i alpha_i gamma_i [N/m]: the rule the solver applies to each
+    particle's (dynamic) mixing ratios (docs/solver.md, "Surface tension"), as it blends kappa and mu.
     """
     if len(materials) != len(weights):
         raise InputError(f"blend: {len(materials)} materials but {len(weights)} weights")
@@ -142,8 +146,10 @@ def blend(materials: Sequence[Material], weights: Sequence[float], model: str | 
     total = float(sum(weights))
     fractions = [float(w) / total for w in weights]
     density = _core.blend_density(fractions, [m.density for m in materials])  # 1/rho = sum alpha_i / rho_i
+    # gamma = sum alpha_i gamma_i [N/m]
+    gamma = _core.blend_surface_tension(fractions, [m.surface_tension for m in materials])
     name = mo.name if mo.name != "general" else f"general ({mo.describe()})"
-    return Blend(p.h, p.eta, p.sigma_y, density, name, tuple(zip(materials, fractions)))
+    return Blend(p.h, p.eta, p.sigma_y, density, name, tuple(zip(materials, fractions)), gamma)
 
 
 def parse_mixture(items: Sequence[str]) -> list[tuple[str, float]]:

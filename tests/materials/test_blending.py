@@ -2,6 +2,7 @@
 honey-mayo dip (Fig. 4a) and the model's domain."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -281,3 +282,29 @@ def test_blend_many_is_the_same_code_in_parallel(library):
     for i in range(0, 5000, 97):
         one = bl.blend(list(alpha[i]))
         assert tuple(many[i]) == (one.h, one.eta, one.sigma_y)
+
+
+def test_a_blends_surface_tension_is_the_mean_by_mass_fraction():
+    """gamma = sum_i alpha_i gamma_i [N/m] over the mass fractions alpha_i (the solver's rule per particle), for
+    every model: weights 1 and 3 of 0.072 and 0.02 N/m give 0.033 N/m; none is 0."""
+    a = Material(label="A", name="A", h=1.0, eta=1.0, sigma_y=0.0, density=1000.0, surface_tension=0.072)
+    b = Material(label="B", name="B", h=0.5, eta=2.0, sigma_y=1.0, density=1200.0, surface_tension=0.02)
+    for model in ("nonlinear", "linear", "multiplicative"):
+        got = blend([a, b], [1, 3], model)
+        assert got.surface_tension == pytest.approx(0.25 * 0.072 + 0.75 * 0.02, rel=1e-15)
+        assert got.to_json()["surface_tension"] == got.surface_tension
+        assert got.to_json()["units"]["surface_tension"] == "N/m"
+    assert blend([a], [2]).surface_tension == 0.072  # one constituent: its own
+    assert blend([mat("X", 0.5, 1.0, 1.0), mat("Y", 0.6, 1.0, 1.0)], [1, 1]).surface_tension == 0.0
+
+
+@pytest.mark.parametrize("fractions, gammas, msg", [
+    ([0.5], [0.1, 0.2], "got 1 fractions for 2 surface tensions"),
+    ([0.5, -0.5], [0.1, 0.2], "fractions[1] must be a finite number >= 0, got -0.5"),
+    ([0.5, 0.5], [0.1, float("nan")], "surface_tensions[1] must be a finite number >= 0 [N/m], got nan"),
+    ([0.5, 0.5], [-0.1, 0.2], "surface_tensions[0] must be a finite number >= 0 [N/m], got -0.1"),
+    ([0, 0], [0.1, 0.2], "the fractions must not all be zero"),
+])
+def test_the_surface_tension_mean_names_a_bad_value(fractions, gammas, msg):
+    with pytest.raises(_core.DomainError, match=re.escape(msg)):
+        _core.blend_surface_tension(fractions, gammas)

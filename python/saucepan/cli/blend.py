@@ -12,7 +12,8 @@ def blend_text(b) -> str:
     mix = ", ".join(f"{m.label} {100 * a:.4g}%" for m, a in b.constituents)
     return (f"{b.model} blend of {mix}:\n"
             f"  h       = {b.h:.6g} [-]\n  eta     = {b.eta:.6g} [Pa s^h]\n  sigma_y = {b.sigma_y:.6g} [Pa]\n"
-            f"  density = {b.density:.6g} [kg/m^3]")
+            f"  density = {b.density:.6g} [kg/m^3]\n"
+            f"  gamma   = {b.surface_tension:.6g} [N/m] (surface tension, the mean by mass fraction)")
 
 
 def cmd_blend(args) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..blending import MODEL_HELP
+from ..materials import UNITS
 from ..presets import user_dirs
 from .args import Parser, library, print_json
 
@@ -22,10 +23,11 @@ def cmd_show(args) -> int:
     m = library(args).resolve(args.label)
     d = m.summary() | {"path": m.path}
     if args.json:
-        print_json(d)
+        print_json(d | {"units": {k: u for k, u in UNITS.items() if k in d}})
     else:
         for k, v in d.items():
-            print(f"{k:20} {v}")
+            unit = f" [{UNITS[k]}]" if k in UNITS and v is not None else ""
+            print(f"{k:20} {v}{unit}")
     return 0
 
 
