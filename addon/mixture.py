@@ -145,7 +145,8 @@ VISCOSITY_RATE = 10.0
 
 
 def readout(obj, blending="nonlinear"):
-    """The blended parameters the panel shows: {h, eta, sigma_y, density, model} or {error}."""
+    """The blended parameters the panel shows: {h, eta, sigma_y, density, surface_tension, model} or {error};
+    surface_tension, gamma [N/m], is the mass-fraction mean of the constituents' (saucepan.blending.blend)."""
     err = paths.ensure_importable()
     if err:
         return {"error": err}
@@ -164,7 +165,8 @@ def readout(obj, blending="nonlinear"):
         return {"error": ui_message(str(e))}
     rate = VISCOSITY_RATE
     viscosity = float(b.stress(rate)) / rate  # sigma_Y / rate + eta rate^(h - 1) [Pa s], rheometer values (eq. 1)
-    return {"h": b.h, "eta": b.eta, "sigma_y": b.sigma_y, "density": b.density, "model": b.model, "blend": b,
+    return {"h": b.h, "eta": b.eta, "sigma_y": b.sigma_y, "density": b.density,
+            "surface_tension": b.surface_tension, "model": b.model, "blend": b,
             "viscosity": viscosity, "materials": [m for m, _ in pairs]}
 
 

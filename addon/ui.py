@@ -108,6 +108,7 @@ READOUT_ROWS = (
     ("η [Pa·s^h]", "eta"),
     ("σY [Pa]", "sigma_y"),
     ("ρ [kg/m³]", "density"),
+    ("γ [N/m]", "surface_tension"),
     ("Viscosity at 10/s [Pa·s]", "viscosity"),
 )
 READOUT_FACTOR = 0.7  # the label column's share of a read-out row

@@ -55,12 +55,12 @@ def check_panel_words(check, want):
     # 10 /s of the rheometer's flow curve, sigma_Y / rate + eta rate^(h - 1) [Pa s]
     rows = labels[labels.index("Blend: nonlinear (paper)") + 1:]
     mu10 = want["sigma_y"] / 10 + want["eta"] * 10 ** (want["h"] - 1)
-    assert rows[:10] == ["h [-]", f"{want['h']:.4g}", "η [Pa·s^h]", f"{want['eta']:.4g}", "σY [Pa]",
-                         f"{want['sigma_y']:.4g}", "ρ [kg/m³]", f"{want['density']:.4g}",
-                         "Viscosity at 10/s [Pa·s]", f"{mu10:.4g}"], rows[:10]
+    assert rows[:12] == ["h [-]", f"{want['h']:.4g}", "η [Pa·s^h]", f"{want['eta']:.4g}", "σY [Pa]",
+                         f"{want['sigma_y']:.4g}", "ρ [kg/m³]", f"{want['density']:.4g}", "γ [N/m]", "0",
+                         "Viscosity at 10/s [Pa·s]", f"{mu10:.4g}"], rows[:12]
     assert 3 < mu10 < 15.5  # thinner than honey (17.3 Pa s) or mayonnaise (15.5 Pa s) at 10 /s: it flows more easily
     # the flow-curve plot, and its legend: the constituents in their colours beside the mixture
-    assert rows[10] == "Flow curves, 1-200 /s, log-log" and rows[11:14] == ["honey", "mayonnaise", "the mixture"]
+    assert rows[12] == "Flow curves, 1-200 /s, log-log" and rows[13:16] == ["honey", "mayonnaise", "the mixture"]
     assert "Baked" not in " ".join(labels)
     # an unknown preset: the read-out says so, wrapped to the panel's width
     bad = " ".join(x[1] for x in panels["bad preset"] if x[0] == "label")

@@ -2,6 +2,7 @@
 
     blender -b --python addon_scene.py -- build OUT     build the test scene with the add-on, save OUT/scene.blend
     blender -b OUT/scene.blend --python addon_scene.py -- check OUT     import the bake, check, render frame 3
+    blender -b --python addon_scene.py -- readout OUT   the mixture read-out of a sauce with a surface tension
     python addon_scene.py -- all OUT                    (the bpy module) build, bake, check in one process
 
 Results go to OUT/<step>.json for the test to assert on.
@@ -381,7 +382,27 @@ def check():
     return out
 
 
+def readout():
+    """The mixture editor's read-out of a sauce of honey and a user preset "Sx" with a surface tension (from the
+    folder SAUCEPAN_PRESETS names), 25:75 by mass: its panel's lines and the read-out's values."""
+    addon = enable(ADDON)
+    empty_scene()
+    dom = box("Domain", (0.04, 0.04, 0.04), (0.0, 0.0, 0.02))
+    dom.saucepan.type = "DOMAIN"
+    sauce = box("Sauce", (0.02, 0.02, 0.02), (0.0, 0.0, 0.018))
+    sauce.saucepan.type = "SAUCE"
+    for label, weight in (("Ho", 0.25), ("Sx", 0.75)):
+        c = sauce.saucepan.constituents.add()
+        c.label, c.weight = label, weight
+    log, widths = draw_panel(sauce)
+    r = addon.mixture.readout(sauce, dom.saucepan.blending)
+    return {"labels": [x[1] for x in log if x[0] == "label"], "widths": widths,
+            "readout": {k: r[k] for k in ("h", "eta", "sigma_y", "density", "surface_tension")} if "h" in r else r}
+
+
 results = {}
+if STEP == "readout":
+    results["readout"] = readout()
 if STEP in ("build", "all"):
     results["build"] = build()
 if STEP == "all":
