@@ -43,3 +43,22 @@ def test_a_bake_without_it_counts_only_the_wave_bound_and_keeps_its_log_line(tmp
     # the common line, as before: the honey's shear waves set every substep, so no bound is named
     assert all(frames[f]["dt_bounds"] == {"cfl": frames[f]["substeps"]} for f in ("2", "3"))
     assert all(re.search(r": \d+ particles, \d+ substeps, sim ", line) for line in lines), lines
+
+
+def test_a_resumed_bake_counts_as_the_uninterrupted_one(tmp_path):
+    """The counts are part of the solver state: frames baked after a resume from a checkpoint record the same
+    dt_bounds (and particle states) as the bake that ran straight through."""
+    d = bake_scene(frames=4, checkpoint_every=2, emitters=[], materials=[TENSE])
+    d["fills"][0]["mixture"] = {"W": 1}
+    (tmp_path / "whole").mkdir()
+    whole, _ = bake(tmp_path / "whole", d)
+    p = write_scene(tmp_path, d)
+    out = tmp_path / "parts"
+    for extra in (["--frames", "1:2"], ["--resume"]):
+        r = run_cli("bake", p, "--out", out, "--threads", "1", *extra)
+        assert r.returncode == 0, r.stderr
+    assert "resuming from the checkpoint of frame 2" in r.stderr
+    parts = read_manifest(out)["frames"]
+    for f in ("3", "4"):
+        assert parts[f]["dt_bounds"] == whole[f]["dt_bounds"] and parts[f]["dt_bounds"]["capillary"] > 0
+        assert parts[f]["state_sha256"] == whole[f]["state_sha256"]
