@@ -86,10 +86,11 @@ def test_bake_messages_become_panel_words(cli, ui):
 
 
 def test_bake_messages_that_name_flags_are_all_translated():
-    """Every message of saucepan.bake that names --resume or --overwrite comes out without a flag."""
+    """Every message of the bake (saucepan.bake, and saucepan.cache, which checks its folder) that names --resume or
+    --overwrite comes out without a flag."""
     job_mod = load_job()
-    bake = ROOT / "python" / "saucepan" / "bake"  # the package saucepan.bake
-    src = "\n".join(p.read_text(encoding="utf-8") for p in sorted(bake.glob("*.py")))
+    pkg = ROOT / "python" / "saucepan"
+    src = "\n".join(p.read_text(encoding="utf-8") for d in ("bake", "cache") for p in sorted((pkg / d).glob("*.py")))
     pieces = re.findall(r'f?"([^"\n]*--(?:resume|overwrite)[^"\n]*)"', src)
     assert len(pieces) >= 4
     for p in pieces:

@@ -3,8 +3,9 @@
 An exception that leaves an OpenMP loop's body calls std::terminate: the process dies of SIGABRT with "terminate
 called after throwing an instance of 'std::bad_alloc'" instead of Python's MemoryError, which the bake turns into a
 message and a kept checkpoint. Each case runs in a child process whose address space is capped (RLIMIT_AS) a few
-MB above what it holds once the OpenMP threads have started, in 1 MB steps, so that the allocation that fails falls
-in turn in each phase, parallel loops included. Before the loops kept their errors (saucepan/parallel.h) the
+MB above what it holds once the OpenMP threads have started (from 0: no new mapping at all), in 1 MB steps (2 MB
+for the simulation, which is built under the cap too), so that the allocation that fails falls in turn in each
+phase, parallel loops included. Before the loops kept their errors (saucepan/parallel.h) the
 surfacing sweep died of SIGABRT at 8 MB above its start.
 
 Meshing is not swept: it first reads the surface file, and libblosc, which decompresses it inside OpenVDB, prints
@@ -32,20 +33,18 @@ v = np.zeros_like(x)
 mix = np.ones((len(x), 1), np.float32)
 # start OpenMP's threads (and their malloc arenas) before the cap
 _core.write_surface(out + "/warm.vdb", x[:1000], v[:1000], mix[:1000], ["a"], H / 2, H, 1.2 * H)
-if what == "simulation":
-    sim = simulation([material("N", h=1.0, eta=1.0, density=1000.0)],
-                     {"min": [0, 0, 0], "max": [0.04, 0.04, 0.04], "cell_size": 0.001,
-                      "walls": {"default": "sticky"}},
-                     fills=[{"shape": "box", "min": [0.01, 0.01, 0.005], "max": [0.03, 0.03, 0.02],
-                             "mixture": {"N": 1}}],
-                     solver={"integrator": "projection", "threads": 2})
-    sim.advance(0.002)
 cap = psutil.Process().memory_info().vms + extra_mb * 2**20
 resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
 try:
     if what == "surface":
         _core.write_surface(out + "/s.vdb", x, v, mix, ["a"], H / 2, H, 1.2 * H)
-    else:
+    else:  # built under the cap too: the fill, the grid's storage, the first substeps
+        sim = simulation([material("N", h=1.0, eta=1.0, density=1000.0)],
+                         {"min": [0, 0, 0], "max": [0.04, 0.04, 0.04], "cell_size": 0.001,
+                          "walls": {"default": "sticky"}},
+                         fills=[{"shape": "box", "min": [0.01, 0.01, 0.005], "max": [0.03, 0.03, 0.02],
+                                 "mixture": {"N": 1}}],
+                         solver={"integrator": "projection", "threads": 2})
         sim.advance(0.01)
     print("done")
 except MemoryError:
@@ -57,7 +56,7 @@ except MemoryError:
 @pytest.mark.parametrize("what", ["surface", "simulation"])
 def test_out_of_memory_in_a_parallel_loop_is_a_memory_error(tmp_path, what):
     outcomes = []
-    for extra_mb in range(1, 25):
+    for extra_mb in range(0, 25) if what == "surface" else range(0, 50, 2):
         r = subprocess.run([sys.executable, "-c", CHILD, what, str(extra_mb), str(tmp_path)], capture_output=True,
                            text=True, timeout=120)
         assert r.returncode == 0 and r.stdout.strip() in ("done", "MemoryError"), (what, extra_mb, r.returncode,
