@@ -102,3 +102,16 @@ def bake_scene(frames=12, checkpoint_every=3, **extra):
     }
     d.update(extra)
     return d
+
+
+def refused_in_process(capsys, *argv):
+    """Run saucepan in-process; it must refuse: status 2 and exactly one line on stderr. Returns that line."""
+    from saucepan.cli import main
+
+    capsys.readouterr()
+    rc = main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("saucepan: error: "), err
+    return lines[0]

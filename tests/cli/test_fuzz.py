@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from saucepan import cli
+from tests.fuzzing import paths
 
 SCENE = {
     "format": "saucepan.scene/1", "units": "SI", "time": {"fps": 50, "frame_start": 1, "frame_end": 3},
@@ -33,17 +34,6 @@ CSV = "shear rate [1/s],shear stress [Pa]\n" + "".join(f"{g},{2 + 3 * g ** 0.7}\
 ODD = st.sampled_from([None, True, False, 0, -1, 1, 3, 0.5, -0.002, 1e300, -1e300, 1e-300, "", "x", "Ho", "sticky",
                        "box", [], [0], [0, 0, 0], [1e300, 0, 0], ["a", "b", "c"], {}, {"Ho": 1}, {"Zz": -1},
                        float("inf"), float("nan")])
-
-
-def paths(node, prefix=()):
-    """Every (path, value) in a JSON tree, containers included."""
-    yield prefix, node
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from paths(v, prefix + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from paths(v, prefix + (i,))
 
 
 @st.composite

@@ -59,6 +59,16 @@ def settle(sim, dx, seconds, reports):
     return out
 
 
+def assert_drop_holds(figures, laplace):
+    """Every report of settle(): the Laplace jump's error within @a laplace [-], round within 5%, spurious currents
+    under 1 cm/s."""
+    for error, spread, speed in figures:
+        print(f"Laplace error {error:+.2%}, radius spread {spread:.2%}, max speed {speed:.4f} m/s")
+        assert abs(error) < laplace
+        assert spread < 0.05
+        assert speed < 0.01  # [m/s]
+
+
 @pytest.mark.slow
 def test_resting_drop_holds_laplace_pressure_at_ten_cells_per_radius():
     """R = 5 mm in 0.5 mm cells: the inside pressure within 5% of 2 gamma / R (measured +3.6%), round within 5%
@@ -66,11 +76,7 @@ def test_resting_drop_holds_laplace_pressure_at_ten_cells_per_radius():
     sim = drop(0.0005)
     sim.core.threads = 2
     figures = settle(sim, 0.0005, 0.1, 2)
-    for error, spread, speed in figures:
-        print(f"Laplace error {error:+.2%}, radius spread {spread:.2%}, max speed {speed:.4f} m/s")
-        assert abs(error) < 0.05
-        assert spread < 0.05
-        assert speed < 0.01  # [m/s]
+    assert_drop_holds(figures, laplace=0.05)
 
 
 def test_resting_drop_at_five_cells_per_radius():
@@ -78,11 +84,7 @@ def test_resting_drop_at_five_cells_per_radius():
     within 5% (2.6-4.1%), spurious currents under 1 cm/s (2.2-2.4 mm/s); with gamma = 0 it would be 0."""
     sim = drop(0.001)
     figures = settle(sim, 0.001, 0.2, 4)
-    for error, spread, speed in figures:
-        print(f"Laplace error {error:+.2%}, radius spread {spread:.2%}, max speed {speed:.4f} m/s")
-        assert abs(error) < 0.10
-        assert spread < 0.05
-        assert speed < 0.01  # [m/s]
+    assert_drop_holds(figures, laplace=0.10)
     assert sim.core.has_surface_tension
 
 

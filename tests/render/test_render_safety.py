@@ -239,11 +239,9 @@ def stop_and_time(proc, sig, family):
     return proc.returncode, err, took
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_a_stopped_render_ends_blender_and_leaves_the_folder_as_it_was(bake, tmp_path, fake, sig):
-    """SIGTERM ended render with 143 and no message, and left its Blender running, orphaned."""
-    out = tmp_path / "out"
-    before = ok_render(bake, out, fake)
+def start_sleeping_render(bake, out, fake, tmp_path):
+    """A render of frames 1 and 8 into @a out whose (fake) Blender sleeps after frame 1: returns the process, its
+    children once Blender has started, the file of Blender's and its sleeper's pids, and the render's TMPDIR."""
     tmp, pids = tmp_path / "tmp", tmp_path / "pids"
     proc = start([SAUCEPAN, "render", bake, "--frames", "1,8", "--out", out, "--blender", fake],
                  {"FAKE_MODE": "sleep", "FAKE_PIDS": str(pids), "TMPDIR": str(tmp)})
@@ -251,7 +249,15 @@ def test_a_stopped_render_ends_blender_and_leaves_the_folder_as_it_was(bake, tmp
     while not pids.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
     time.sleep(0.1)
-    family = psutil.Process(proc.pid).children(recursive=True)
+    return proc, psutil.Process(proc.pid).children(recursive=True), pids, tmp
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_stopped_render_ends_blender_and_leaves_the_folder_as_it_was(bake, tmp_path, fake, sig):
+    """SIGTERM ended render with 143 and no message, and left its Blender running, orphaned."""
+    out = tmp_path / "out"
+    before = ok_render(bake, out, fake)
+    proc, family, pids, tmp = start_sleeping_render(bake, out, fake, tmp_path)
     blender, sleeper = map(int, pids.read_text().split())
     assert {blender, sleeper} <= {p.pid for p in family}
     rc, err, took = stop_and_time(proc, sig, family)
@@ -273,14 +279,7 @@ def test_a_render_removes_the_hidden_folders_of_killed_renders_and_nothing_else(
 
     out = tmp_path / "out"
     before = ok_render(bake, out, fake)
-    tmp, pids = tmp_path / "tmp", tmp_path / "pids"
-    proc = start([SAUCEPAN, "render", bake, "--frames", "1,8", "--out", out, "--blender", fake],
-                 {"FAKE_MODE": "sleep", "FAKE_PIDS": str(pids), "TMPDIR": str(tmp)})
-    deadline = time.monotonic() + 60
-    while not pids.exists() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-    time.sleep(0.1)
-    family = psutil.Process(proc.pid).children(recursive=True)
+    proc, family, _, _ = start_sleeping_render(bake, out, fake, tmp_path)
     proc.kill()  # kill -9: no clean-up runs; its Blender (a process group of its own) is ended by hand
     proc.communicate(timeout=10)
     for p in family:

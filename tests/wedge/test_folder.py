@@ -11,9 +11,9 @@ import time
 
 import pytest
 
-from saucepan.cli import main
 from saucepan.wedge import new_result, save_result, wedge_from_scene
 
+from tests.helpers import refused_in_process as refused
 from tests.helpers import tiny_nozzle_scene, write_scene
 from tests.wedge.test_front import make_wedge
 
@@ -24,17 +24,6 @@ SENTINEL = b"the user's own file\n"
 @pytest.fixture
 def scene(tmp_path):
     return write_scene(tmp_path, tiny_nozzle_scene(frame_end=3), "tiny.json")
-
-
-def refused(capsys, *argv):
-    """Run saucepan in-process; it must refuse: status 2 and exactly one line on stderr. Returns that line."""
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("saucepan: error: "), err
-    return lines[0]
 
 
 def sentinel(path):

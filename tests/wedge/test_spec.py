@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from saucepan.cli import main
 from saucepan.scene import load_scene
 from saucepan.wedge import load_wedge, parse_path, set_path, split_values, wedge_from_scene
 
 from tests.helpers import ROOT, run_cli, tiny_nozzle_scene, write_scene
+from tests.helpers import refused_in_process as wedge_error
 
 WEDGES = ROOT / "presets" / "wedges"
 SCENES = ROOT / "presets" / "scenes"
@@ -21,17 +21,6 @@ SCENES = ROOT / "presets" / "scenes"
 @pytest.fixture
 def scene(tmp_path):
     return write_scene(tmp_path, tiny_nozzle_scene(), "tiny.json")
-
-
-def wedge_error(capsys, *argv):
-    """Run saucepan in-process; it must refuse: status 2 and exactly one line on stderr. Returns that line."""
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("saucepan: error: "), err
-    return lines[0]
 
 
 # --- bad specs: one line naming the field, status 2, nothing baked --------------------------------------------
