@@ -407,7 +407,8 @@ def wo_oscillation(library):
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="measured +11.7% at 10 cells a radius (0.1336 s against 0.1196 s); +19.6% at 5, +10.0% at "
                           "12.5 (0.4 mm cells, 4 times this test's time), +11.3% for a Newtonian drop at 12 (R = 6 "
-                          "mm): from 10 cells on it falls slowly if at all (docs/solver.md, Surface tension)")
+                          "mm), +12.7% for Wo at 15 (R = 6 mm, 0.4 mm): not the cells a radius but the curvature's "
+                          "carrying to the surface (docs/solver.md, Surface tension)")
 def test_wo_drop_oscillates_at_rayleighs_period(wo_oscillation):
     """Issue 32: the mode-2 period of a low-viscosity drop within 10% of Rayleigh's 2 pi / sqrt(8 gamma / (rho R^3))
     (0.120 s here; the viscous shift sqrt(1 - (beta / omega)^2) is 0.08%). Not met: see the mark."""
@@ -420,7 +421,8 @@ def test_wo_drop_oscillates_at_rayleighs_period(wo_oscillation):
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="measured -27% at 10 cells a radius (1.51 /s against 2.07 /s); the decay is not "
                           "exponential and moves with the cells without converging: +2% at 5, +25% at 12.5 (0.4 mm "
-                          "cells), +52% for a Newtonian drop at 12 (R = 6 mm) (docs/solver.md, Surface tension)")
+                          "cells), +52% for a Newtonian drop at 12 (R = 6 mm), +47% for Wo at 15 (docs/solver.md, "
+                          "Surface tension)")
 def test_wo_drop_oscillation_decays_at_lambs_rate(wo_oscillation):
     """Issue 32: the mode-2 amplitude's decay rate within 20% of Lamb's (l - 1)(2 l + 1) nu / R^2 = 5 nu / R^2
     (2.07 /s here), nu = eta / rho with eta = 0.012 Pa s, Wo's consistency: the power-law viscosity eta rate^(h - 1)
