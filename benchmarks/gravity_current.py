@@ -1,7 +1,7 @@
 """A viscous gravity current against thin-film (lubrication) theory solved from the same start.
 
     .venv/bin/python benchmarks/gravity_current.py [--cells 2,1] [--times 1,2,3] [--threads N]
-                                                   [--run NAME:FIELD=VALUE,...] [--theory-only]
+                                                   [--run NAME:FIELD=VALUE,...] [--theory-only] [--slip C,...]
 
 A block of Newtonian sauce with honey's viscosity and density (Table 1's Ho: eta = 17.4 Pa s, rho = 1430 kg/m^3,
 h = 1 and no yield stress, so that the theory is exact), 20 mm long and 20 mm high, released against a wall (a
@@ -38,8 +38,9 @@ RUNS = {"projection": {}, "explicit": {"integrator": "explicit", "moduli_scale":
         "explicit moduli 1": {"integrator": "explicit", "moduli_scale": 1.0}}
 
 
-def theory(times, n=900):
-    """The lubrication solution's front [m] at each of @a times [s], from the block."""
+def theory(times, n=900, slip=0.0):
+    """The lubrication solution's front [m] at each of @a times [s], from the block; with a Navier slip length
+    @a slip [m] on the floor the flux is rho g (h^3 + 3 slip h^2) / (3 eta) dh/dx."""
     dx = LX / n
     x = (np.arange(n) + 0.5) * dx
     h = np.where(x < L0, H0, 1e-6 * H0)
@@ -48,7 +49,7 @@ def theory(times, n=900):
     for T in sorted(times):
         while t < T:
             hf = 0.5 * (h[1:] + h[:-1])
-            D = k * hf ** 3
+            D = k * (hf ** 3 + 3 * slip * hf ** 2)
             dt = min(0.5 * 0.5 * dx * dx / D.max(), T - t)
             q = -D * (h[1:] - h[:-1]) / dx  # flux at the inner faces [m^2/s]; none through the ends
             h[:-1] -= dt * q / dx
@@ -96,11 +97,19 @@ def main(argv=None) -> int:
     ap.add_argument("--run", action="append", default=[], metavar="NAME:FIELD=VALUE,...")
     ap.add_argument("--only", default=None, help="comma-separated run names to do (default all)")
     ap.add_argument("--theory-only", action="store_true")
+    ap.add_argument("--slip", default="", metavar="C1,C2,...",
+                    help="also print the theory with a Navier slip length of C cells on the floor, for each cell size "
+                         "(the MPM front's excess against the no-slip theory read as a slip length)")
     a = ap.parse_args(argv)
     times = [float(x) for x in a.times.split(",")]
     th = theory(times)
     print("lubrication theory, front [mm]: " + ", ".join(f"{t:g} s {1e3 * f:.2f}" for t, f in zip(times, th)) +
           "; Huppert's similarity front: " + ", ".join(f"{1e3 * huppert(t):.2f}" for t in times), flush=True)
+    for c in (float(x) for x in filter(None, a.slip.split(","))):
+        for mm in (float(x) for x in a.cells.split(",")):
+            fs = theory(times, slip=c * mm / 1e3)
+            print(f"  with slip {c:g} cells of {mm:g} mm: " +
+                  ", ".join(f"{t:g} s {1e3 * f:.2f} mm ({f / f0 - 1:+.1%})" for t, f, f0 in zip(times, fs, th)), flush=True)
     if a.theory_only:
         return 0
     from bench_integrators import solver_fields  # this folder is on the path of the script run
