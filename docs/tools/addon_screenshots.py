@@ -34,7 +34,7 @@ import bpy  # noqa: E402
 
 # the scripts that drive the add-on in a real Blender share their set-up (the add-on enabled, an empty scene, boxes)
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests", "addon", "blender"))
-from addon_kit import box, empty_scene, enable  # noqa: E402
+from addon_kit import box, domain_scene, enable  # noqa: E402
 
 WORK = sys.argv[sys.argv.index("--") + 1]
 ADDON = "saucepan_blender"
@@ -65,12 +65,7 @@ def shoot(name, kind=None):
 
 def build():
     addon = enable(ADDON)
-    scene = empty_scene()
-    scene.frame_start, scene.frame_end = 1, 16
-    scene.render.fps = 50
-    dom = box("Domain", (0.05, 0.05, 0.05), (0.0, 0.0, 0.025))
-    dom.saucepan.type = "DOMAIN"
-    dom.saucepan.cell_size = 0.0025
+    scene, dom = domain_scene(16, 0.05, 0.0025)
     plate = box("Plate", (0.04, 0.04, 0.004), (0.0, 0.0, 0.004))
     plate.saucepan.type = "COLLIDER"
     sauce = box("Sauce", (0.016, 0.016, 0.016), (-0.008, 0.0, 0.016))

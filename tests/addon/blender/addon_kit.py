@@ -1,5 +1,6 @@
 """What the scripts that drive the add-on in a real Blender share (addon_scene.py and look_scene.py here, and
-docs/tools/addon_screenshots.py): the add-on enabled, an empty scene, and a box made as an artist makes one. Each
+docs/tools/addon_screenshots.py): the add-on enabled, an empty scene, a box made as an artist makes one, and a
+scene of a Domain box alone. Each
 script puts this folder on ``sys.path`` first: Blender's ``--python`` does not."""
 
 import sys
@@ -32,3 +33,15 @@ def box(name, size, location):
     o.scale = size
     bpy.ops.object.transform_apply(location=False, rotation=False, scale=True)
     return o
+
+
+def domain_scene(frames, side, cell_size):
+    """An empty scene of frames 1 to @a frames at 50 fps holding a cube Domain of edge @a side [m] standing on the
+    ground at the origin, its cells @a cell_size [m]: (scene, domain object)."""
+    scene = empty_scene()
+    scene.frame_start, scene.frame_end = 1, frames
+    scene.render.fps = 50
+    dom = box("Domain", (side, side, side), (0.0, 0.0, side / 2))
+    dom.saucepan.type = "DOMAIN"
+    dom.saucepan.cell_size = cell_size
+    return scene, dom

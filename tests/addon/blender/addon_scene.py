@@ -16,7 +16,7 @@ import time
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from addon_kit import box, empty_scene, enable  # noqa: E402
+from addon_kit import box, domain_scene, empty_scene, enable  # noqa: E402
 
 argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
 STEP, OUT = argv[0], argv[1]
@@ -25,12 +25,7 @@ ADDON = os.environ.get("SAUCEPAN_ADDON", "saucepan_blender")
 
 def build():
     addon = enable(ADDON)
-    scene = empty_scene()
-    scene.frame_start, scene.frame_end = 1, 3
-    scene.render.fps = 50
-    dom = box("Domain", (0.04, 0.04, 0.04), (0.0, 0.0, 0.02))
-    dom.saucepan.type = "DOMAIN"
-    dom.saucepan.cell_size = 0.004
+    scene, dom = domain_scene(3, 0.04, 0.004)
     # until the .blend is saved, "//" would be the current folder: the refused bakes below write under OUT
     dom.saucepan.cache_dir = os.path.join(OUT, "refused") + os.sep
     try:  # a domain alone: the operator reports what is missing (headless, as an exception)
@@ -409,12 +404,7 @@ def temperature():
     from saucepan import _core
 
     addon = enable(ADDON)
-    scene = empty_scene()
-    scene.frame_start, scene.frame_end = 1, 2
-    scene.render.fps = 50
-    dom = box("Domain", (0.04, 0.04, 0.04), (0.0, 0.0, 0.02))
-    dom.saucepan.type = "DOMAIN"
-    dom.saucepan.cell_size = 0.004
+    scene, dom = domain_scene(2, 0.04, 0.004)
     dom.saucepan.cache_dir = os.path.join(OUT, "cache") + os.sep
     dom.saucepan.use_temperature = True
     dom.saucepan.air_temperature = 20.0
