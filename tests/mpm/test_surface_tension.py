@@ -75,8 +75,8 @@ def assert_drop_holds(figures, laplace):
 
 @pytest.mark.slow
 def test_resting_drop_holds_laplace_pressure_at_ten_cells_per_radius():
-    """R = 5 mm in 0.5 mm cells: the inside pressure within 5% of 2 gamma / R (measured +3.6%), round within 5%
-    (measured 1.2-1.4%), spurious currents under 1 cm/s (measured 2.7-4.1 mm/s) for 0.1 s."""
+    """R = 5 mm in 0.5 mm cells: the inside pressure within 5% of 2 gamma / R (measured +1.1%), round within 5%
+    (measured 1.4-1.7%), spurious currents under 1 cm/s (measured 1.8-2.9 mm/s) for 0.1 s."""
     sim = drop(0.0005)
     sim.core.threads = 2
     figures = settle(sim, 0.0005, 0.1, 2)
@@ -84,8 +84,8 @@ def test_resting_drop_holds_laplace_pressure_at_ten_cells_per_radius():
 
 
 def test_resting_drop_at_five_cells_per_radius():
-    """R = 5 mm in 1 mm cells, 0.2 s: the inside pressure within 10% of 2 gamma / R (measured +6.4% to +6.9%), round
-    within 5% (2.6-4.1%), spurious currents under 1 cm/s (2.2-2.4 mm/s); with gamma = 0 it would be 0."""
+    """R = 5 mm in 1 mm cells, 0.2 s: the inside pressure within 10% of 2 gamma / R (measured +6.5% to +8.2%), round
+    within 5% (3.5-4.8%), spurious currents under 1 cm/s (2.8-3.9 mm/s); with gamma = 0 it would be 0."""
     sim = drop(0.001)
     figures = settle(sim, 0.001, 0.2, 4)
     assert_drop_holds(figures, laplace=0.10)
@@ -292,7 +292,8 @@ def test_wetting_sets_the_angle_a_drop_meets_the_floor_at(floor):
     on a slip floor without gravity settles as a cap whose angle is about 180 degrees when the floor is air to it
     (it stays a ball), 90 when the fraction is mirrored (a half ball) and well under 90 when the floor is sauce to
     it (it spreads); the same for a domain wall and a box collider. Measured at 0.5 s (1 mm cells, R = 4 mm):
-    141, 95 and 25 degrees (the wetting drop is still spreading)."""
+    139, 98 and 27 degrees (the wetting drop is still spreading; 141, 95 and 25 with the curvature carried to the
+    surface alone, before the heights)."""
     angles = {w: sessile(w, floor)[0] for w in ("air", "neutral", "wet")}
     assert angles["air"] > 130, angles
     assert 80 < angles["neutral"] < 105, angles
@@ -404,32 +405,26 @@ def wo_oscillation(library):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="measured +11.7% at 10 cells a radius (0.1336 s against 0.1196 s); +19.6% at 5, +10.0% at "
-                          "12.5 (0.4 mm cells, 4 times this test's time), +11.3% for a Newtonian drop at 12 (R = 6 "
-                          "mm), +12.7% for Wo at 15 (R = 6 mm, 0.4 mm): not the cells a radius but the curvature's "
-                          "carrying to the surface (docs/solver.md, Surface tension)")
 def test_wo_drop_oscillates_at_rayleighs_period(wo_oscillation):
     """Issue 32: the mode-2 period of a low-viscosity drop within 10% of Rayleigh's 2 pi / sqrt(8 gamma / (rho R^3))
-    (0.120 s here; the viscous shift sqrt(1 - (beta / omega)^2) is 0.08%). Not met: see the mark."""
+    (0.120 s here; the viscous shift sqrt(1 - (beta / omega)^2) is 0.08%). Measured +8.4% (0.1297 s) with the
+    height-function curvature; with the curvature carried to the surface instead (the solver before it) +11.7%, and
+    +12.7% at 15 cells a radius, where the heights give +6.3% (docs/solver.md, Surface tension)."""
     period_error, _, rms, _ = wo_oscillation
     assert rms < 0.01  # a damped cosine describes it (against an amplitude of 0.147)
     assert abs(period_error) < 0.10
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="measured -27% at 10 cells a radius (1.51 /s against 2.07 /s); the decay is not "
-                          "exponential and moves with the cells without converging: +2% at 5, +25% at 12.5 (0.4 mm "
-                          "cells), +52% for a Newtonian drop at 12 (R = 6 mm), +47% for Wo at 15 (docs/solver.md, "
-                          "Surface tension)")
 def test_wo_drop_oscillation_decays_at_lambs_rate(wo_oscillation):
     """Issue 32: the mode-2 amplitude's decay rate within 20% of Lamb's (l - 1)(2 l + 1) nu / R^2 = 5 nu / R^2
     (2.07 /s here), nu = eta / rho with eta = 0.012 Pa s, Wo's consistency: the power-law viscosity eta rate^(h - 1)
     at 1 /s, 0.0108 Pa s at the oscillation's few /s; its yield stress, 0.016 Pa, is 1/600 of the Laplace pressure
     2 gamma / R and does not hold the drop. Measured against a Newtonian drop of 0.012 Pa s and Wo's density: at 5
     cells a radius the two decay within 1% of each other, at 10 by -26% and -32% of Lamb's over 0.4 s, with the same
-    period. Not met: see the mark."""
+    period (both with the curvature carried to the surface, before the heights). Measured -17% here; the decay is
+    not converged: at 15 cells a radius (R = 6 mm, 0.4 mm cells) it reads -30% (docs/solver.md, Surface
+    tension)."""
     _, decay_error, rms, _ = wo_oscillation
     assert rms < 0.01
     assert abs(decay_error) < 0.20
@@ -477,11 +472,11 @@ def test_oyster_cylinder_rounds_up_only_when_capillary_stress_beats_its_yield_st
     stops, 1.63 sigma_Y (gamma 0.015 N/m, below the uniform bound) falls 11% and is still flowing.
 
     - gamma = 0.05 N/m: gamma / R = 25 Pa = 5.4 sigma_Y (the uniform bound's gamma / 2R 2.7 sigma_Y): it rounds up,
-      the aspect ratio (aspect_ratio()) from 1.99 to under 1.2 (measured 1.16, 1.05, 1.01 at 0.1, 0.2, 0.3 s).
+      the aspect ratio (aspect_ratio()) from 1.99 to under 1.2 (measured 1.16, 1.05, 1.02 at 0.1, 0.2, 0.3 s).
     - gamma = 0.0025 N/m: gamma / R = 1.25 Pa = 0.27 sigma_Y: it holds, the aspect ratio within 1% of the start
       (measured -0.06% to -0.13%, the sauce elastic under the yield: mu = 468 Pa by the elastic strain rule),
       while the force does act: the mean pressure near the middle within 20% of the uniform state's -tr(sigma) / 3 =
-      (4 gamma / 3)(1 / R + 1 / H) = 2.08 Pa (measured 0.86-0.97 of it at 0.1, 0.2, 0.3 s)."""
+      (4 gamma / 3)(1 / R + 1 / H) = 2.08 Pa (measured 0.81-0.93 of it at 0.1, 0.2, 0.3 s)."""
     sim, oy, H = oyster_cylinder(library, gamma)
     R = 0.002
     sigma_Y = math.sqrt(3) * oy.sigma_y  # [Pa]

@@ -1,6 +1,7 @@
 /// @file grid.cpp
 /// @brief The grid update: node momentum to velocity plus gravity, the boundary conditions (SDF colliders at their
 ///        pose after the step, the nozzle bore, the domain walls) and the normalisation of eq. (43), Nagasawa 2019.
+#include <limits>
 #include "solver.h"
 #include "../parallel.h"
 
@@ -82,6 +83,14 @@ constexpr int kTensionSmoothing = 1;
 /// (the smoothed band is about 2-3 cells either side; 1.5 cells read the 5-cell drop's Laplace pressure 12% high)
 constexpr double kTensionReach = 3.0;
 constexpr double kTensionCarry = 0.5;
+/// Surface tension, height functions (surfaceTensionImpulse): a column walks at most kHeightReach nodes either way
+/// from its start; c at or below kHeightAir is air, at or above kHeightSauce sauce, and a peak of c at or above
+/// kHeightPeak ends it in the sauce (a column through a small drop's rim never reaches 0.95; the particles' noise
+/// keeps c under it inside in places)
+constexpr int kHeightReach = 8;
+constexpr double kHeightAir = 0.02, kHeightSauce = 0.95, kHeightPeak = 0.6;
+/// Surface tension: the band's integral of the force is taken over this many nodes either way of a node
+constexpr int kBandReach = 5;
 /// Surface tension: |grad c| below this over dx has no normal (n = 0): c is flat there, inside or outside the sauce.
 constexpr double kTensionFlat = 1e-3;
 /// Surface tension: the nodes within this many cells of a wetting solid's surface (either side) take its volume
@@ -103,8 +112,10 @@ void Simulation::surfaceTensionImpulse(double dt)
     // a node at the surface with a little mass is not flung off. On the nodes, by central differences:
     //     c_i = min(1, V_i / dx^3),  V_i = sum_p V0 w_ip  (the nodes' volume of eq. 43's denominator),
     //     c~ = kTensionSmoothing passes of the (1,2,1)^3/64 box filter over c,
-    //     g_i = grad c~ (central), n_i = g_i / |g_i|, kappa_i = -div n (central, from the neighbours' n),
-    //     kappa_i carried to the surface c~ = 1/2 (below),
+    //     g_i = grad c~ (central), n_i = g_i / |g_i|,
+    //     kappa_i = the surface's curvature from the heights of c over the columns around the node, over the
+    //               band integral I_i (below); where a column has none, -div n (central, from the neighbours'
+    //               n) carried to the surface c~ = 1/2,
     //     dv_i = dt 2 c_i gamma_i kappa_i g_i dx^3 / m_i                                                   [m/s]
     // with gamma_i the volume-weighted mean of the particles' gamma_p around the node (a mixture's gamma_p is the
     // mass-fraction mean of its constituents'). Each pass writes its own nodes and gathers from the last pass's, so
@@ -243,6 +254,239 @@ void Simulation::surfaceTensionImpulse(double dt)
     });
     const double gammaScene = mTensionGammaMax; // [N/m], every constituent's when they are the same
     const double kappaMax = 2.0 / dx;           // [1/m]: a sphere of one cell's radius; beyond it is not resolved
+    // The curvature at the surface, by height functions (Cummins, Francois & Kothe 2005, "Estimating curvature
+    // from volume fractions", Comput. Struct. 83:425; Popinet 2009, "An accurate adaptive solver for
+    // surface-tension-driven interfacial flows", J. Comput. Phys. 228:5838, section 3): along the axis a of
+    // grad c~'s largest component (toward the sauce), a column's height is the sum of the fraction c over it,
+    // the position of the step from 0 to 1 that holds as much; the heights h of neighbouring columns describe
+    // the surface as a graph over the other two axes p, q, and
+    //     kappa = (h_pp (1 + h_q^2) + h_qq (1 + h_p^2) - 2 h_pq h_p h_q) / (1 + h_p^2 + h_q^2)^(3/2) / dx      [1/m]
+    // by central differences over 3 x 3 columns (h in cells). The heights are of the unsmoothed c (min(1, V_i /
+    // dx^3); a column that meets a node a wetting solid set has none): c~'s box filter blurs the surface across, which bends
+    // a small sphere's heights more (the 5-cell drop's curvature read +14%), and each node takes the (1, 2, 1)^2
+    // / 16 mean of the curvatures of the 3 x 3 columns around its own (from 5 x 5 heights), for the particles'
+    // noise in c. Every node of a column sees the same surface: the force's curvature is the surface's, wherever
+    // in the band the weight 2 c puts it, with no carrying. Where a column does not reach both the air and the
+    // sauce (a thread or sheet under a few cells, a surface too steep for the axis) the node keeps the divergence
+    // curvature carried to the surface (below).
+    // A node of slot s at local (i[0], i[1], i[2]); step() moves it one node along axis a (d = +-1) through the
+    // slots' neighbour table, false past the active blocks
+    struct Cursor {
+        std::uint32_t slot;
+        int i[3];
+    };
+    auto step = [&](Cursor& c, int a, int d) {
+        c.i[a] += d;
+        if (c.i[a] >= 0 && c.i[a] < 4) return true;
+        const std::uint32_t t = mSlotNeighbours[27 * c.slot + 13 + d * (a == 0 ? 1 : a == 1 ? 3 : 9)];
+        if (t == kNoBlock) return false;
+        c.slot = t;
+        c.i[a] -= 4 * d;
+        return true;
+    };
+    auto at = [&](const Cursor& c) { return 64 * static_cast<std::size_t>(c.slot) + local(c.i[0], c.i[1], c.i[2]); };
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    // c [-] at node q, NaN where a wetting solid set it (wetSolids): the solid's c is there for the contact angle
+    // and the box filter, but it is no surface a column could measure (the mirrored sauce ends kWetReach cells
+    // inside a solid, a flat false bottom that bent the heights along a neutral floor and lifted drops off it)
+    auto raw = [&](std::size_t q) {
+        const double c0 = fraction(q);
+        return wet && mTensionFraction[q] != c0 ? nan : c0;
+    };
+    // The height of the column through @a start along sgn e_a [cells from the start]: the column runs from the
+    // start back to the air (c <= kHeightAir, or past the active blocks) and on into the sauce (c >=
+    // kHeightSauce, or a peak of c >= kHeightPeak: as thick as the sauce gets along it), and its step from 0 to
+    // 1 lies at in + 1/2 - sum c, with in the sauce end's offset; NaN if either end is beyond kHeightReach nodes
+    auto columnHeight = [&](const Cursor& start, int a, int sgn) {
+        const double c0 = raw(at(start));
+        if (std::isnan(c0)) return nan;
+        double S = c0;
+        if (c0 > kHeightAir) {
+            Cursor c = start;
+            for (int m = 1;; ++m) {
+                if (m > kHeightReach) return nan;
+                if (!step(c, a, -sgn)) break;
+                const double v = raw(at(c));
+                if (std::isnan(v)) return nan;
+                S += v;
+                if (v <= kHeightAir) break;
+            }
+        }
+        int in = 0;
+        if (c0 < kHeightSauce) {
+            Cursor c = start;
+            for (;;) {
+                if (++in > kHeightReach || !step(c, a, sgn)) return nan;
+                const double v = raw(at(c));
+                if (std::isnan(v)) return nan;
+                S += v;
+                if (v >= kHeightSauce) break;
+                if (v >= kHeightPeak) {
+                    Cursor next = c;
+                    if (!step(next, a, sgn) || !(raw(at(next)) > v)) break;
+                }
+            }
+        }
+        return in + 0.5 - S;
+    };
+    // The column axis of a node with gradient @a g: that of its largest component, and the sign toward the sauce;
+    // their index 2 a + (sign > 0) in mTensionNeed, mTensionColumn and mTensionKappa
+    auto columnAxis = [](const Vec3& g, int& axis, int& sign) {
+        int a = 0;
+        for (int b = 1; b < 3; ++b)
+            if (std::abs(g[b]) > std::abs(g[a])) a = b;
+        axis = a;
+        sign = g[a] > 0 ? 1 : -1;
+        return 2 * a + (sign > 0);
+    };
+    // fn(cursor) for the 5 x 5 nodes around @a node across axis a (offsets -2..2 along p, q), in the order p, q;
+    // false if one lies past the active blocks
+    auto across = [&](const Cursor& node, int a, auto&& fn) {
+        const int p = (a + 1) % 3, q = (a + 2) % 3;
+        Cursor row = node;
+        for (int t = 0; t < 2; ++t)
+            if (!step(row, p, -1)) return false;
+        for (int dp = -2; dp <= 2; ++dp) {
+            Cursor c = row;
+            for (int t = 0; t < 2; ++t)
+                if (!step(c, q, -1)) return false;
+            for (int dq = -2; dq <= 2; ++dq) {
+                fn(c, dp, dq);
+                if (dq < 2 && !step(c, q, 1)) return false;
+            }
+            if (dp < 2 && !step(row, p, 1)) return false;
+        }
+        return true;
+    };
+    // kappa [1/m] at @a node from the heights along its column axis @a a (sign @a sgn) of the 5 x 5 columns
+    // around it (mTensionColumn): the (1, 2, 1)^2 / 16 mean of the curvatures of the 3 x 3 columns around its
+    // own; false if a column has no height
+    auto heightCurvature = [&](const Cursor& node, int a, int sgn, double& kappa) {
+        double H[5][5]; // [p offset + 2][q offset + 2]
+        const int e = 2 * a + (sgn > 0);
+        if (!across(node, a,
+                    [&](const Cursor& c, int dp, int dq) { H[dp + 2][dq + 2] = mTensionColumn[6 * at(c) + e]; }))
+            return false;
+        for (const auto& r : H)
+            for (double h : r)
+                if (std::isnan(h)) return false;
+        kappa = 0;
+        for (int u = 1; u <= 3; ++u)
+            for (int v = 1; v <= 3; ++v) {
+                const double hp = 0.5 * (H[u + 1][v] - H[u - 1][v]), hq = 0.5 * (H[u][v + 1] - H[u][v - 1]);
+                const double hpp = H[u + 1][v] - 2 * H[u][v] + H[u - 1][v];
+                const double hqq = H[u][v + 1] - 2 * H[u][v] + H[u][v - 1];
+                const double hpq = 0.25 * (H[u + 1][v + 1] - H[u + 1][v - 1] - H[u - 1][v + 1] + H[u - 1][v - 1]);
+                const double w = 1 + hp * hp + hq * hq;
+                kappa += (u == 2 ? 2.0 : 1.0) * (v == 2 ? 2.0 : 1.0) / 16.0 *
+                         (hpp * (1 + hq * hq) + hqq * (1 + hp * hp) - 2 * hpq * hp * hq) / (w * std::sqrt(w));
+            }
+        kappa /= dx;
+        return true;
+    };
+    // The force's integral across the band along the node's column, I = sum_m c_m (c~_{m+1} - c~_{m-1}), that of
+    // 2 c dc~: 1 where c and c~ are one profile, more where the box filter has moved c~'s surface inward of c's (a
+    // small sphere: 1.07 at 5 cells a radius). Taken as 1 + sum_m (c_m - c~_m)(c~_{m+1} - c~_{m-1}) over
+    // kBandReach nodes either way (the sum of c~ dc~ telescopes to 1 across the band, the rest is nought outside
+    // it); kappa / I makes the band's pressure jump gamma kappa.
+    auto bandIntegral = [&](const Cursor& node, int a, int sgn) {
+        constexpr int W = kBandReach + 1;
+        double cs[2 * W + 1], cr[2 * W + 1];
+        for (int side = -1; side <= 1; side += 2) {
+            Cursor c = node;
+            bool inside = true;
+            for (int m = 0; m <= W; ++m) {
+                if (m && inside) inside = step(c, a, side * sgn);
+                const std::size_t q = at(c);
+                cs[W + side * m] = inside ? smooth[q] : 0.0;
+                cr[W + side * m] = inside ? fraction(q) : 0.0;
+            }
+        }
+        double I = 1;
+        for (int m = 1; m < 2 * W; ++m) I += (cr[m] - cs[m]) * (cs[m + 1] - cs[m - 1]);
+        return I;
+    };
+    // Every node of a column sees the same surface, so the curvature is taken once a column, at its node nearest
+    // the surface: each node of the band with mass and a normal finds the surface along its column (its height,
+    // kept in mTensionHeight) and marks the node at the nearest whole offset as needing the curvature along this
+    // axis (mTensionNeed; every mark a 1, so the same for any order); each marked node then takes the heights of
+    // the 5 x 5 columns around it and keeps kappa / I there (mTensionKappa, NaN where a column has none)
+    internal::fitGrid(mTensionNeed, 6 * nodes);
+    internal::fitGrid(mTensionHeight, nodes);
+    internal::fitGrid(mTensionKappa, 6 * nodes);
+    forSlots([&](std::size_t s) { std::fill(&mTensionNeed[384 * s], &mTensionNeed[384 * s] + 384, std::uint8_t(0)); });
+    // the node of @a node's column at the surface along sgn e_a, @a h cells away; false past the active blocks
+    auto surfaceNode = [&](Cursor& c, int a, int sgn, double h) {
+        const long r = std::lround(h);
+        for (long t = 0; t < std::abs(r); ++t)
+            if (!step(c, a, r > 0 ? sgn : -sgn)) return false;
+        return true;
+    };
+    forSlots([&](std::size_t s) {
+        if (!mTensionBand[s]) return;
+        for (int k = 0; k < 4; ++k)
+            for (int j = 0; j < 4; ++j)
+                for (int i = 0; i < 4; ++i) {
+                    const std::size_t n = 64 * s + local(i, j, k);
+                    if (!(mNodeMass[n] > 0) || mTensionNormal[n].isZero()) continue;
+                    int a, sgn;
+                    const int e = columnAxis(mTensionGradient[n], a, sgn);
+                    Cursor c{static_cast<std::uint32_t>(s), {i, j, k}};
+                    const double h = mTensionHeight[n] = columnHeight(c, a, sgn);
+                    if (std::isnan(h) || !surfaceNode(c, a, sgn, h)) continue;
+                    std::uint8_t& need = mTensionNeed[6 * at(c) + e];
+#pragma omp atomic write
+                    need = 1;
+                }
+    });
+    // the heights of the 5 x 5 columns around each node that needs the curvature, each column once
+    internal::fitGrid(mTensionNeedColumn, 6 * nodes);
+    internal::fitGrid(mTensionColumn, 6 * nodes);
+    forSlots([&](std::size_t s) {
+        std::fill(&mTensionNeedColumn[384 * s], &mTensionNeedColumn[384 * s] + 384, std::uint8_t(0));
+    });
+    // (a band node's own column is among them when it is within 2 nodes across of a needing node; its height is
+    // walked again: the same bits)
+    forSlots([&](std::size_t s) {
+        for (std::size_t n = 64 * s; n < 64 * s + 64; ++n)
+            for (int e = 0; e < 6; ++e) {
+                if (!mTensionNeed[6 * n + e]) continue;
+                const int q = static_cast<int>(n - 64 * s);
+                across(Cursor{static_cast<std::uint32_t>(s), {q & 3, (q >> 2) & 3, q >> 4}}, e / 2,
+                       [&](const Cursor& c, int, int) {
+                           std::uint8_t& need = mTensionNeedColumn[6 * at(c) + e];
+#pragma omp atomic write
+                           need = 1;
+                       });
+            }
+    });
+    forSlots([&](std::size_t s) {
+        for (std::size_t n = 64 * s; n < 64 * s + 64; ++n)
+            for (int e = 0; e < 6; ++e) {
+                if (!mTensionNeedColumn[6 * n + e]) continue;
+                const int q = static_cast<int>(n - 64 * s);
+                const Cursor c{static_cast<std::uint32_t>(s), {q & 3, (q >> 2) & 3, q >> 4}};
+                mTensionColumn[6 * n + e] = columnHeight(c, e / 2, e % 2 ? 1 : -1);
+            }
+    });
+    forSlots([&](std::size_t s) {
+        for (int k = 0; k < 4; ++k)
+            for (int j = 0; j < 4; ++j)
+                for (int i = 0; i < 4; ++i) {
+                    const std::size_t n = 64 * s + local(i, j, k);
+                    for (int e = 0; e < 6; ++e) {
+                        if (!mTensionNeed[6 * n + e]) continue;
+                        const Cursor c{static_cast<std::uint32_t>(s), {i, j, k}};
+                        const int a = e / 2, sgn = e % 2 ? 1 : -1;
+                        double kappa;
+                        mTensionKappa[6 * n + e] =
+                            heightCurvature(c, a, sgn, kappa)
+                                ? std::clamp(kappa / std::max(kTensionCarry, bandIntegral(c, a, sgn)), -kappaMax,
+                                             kappaMax)
+                                : nan;
+                    }
+                }
+    });
     forSlots([&](std::size_t s) {
         Vec3* dv = &mTensionDv[64 * s];
         std::fill(dv, dv + 64, Vec3::Zero());
@@ -276,8 +520,16 @@ void Simulation::surfaceTensionImpulse(double dt)
                     const double len = mTensionGradient[n].norm(); // [1/m]
                     const double d = std::clamp((smooth[n] - 0.5) / len, -kTensionReach * dx,
                                                 kTensionReach * dx); // [m]
-                    const double kappa = std::clamp(kappa0 / std::max(kTensionCarry, 1.0 + 0.5 * kappa0 * d),
-                                                    -kappaMax, kappaMax); // [1/m]
+                    double kappa = std::clamp(kappa0 / std::max(kTensionCarry, 1.0 + 0.5 * kappa0 * d),
+                                              -kappaMax, kappaMax); // [1/m]
+                    // the height-function curvature of the node's column, where it has one
+                    int axis, sign;
+                    const int e = columnAxis(mTensionGradient[n], axis, sign);
+                    Cursor c{static_cast<std::uint32_t>(s), {i, j, k}};
+                    if (!std::isnan(mTensionHeight[n]) && surfaceNode(c, axis, sign, mTensionHeight[n])) {
+                        const double kappaH = mTensionKappa[6 * at(c) + e];
+                        if (!std::isnan(kappaH)) kappa = kappaH;
+                    }
                     // dv = dt f dx^3 / m_i, f = 2 c gamma kappa grad c [N/m^3]
                     dv[local(i, j, k)] = (dt * weight * gamma * kappa * cellVolume / m) * mTensionGradient[n];
                 }

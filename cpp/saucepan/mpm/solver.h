@@ -700,6 +700,11 @@ private:
     std::vector<Vec3> mTensionGradient;         // grad c at the nodes [1/m]
     std::vector<Vec3> mTensionNormal;           // n = grad c / |grad c| [-]
     std::vector<Vec3> mTensionDv;               // the force's velocity change over the substep [m/s]
+    std::vector<std::uint8_t> mTensionNeed;     // per node, 6 flags (2a + (sign > 0)): its column's curvature along a
+    std::vector<double> mTensionHeight;         // per band node, its column's height along its axis [cells], NaN: none
+    std::vector<double> mTensionKappa;          // per node, 6 height-function curvatures over I [1/m], where needed
+    std::vector<std::uint8_t> mTensionNeedColumn; // per node, 6 flags: its column's height along a is needed
+    std::vector<double> mTensionColumn;         // per node, 6 column heights [cells] (NaN: none), where needed
     std::vector<std::uint32_t> mSlotNeighbours; // per active slot, the slots of its 27 neighbour blocks (kNoBlock)
     std::vector<std::uint32_t> mSlotNeighbourKeys; // the active blocks mSlotNeighbours was built for
     std::vector<std::uint8_t> mTensionBand;     // per active slot: 1 if a node of it with mass has a normal
