@@ -262,9 +262,9 @@ void Simulation::surfaceTensionImpulse(double dt)
     // the surface as a graph over the other two axes p, q, and
     //     kappa = (h_pp (1 + h_q^2) + h_qq (1 + h_p^2) - 2 h_pq h_p h_q) / (1 + h_p^2 + h_q^2)^(3/2) / dx      [1/m]
     // by central differences over 3 x 3 columns (h in cells). The heights are of the unsmoothed c (min(1, V_i /
-    // dx^3); a column that meets a node a wetting solid set has none): c~'s box filter blurs the surface across, which bends
-    // a small sphere's heights more (the 5-cell drop's curvature read +14%), and each node takes the (1, 2, 1)^2
-    // / 16 mean of the curvatures of the 3 x 3 columns around its own (from 5 x 5 heights), for the particles'
+    // dx^3); a column that meets a node a wetting solid set has none): c~'s box filter blurs the surface across,
+    // which bends a small sphere's heights more (the 5-cell drop's curvature read +14%), and each node takes the
+    // (1, 2, 1)^2 / 16 mean of the curvatures of the 3 x 3 columns around its own (from 5 x 5 heights), for the particles'
     // noise in c. Every node of a column sees the same surface: the force's curvature is the surface's, wherever
     // in the band the weight 2 c puts it, with no carrying. Where a column does not reach both the air and the
     // sauce (a thread or sheet under a few cells, a surface too steep for the axis) the node keeps the divergence
@@ -407,12 +407,13 @@ void Simulation::surfaceTensionImpulse(double dt)
         return I;
     };
     // Every node of a column sees the same surface, so the curvature is taken once a column, at its node nearest
-    // the surface: each node of the band with mass and a normal finds the surface along its column (its height,
-    // kept in mTensionHeight) and marks the node at the nearest whole offset as needing the curvature along this
-    // axis (mTensionNeed; every mark a 1, so the same for any order); each marked node then takes the heights of
-    // the 5 x 5 columns around it and keeps kappa / I there (mTensionKappa, NaN where a column has none)
+    // the surface: each node of the band with mass and a normal finds the surface along its column and marks the
+    // node at the nearest whole offset as needing the curvature along this axis (mTensionNeed; every mark a 1, so
+    // the same for any order), keeping where that curvature will be (mTensionSurface); each marked node then takes
+    // the heights of the 5 x 5 columns around it and keeps kappa / I there (mTensionKappa, NaN where a column has
+    // none)
     internal::fitGrid(mTensionNeed, 6 * nodes);
-    internal::fitGrid(mTensionHeight, nodes);
+    internal::fitGrid(mTensionSurface, nodes);
     internal::fitGrid(mTensionKappa, 6 * nodes);
     forSlots([&](std::size_t s) { std::fill(&mTensionNeed[384 * s], &mTensionNeed[384 * s] + 384, std::uint8_t(0)); });
     // the node of @a node's column at the surface along sgn e_a, @a h cells away; false past the active blocks
@@ -432,8 +433,10 @@ void Simulation::surfaceTensionImpulse(double dt)
                     int a, sgn;
                     const int e = columnAxis(mTensionGradient[n], a, sgn);
                     Cursor c{static_cast<std::uint32_t>(s), {i, j, k}};
-                    const double h = mTensionHeight[n] = columnHeight(c, a, sgn);
+                    const double h = columnHeight(c, a, sgn);
+                    mTensionSurface[n] = kNoNode;
                     if (std::isnan(h) || !surfaceNode(c, a, sgn, h)) continue;
+                    mTensionSurface[n] = 6 * at(c) + e;
                     std::uint8_t& need = mTensionNeed[6 * at(c) + e];
 #pragma omp atomic write
                     need = 1;
@@ -523,13 +526,8 @@ void Simulation::surfaceTensionImpulse(double dt)
                     double kappa = std::clamp(kappa0 / std::max(kTensionCarry, 1.0 + 0.5 * kappa0 * d),
                                               -kappaMax, kappaMax); // [1/m]
                     // the height-function curvature of the node's column, where it has one
-                    int axis, sign;
-                    const int e = columnAxis(mTensionGradient[n], axis, sign);
-                    Cursor c{static_cast<std::uint32_t>(s), {i, j, k}};
-                    if (!std::isnan(mTensionHeight[n]) && surfaceNode(c, axis, sign, mTensionHeight[n])) {
-                        const double kappaH = mTensionKappa[6 * at(c) + e];
-                        if (!std::isnan(kappaH)) kappa = kappaH;
-                    }
+                    if (mTensionSurface[n] != kNoNode && !std::isnan(mTensionKappa[mTensionSurface[n]]))
+                        kappa = mTensionKappa[mTensionSurface[n]];
                     // dv = dt f dx^3 / m_i, f = 2 c gamma kappa grad c [N/m^3]
                     dv[local(i, j, k)] = (dt * weight * gamma * kappa * cellVolume / m) * mTensionGradient[n];
                 }

@@ -701,7 +701,7 @@ private:
     std::vector<Vec3> mTensionNormal;           // n = grad c / |grad c| [-]
     std::vector<Vec3> mTensionDv;               // the force's velocity change over the substep [m/s]
     std::vector<std::uint8_t> mTensionNeed;     // per node, 6 flags (2a + (sign > 0)): its column's curvature along a
-    std::vector<double> mTensionHeight;         // per band node, its column's height along its axis [cells], NaN: none
+    std::vector<std::size_t> mTensionSurface;   // per band node, where its column's curvature is in mTensionKappa
     std::vector<double> mTensionKappa;          // per node, 6 height-function curvatures over I [1/m], where needed
     std::vector<std::uint8_t> mTensionNeedColumn; // per node, 6 flags: its column's height along a is needed
     std::vector<double> mTensionColumn;         // per node, 6 column heights [cells] (NaN: none), where needed
