@@ -8,6 +8,15 @@ for the simulation, which is built under the cap too), so that the allocation th
 phase, parallel loops included. Before the loops kept their errors (saucepan/parallel.h) the
 surfacing sweep died of SIGABRT at 8 MB above its start.
 
+Two aborts start in the libraries' code, and the sweep tells them apart:
+- OpenVDB's ~Tree gathers the tree's nodes into a std::vector before it frees them, so destroying a grid allocates
+  inside a noexcept destructor. Surfacing died of SIGABRT so (6 of 501 caps in 32 KB steps, one in 1 MB steps on a
+  CI run) until its grids came to free their nodes first (vdb/io.h, FreeNodesFirst): that case is ours to keep
+  fixed, and the sweep fails on it.
+- libblosc, which compresses the file inside OpenVDB's writer, prints "Error allocating memory!" when its own
+  allocation fails and then crashes on the null pointer (1 of the same 501 caps). No code of ours runs there; the
+  sweep lets that one crash pass, by its message, and nothing else.
+
 Meshing is not swept: it first reads the surface file, and libblosc, which decompresses it inside OpenVDB, prints
 "Error allocating memory!" and goes on to a segmentation fault when an allocation fails there (seen at 7 MB), which
 no code of ours can catch. Its own per-vertex loop runs through the same guard (vdb/mesh.cpp).
@@ -17,6 +26,8 @@ import subprocess
 import sys
 
 import pytest
+
+BLOSC_FAILED = "Error allocating memory!"  # libblosc's message before it crashes (see above)
 
 CHILD = r"""
 import resource, sys
@@ -59,9 +70,12 @@ def test_out_of_memory_in_a_parallel_loop_is_a_memory_error(tmp_path, what):
     for extra_mb in range(0, 25) if what == "surface" else range(0, 50, 2):
         r = subprocess.run([sys.executable, "-c", CHILD, what, str(extra_mb), str(tmp_path)], capture_output=True,
                            text=True, timeout=120)
+        assert "terminate called" not in r.stderr, (what, extra_mb, r.stderr[-600:])
+        if r.returncode != 0 and BLOSC_FAILED in r.stderr:
+            outcomes.append("blosc")
+            continue
         assert r.returncode == 0 and r.stdout.strip() in ("done", "MemoryError"), (what, extra_mb, r.returncode,
                                                                                   r.stderr[-600:])
-        assert "terminate called" not in r.stderr, (what, extra_mb, r.stderr[-600:])
         outcomes.append(r.stdout.strip())
     # the sweep spans both outcomes, so some cap fell inside the work
     assert "MemoryError" in outcomes, (what, outcomes)

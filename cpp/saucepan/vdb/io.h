@@ -45,6 +45,34 @@ void writeAtomically(const std::string& path, const openvdb::GridCPtrVec& grids,
 ///        grid is not a FloatGrid.
 openvdb::FloatGrid::Ptr readFloatGrid(const std::string& path, const std::string& gridName);
 
+/// @brief A grid that frees its nodes without allocating. OpenVDB's ~Tree calls Tree::clear, which first gathers
+///        the tree's nodes into a std::vector: destroying a grid allocates, and a std::bad_alloc there leaves a
+///        noexcept destructor, so the process dies of SIGABRT ("terminate called after throwing an instance of
+///        'std::bad_alloc'"). Seen when surfacing ran out of memory just as boxMaximum dropped a copy, or while the
+///        grids of a failed surfacing unwound. This deleter first frees the nodes by RootNode::clear, which only
+///        deletes, so that ~Tree then finds nothing to gather; a tree shared with another grid is left to ~Tree.
+struct FreeNodesFirst {
+    template <typename GridT> void operator()(GridT* grid) const noexcept
+    {
+        // the grid's own pointer and this copy: no other grid shares the tree
+        if (grid->constTreePtr().use_count() == 2) grid->tree().root().clear();
+        delete grid;
+    }
+};
+
+/// @brief An empty grid of background @a background whose destruction cannot throw (FreeNodesFirst).
+template <typename GridT>
+typename GridT::Ptr makeOwnedGrid(const typename GridT::ValueType& background = typename GridT::ValueType())
+{
+    return typename GridT::Ptr(new GridT(background), FreeNodesFirst{});
+}
+
+/// @brief A deep copy of @a grid whose destruction cannot throw (FreeNodesFirst).
+template <typename GridT> typename GridT::Ptr ownedCopy(const GridT& grid)
+{
+    return typename GridT::Ptr(new GridT(grid), FreeNodesFirst{});
+}
+
 } // namespace internal
 } // namespace vdb
 } // namespace saucepan

@@ -38,6 +38,8 @@ namespace {
 
 using internal::ensureInitialized;
 using internal::Interrupter;
+using internal::makeOwnedGrid;
+using internal::ownedCopy;
 using internal::readFloatGrid;
 using internal::writeAtomically;
 
@@ -78,9 +80,9 @@ float volumeLevel(const openvdb::FloatGrid& fog, double total, float lo, float h
 openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r, bool smallest = false,
                                    const CancelToken* cancel = nullptr)
 {
-    auto cur = in.deepCopy();
+    auto cur = ownedCopy(in);
     for (int a = 0; a < 3; ++a) {
-        auto next = cur->deepCopy();
+        auto next = ownedCopy(*cur);
         openvdb::tree::LeafManager<openvdb::FloatTree> leaves(next->tree());
         leaves.foreach([&](openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
             if (stopRequested(cancel)) return; // the caller checks after: the result is thrown away
@@ -102,11 +104,11 @@ openvdb::FloatGrid::Ptr boxMaximum(const openvdb::FloatGrid& in, int r, bool sma
     return cur;
 }
 
-/// An empty grid named @a name on @a xform.
+/// An empty grid named @a name on @a xform (its destruction cannot throw: io.h, FreeNodesFirst).
 template <typename GridT> typename GridT::Ptr makeGrid(const openvdb::math::Transform::Ptr& xform,
                                                        const std::string& name)
 {
-    auto g = GridT::create();
+    auto g = makeOwnedGrid<GridT>();
     g->setTransform(xform);
     g->setName(name);
     return g;
@@ -135,7 +137,7 @@ SurfaceResult writeSurface(const std::string& path, const double* x, const doubl
     const double vs = s.voxelSize;
     auto xform = openvdb::math::Transform::createLinearTransform(vs);
     const float background = static_cast<float>(s.halfWidth * vs);
-    auto surface = FloatGrid::create(background);
+    auto surface = makeOwnedGrid<FloatGrid>(background);
     surface->setTransform(xform);
     surface->setGridClass(openvdb::GRID_LEVEL_SET);
     surface->setName("surface");
