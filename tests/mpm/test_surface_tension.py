@@ -364,28 +364,27 @@ def semi_axes(sim):
     return np.sqrt(5 * ((x - x.mean(axis=0)) ** 2).mean(axis=0))
 
 
-@pytest.fixture(scope="module")
-def wo_oscillation(library):
-    """A Worcestershire (Wo) drop, gamma = 0.05 N/m, R = 5 mm in 0.5 mm cells (10 cells a radius) in a 24 mm box
-    without gravity, released at rest as a prolate ellipsoid: the sphere fill's particles stretched about their
-    centroid by 1.1 along x and 1 / sqrt(1.1) across (volume kept; each particle keeps its volume, b_e = I: the
+def mode2_oscillation(sauce):
+    """A drop of @a sauce (a Material with its surface_tension), R = 5 mm in 0.5 mm cells (10 cells a radius) in a
+    24 mm box without gravity, released at rest as a prolate ellipsoid: the sphere fill's particles stretched about
+    their centroid by 1.1 along x and 1 / sqrt(1.1) across (volume kept; each particle keeps its volume, b_e = I: the
     ellipsoid starts stress free). Its x semi-axis less the mean of y and z, over R, sampled every 4 ms for three
     Rayleigh periods (0.36 s, 1,530 substeps, 89 s of CPU on 2 threads) and fitted by a damped cosine: (period
-    over Rayleigh's - 1, decay rate over Lamb's - 1, the fit's rms misfit, the drop's largest speed at the end
-    [m/s])."""
-    wo = dataclasses.replace(library.resolve("Wo"), surface_tension=TENSION)
+    over Rayleigh's - 1, decay rate over Lamb's - 1 with nu = eta / rho, the fit's rms misfit, the drop's largest
+    speed at the end [m/s])."""
     dx, R, L = 0.0005, 0.005, 0.024
-    sim = simulation([wo], {"min": [0, 0, 0], "max": [L, L, L], "cell_size": dx, "gravity": [0, 0, 0],
-                            "walls": {"default": "separate"}},
-                     fills=[{"shape": "sphere", "center": [L / 2] * 3, "radius": R, "mixture": {"Wo": 1}}],
+    sim = simulation([sauce], {"min": [0, 0, 0], "max": [L, L, L], "cell_size": dx, "gravity": [0, 0, 0],
+                               "walls": {"default": "separate"}},
+                     fills=[{"shape": "sphere", "center": [L / 2] * 3, "radius": R, "mixture": {sauce.label: 1}}],
                      solver={"integrator": "projection", "surface_tension": "on"})
     sim.core.threads = 2
     x = sim.positions  # a writable view
     c = x.mean(axis=0)
     x[:] = c + (x - c) * np.array([1.1, 1.1 ** -0.5, 1.1 ** -0.5])
+    gamma = sauce.surface_tension
     R0 = (3 * len(x) * (dx / 2) ** 3 / (4 * math.pi)) ** (1 / 3)  # from the particles' volume [m]
-    omega = math.sqrt(8 * TENSION / (wo.density * R0 ** 3))   # Rayleigh, l = 2 [rad/s]
-    beta = (2 - 1) * (2 * 2 + 1) * (wo.eta / wo.density) / R0 ** 2  # Lamb, l = 2 [1/s]
+    omega = math.sqrt(8 * gamma / (sauce.density * R0 ** 3))   # Rayleigh, l = 2 [rad/s]
+    beta = (2 - 1) * (2 * 2 + 1) * (sauce.eta / sauce.density) / R0 ** 2  # Lamb, l = 2 [1/s]
     t, y = [], []
     for k in range(91):
         if k:
@@ -398,10 +397,16 @@ def wo_oscillation(library):
     m = np.c_[np.ones_like(e), e * np.cos(w * np.asarray(t)), e * np.sin(w * np.asarray(t))]
     rms = float(np.sqrt(((np.asarray(y) - m @ np.linalg.lstsq(m, y, rcond=None)[0]) ** 2).mean()))
     speed = float(np.linalg.norm(np.asarray(sim.velocities), axis=1).max())
-    print(f"Wo drop: period {2 * math.pi / w:.4f} s (Rayleigh {2 * math.pi / omega:.4f} s, {omega / w - 1:+.2%}), "
-          f"decay {b:.3f} /s (Lamb {beta:.3f} /s, {b / beta - 1:+.2%}), fit rms {rms:.4f}, amplitude {y[0]:.3f}, "
-          f"max speed at the end {speed:.4f} m/s, {sim.core.substeps} substeps")
+    print(f"{sauce.label} drop: period {2 * math.pi / w:.4f} s (Rayleigh {2 * math.pi / omega:.4f} s, "
+          f"{omega / w - 1:+.2%}), decay {b:.3f} /s (Lamb {beta:.3f} /s, {b / beta - 1:+.2%}), fit rms {rms:.4f}, "
+          f"amplitude {y[0]:.3f}, max speed at the end {speed:.4f} m/s, {sim.core.substeps} substeps")
     return omega / w - 1, b / beta - 1, rms, speed
+
+
+@pytest.fixture(scope="module")
+def wo_oscillation(library):
+    """mode2_oscillation of Worcestershire sauce (Wo) with gamma = 0.05 N/m."""
+    return mode2_oscillation(dataclasses.replace(library.resolve("Wo"), surface_tension=TENSION))
 
 
 @pytest.mark.slow
@@ -420,14 +425,32 @@ def test_wo_drop_oscillation_decays_at_lambs_rate(wo_oscillation):
     """Issue 32: the mode-2 amplitude's decay rate within 20% of Lamb's (l - 1)(2 l + 1) nu / R^2 = 5 nu / R^2
     (2.07 /s here), nu = eta / rho with eta = 0.012 Pa s, Wo's consistency: the power-law viscosity eta rate^(h - 1)
     at 1 /s, 0.0108 Pa s at the oscillation's few /s; its yield stress, 0.016 Pa, is 1/600 of the Laplace pressure
-    2 gamma / R and does not hold the drop. Measured against a Newtonian drop of 0.012 Pa s and Wo's density: at 5
-    cells a radius the two decay within 1% of each other, at 10 by -26% and -32% of Lamb's over 0.4 s, with the same
-    period (both with the curvature carried to the surface, before the heights). Measured -17% here; the decay is
-    not converged: at 15 cells a radius (R = 6 mm, 0.4 mm cells) it reads -30% (docs/solver.md, Surface
-    tension)."""
+    2 gamma / R and does not hold the drop. Measured -17% here, and -30% at 15 cells a radius (R = 6 mm, 0.4 mm
+    cells). A Newtonian drop of Wo's consistency decays at Lamb's rate within 0.4% (the next test), a Bingham one
+    within 0.9%, a power-law one (Wo's h, no yield stress) 38% slower: so the gap is Wo's rheology meeting this
+    flow, not the viscous scheme or the surface tension's force. Why the power law damps so much less than the
+    12% that eta rate^(h - 1) gives at the mode's rates (about 9 /s) is not established; the flow that is not the
+    mode grows from 16% of the kinetic energy at the first quarter period to 56% after two periods, and it sets
+    the local rates (docs/solver.md, Surface tension)."""
     _, decay_error, rms, _ = wo_oscillation
     assert rms < 0.01
     assert abs(decay_error) < 0.20
+
+
+@pytest.mark.slow
+def test_newtonian_drop_oscillates_and_decays_as_rayleigh_and_lamb_say():
+    """The Wo drop's test with a Newtonian sauce of Wo's consistency and density (eta 0.012 Pa s, 1160 kg/m^3, no
+    yield stress): Lamb's 5 nu / R^2 is exact for it at this small Ohnesorge number (eta / sqrt(rho gamma R) =
+    0.022), so the decay tests the solver's viscous damping and the surface tension's force together, with
+    nothing of the rheology in between. Measured: period +7.7%, decay -0.4% of Lamb's (2.06 against 2.07 /s); the
+    same drop with eta = 1e-5 Pa s decays at 0.031 /s, 1.5% of this drop's Lamb rate, so the scheme's own damping
+    is small. A Bingham drop (h = 1, sigma_Y 0.016 Pa) reads -0.9%, a power-law one (h = 0.928, no yield stress)
+    -38%: Wo's -17% is its shear thinning at the local shear rates (docs/solver.md, Surface tension)."""
+    sauce = newtonian(gamma=TENSION, label="N", density=1160.0, eta=0.012)
+    period_error, decay_error, rms, _ = mode2_oscillation(sauce)
+    assert rms < 0.01
+    assert abs(period_error) < 0.10
+    assert abs(decay_error) < 0.05
 
 
 def oyster_cylinder(library, gamma, R=0.002, dx=0.0005):
