@@ -445,7 +445,8 @@ def test_newtonian_drop_oscillates_and_decays_as_rayleigh_and_lamb_say():
     nothing of the rheology in between. Measured: period +7.7%, decay -0.4% of Lamb's (2.06 against 2.07 /s); the
     same drop with eta = 1e-5 Pa s decays at 0.031 /s, 1.5% of this drop's Lamb rate, so the scheme's own damping
     is small. A Bingham drop (h = 1, sigma_Y 0.016 Pa) reads -0.9%, a power-law one (h = 0.928, no yield stress)
-    -38%: Wo's -17% is its shear thinning at the local shear rates (docs/solver.md, Surface tension)."""
+    -38%: Wo's -17% comes from its power law in this flow, by more than eta rate^(h - 1) at the mode's rates
+    accounts for (not established why; docs/solver.md, Surface tension)."""
     sauce = newtonian(gamma=TENSION, label="N", density=1160.0, eta=0.012)
     period_error, decay_error, rms, _ = mode2_oscillation(sauce)
     assert rms < 0.01

@@ -264,8 +264,8 @@ void Simulation::surfaceTensionImpulse(double dt)
     // by central differences over 3 x 3 columns (h in cells). The heights are of the unsmoothed c (min(1, V_i /
     // dx^3); a column that meets a node a wetting solid set has none): c~'s box filter blurs the surface across,
     // which bends a small sphere's heights more (the 5-cell drop's curvature read +14%), and each node takes the
-    // (1, 2, 1)^2 / 16 mean of the curvatures of the 3 x 3 columns around its own (from 5 x 5 heights), for the particles'
-    // noise in c. Every node of a column sees the same surface: the force's curvature is the surface's, wherever
+    // (1, 2, 1)^2 / 16 mean of the curvatures of the 3 x 3 columns around its own (from 5 x 5 heights), for the
+    // particles' noise in c. Every node of a column sees the same surface: the force's curvature is the surface's, wherever
     // in the band the weight 2 c puts it, with no carrying. Where a column does not reach both the air and the
     // sauce (a thread or sheet under a few cells, a surface too steep for the axis) the node keeps the divergence
     // curvature carried to the surface (below).
