@@ -147,6 +147,12 @@ def assert_stopped(b: Bake, seconds: float, out: Path, step: str, finished: list
                 assert _core.vdb_grid_names(str(p))
 
 
+def assert_no_files_of(out, f):
+    """The frame being written at the stop keeps none of its files, whole or part, and bake.json lists none."""
+    assert [q.name for q in out.glob(f"*_{f:04d}.*")] == [] and not list(out.glob("*.tmp"))
+    assert read_manifest(out)["writing"] is None
+
+
 def frames_of(out):
     """Per frame: the state hash, and the content of each file (level set and points as arrays, the mesh's bytes)."""
     m = read_manifest(out)
@@ -262,7 +268,7 @@ def test_a_stop_while_meshing_ends_the_bake_and_resume_matches(surface_reference
     b.wait_phase("mesh frame 2")
     seconds = b.stop(signal.SIGTERM)
     assert_stopped(b, seconds, out, "mesh frame 2", [1], kinds=("surface", "particles", "mesh"))
-    assert not frame_path(out, "mesh", 2).exists() and not list(out.glob("*.tmp"))
+    assert_no_files_of(out, 2)
     assert_resumes_as(p, out, surface_reference)
 
 
@@ -343,6 +349,37 @@ def test_cancel_while_surfacing_stops_the_surfacing_at_once(tmp_path):
     assert time.monotonic() - at[0] < min(0.25, alone - 0.35)  # at once, not when the surfacing would end
     assert not baker.abandoned and read_manifest(out)["status"] == "cancelled"
     assert not list(out.glob("surface_*"))
+
+
+@pytest.mark.slow
+def test_a_stop_just_after_a_frames_mesh_was_renamed_into_place_removes_the_frames_files(surface_reference,
+                                                                                         tmp_path, monkeypatch):
+    """CI's race: the stop came after write_mesh had renamed mesh_0002.ply into place but before the bake saw the
+    step end. The frame is not finished (its digest never ran), so its whole surface and mesh files go too, and
+    --resume writes the frames an uninterrupted bake writes. The stop is landed in that window on purpose: the real
+    write_mesh, then cancel() before call() returns."""
+    p = write_scene(tmp_path, surface_scene())
+    s = parse_scene(surface_scene(), tmp_path, str(p))
+    out = tmp_path / "out"
+    baker = Baker(s, out)
+    write_mesh = _core.write_mesh
+
+    def then_stop(surface, mesh, *args, **kw):
+        r = write_mesh(surface, mesh, *args, **kw)
+        if mesh.endswith("mesh_0002.ply"):
+            assert Path(mesh).exists()  # whole and in place: the window the stop lands in
+            baker.cancel()
+        return r
+
+    monkeypatch.setattr(_core, "write_mesh", then_stop)
+    with pytest.raises(BakeCancelled, match="finished frames 1-1 are intact"):
+        baker.run()
+    monkeypatch.undo()
+    m = read_manifest(out)
+    assert m["status"] == "cancelled" and m["completed"] == [1]
+    assert_no_files_of(out, 2)
+    assert all(frame_path(out, k, 1).exists() for k in ("surface", "particles", "mesh"))
+    assert_resumes_as(p, out, surface_reference)
 
 
 @pytest.mark.slow

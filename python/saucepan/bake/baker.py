@@ -330,6 +330,8 @@ class Baker:
         manifest["status"] = "cancelled"
         if self.abandoned:  # the process ends at once: it must not leave its temporary files behind
             self._remove_own_temporaries(manifest.get("writing"))
+        elif manifest.get("writing") is not None:
+            self._remove_unfinished(manifest)
         note = ""
         if last_state is not None:
             deadline = self.steps.deadline(STOP_CHECKPOINT)
@@ -346,6 +348,20 @@ class Baker:
                 pass
         self._save_manifest_quietly(manifest, sync_by=self.steps.deadline(STOP_SYNC))
         return f"cancelled; {self._intact(completed)} in {self.out}; --resume continues{note}"
+
+    def _remove_unfinished(self, manifest: dict) -> None:
+        """The frame being written when the stop came is not finished, so it keeps none of its files: a file whose
+        step ended just before the stop was noticed (its rename came first) is whole but belongs to no finished
+        frame. ``writing`` lists them as the bake's own; it is cleared once they are gone (kept if one stays)."""
+        f = manifest["writing"]
+        left = False
+        for kind in FRAME_KINDS:
+            try:
+                frame_path(self.out, kind, f).unlink(missing_ok=True)
+            except OSError:
+                left = True
+        if not left:
+            manifest["writing"] = None
 
     def _remove_own_temporaries(self, writing: int | None) -> None:
         """The temporary files this process may be writing: the frame being written's (the core writes ``name.tmp``)
