@@ -132,6 +132,8 @@ def build_scene(context, domain):
                 rel = _export_mesh(obj, depsgraph, out, unit, "collider", world=False)
                 c = {"shape": "mesh", "file": rel, "boundary": obj.saucepan.boundary,
                      "friction": obj.saucepan.friction, "wetting": obj.saucepan.wetting}
+                if obj.saucepan.wetting == "neutral" and obj.saucepan.use_contact_angle:
+                    c["contact_angle"] = obj.saucepan.contact_angle  # [degree]
                 if s.use_temperature and obj.saucepan.hold_temperature:
                     c.update(_temperature(s, obj), heat_transfer=obj.saucepan.heat_transfer)
                 colliders.append(c)

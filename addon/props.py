@@ -128,6 +128,13 @@ class SAUCEPAN_PG_object(bpy.types.PropertyGroup):
     wetting: EnumProperty(name="Wetting", items=WETTING, default="neutral",
                           description="What the collider is to the sauce's surface tension (with the Domain's "
                                       "Surface Tension on)")
+    use_contact_angle: BoolProperty(name="Contact Angle", default=False,
+                                    description="With Wetting Neutral: set the angle the sauce meets the collider "
+                                                "at; off: the mirrored fraction alone (docs/solver.md, Wetting)")
+    contact_angle: FloatProperty(name="Contact Angle [°]", default=90.0, min=20.0, max=160.0,
+                                 description="With Wetting Neutral: the angle the sauce's surface meets the collider "
+                                             "at, through the sauce, in degrees (90: square; under 90 it spreads, "
+                                             "over 90 it beads)")
 
 
 class SaucepanPreferences(bpy.types.AddonPreferences):

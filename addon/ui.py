@@ -305,6 +305,12 @@ class SAUCEPAN_PT_physics(bpy.types.Panel):
             col.prop(s, "boundary")
             col.prop(s, "friction")
             col.prop(s, "wetting")
+            if s.wetting == "neutral":
+                r = col.row()
+                r.prop(s, "use_contact_angle")
+                sub = r.row()
+                sub.enabled = s.use_contact_angle
+                sub.prop(s, "contact_angle", text="")
             if mixture.domain_temperature(context, obj) is not None:
                 col.prop(s, "hold_temperature")
                 if s.hold_temperature:

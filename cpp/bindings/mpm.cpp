@@ -28,6 +28,17 @@ Boundary boundaryByName(const std::string& s, const std::string& field)
     throw DomainError(field + ": unknown boundary '" + s + "'; allowed: sticky, slip, separate, periodic");
 }
 
+/// A contact angle [rad] checked against Wetting::Neutral's range, for @a field.
+double contactAngleChecked(double theta, const std::string& field)
+{
+    if (std::isnan(theta)) return theta; // none: the mirror alone
+    if (!(theta >= kMinContactAngle && theta <= kMaxContactAngle))
+        throw DomainError(field + ": contact angle " + std::to_string(theta) + " rad; allowed: " +
+                          std::to_string(kMinContactAngle) + " to " + std::to_string(kMaxContactAngle) +
+                          " rad (20 to 160 degrees)");
+    return theta;
+}
+
 Wetting wettingByName(const std::string& s, const std::string& field)
 {
     if (s == "air") return Wetting::Air;
@@ -161,7 +172,8 @@ void bindMpm(py::module_& m)
                          double elasticStrain, double referenceRate, const std::string& preconditioner,
                          const std::string& volumeRatio, const std::string& boundaryPosition,
                          const std::vector<std::string>& wallWetting, bool heat, double airTemperature,
-                         double airHeatTransfer, const std::vector<std::pair<double, double>>& wallHeat) {
+                         double airHeatTransfer, const std::vector<std::pair<double, double>>& wallHeat,
+                         const std::vector<double>& wallContactAngle) {
                  Domain d;
                  d.lo = vec3(lo);
                  d.hi = vec3(hi);
@@ -178,6 +190,11 @@ void bindMpm(py::module_& m)
                  for (std::size_t i = 0; i < wallWetting.size(); ++i)
                      d.walls[i].wetting = wettingByName(wallWetting[i], std::string("domain.walls.") + names[i] +
                                                                            ".wetting");
+                 if (!wallContactAngle.empty() && wallContactAngle.size() != 6)
+                     throw DomainError("wall_contact_angle: need 6 (-x, +x, -y, +y, -z, +z) [rad] or none");
+                 for (std::size_t i = 0; i < wallContactAngle.size(); ++i)
+                     d.walls[i].contactAngle = contactAngleChecked(
+                         wallContactAngle[i], std::string("domain.walls.") + names[i] + ".contact_angle");
                  if (!wallHeat.empty() && wallHeat.size() != 6)
                      throw DomainError("wall_heat: need 6 (temperature [K], heat_transfer [W/(m^2 K)]) or none");
                  for (std::size_t i = 0; i < wallHeat.size(); ++i)
@@ -237,6 +254,7 @@ void bindMpm(py::module_& m)
              py::arg("wall_wetting") = std::vector<std::string>{}, py::arg("heat") = false,
              py::arg("air_temperature") = 293.15, py::arg("air_heat_transfer") = 0.0,
              py::arg("wall_heat") = std::vector<std::pair<double, double>>{},
+             py::arg("wall_contact_angle") = std::vector<double>{},
              "lo, hi: the domain's corners [m]; dx: cell width [m]; walls: 6 (type, friction [-], velocity [m/s]) for "
              "-x, +x, -y, +y, -z, +z, type sticky, slip, separate or periodic; gravity [m/s^2]; materials: "
              "saucepan.materials.Material objects (or any with the attributes label, h [-], eta [Pa s^h], sigma_y "
@@ -252,6 +270,7 @@ void bindMpm(py::module_& m)
              "projection's CG; volume_ratio: 'cell' (F-bar) or 'particle', the explicit path's J in the bulk stress; "
              "boundary_position: 'nodes' or 'surface' (ghost velocities), where the solids' conditions act; "
              "wall_wetting: 6 of air, neutral, wet (or none: all neutral), what the walls are to the surface tension; "
+             "wall_contact_angle: 6 angles [rad] the sauce meets the neutral walls at, NaN for none (or none at all); "
              "heat: temperature as state (particles carry one, heat conducts; the materials' conductivity [W/(m K)], "
              "specific_heat [J/(kg K)] and temperature_law act); air_temperature [K] and air_heat_transfer "
              "[W/(m^2 K)] at the free surface; wall_heat: 6 (temperature [K], heat_transfer [W/(m^2 K)], 0: "
@@ -293,7 +312,7 @@ void bindMpm(py::module_& m)
                                 const std::vector<std::array<double, 3>>& positions,
                                 const std::vector<std::array<double, 4>>& rotations, const std::string& boundary,
                                 double friction, const std::string& wetting, double temperature,
-                                double heatTransfer) {
+                                double heatTransfer, double contactAngle) {
             std::vector<Vec3> ps;
             std::vector<Quat> qs;
             for (const auto& p : positions) ps.push_back(vec3(p));
@@ -305,6 +324,7 @@ void bindMpm(py::module_& m)
             if (c.type == Boundary::Periodic) throw DomainError("collider.boundary: periodic is for domain walls");
             c.friction = friction;
             c.wetting = wettingByName(wetting, "collider.wetting");
+            c.contactAngle = contactAngleChecked(contactAngle, "collider.contact_angle");
             c.temperature = temperature;
             c.heatTransfer = heatTransfer;
             s.sim->addCollider(std::move(c));
@@ -312,9 +332,9 @@ void bindMpm(py::module_& m)
            py::arg("positions") = std::vector<std::array<double, 3>>{{0, 0, 0}},
            py::arg("rotations") = std::vector<std::array<double, 4>>{{1, 0, 0, 0}}, py::arg("boundary") = "slip",
            py::arg("friction") = 0.0, py::arg("wetting") = "neutral", py::arg("temperature") = 0.0,
-           py::arg("heat_transfer") = 0.0,
+           py::arg("heat_transfer") = 0.0, py::arg("contact_angle") = kNoContactAngle,
            "A collider moved by keyframes (times [s], positions [m], rotations wxyz); wetting (air, neutral or wet): "
-           "what it is to the surface tension; with heat, a fixed temperature [K] and its heat_transfer coefficient "
+           "what it is to the surface tension, and with neutral its contact_angle [rad] (NaN: none, the mirror alone); with heat, a fixed temperature [K] and its heat_transfer coefficient "
            "[W/(m^2 K)] to the sauce (0: insulated).")
         .def("add_emitter", [](PySimulation& s, std::array<double, 3> c, std::array<double, 3> dir, double radius,
                                double speed, double start, double stop, const std::vector<double>& mixture,

@@ -6,6 +6,7 @@ here and the other way round, and that the parameter names match the bindings.
 """
 
 from collections.abc import Sequence
+from math import nan
 from typing import Any, Protocol
 
 import numpy as np
@@ -232,7 +233,8 @@ class Simulation:
                  reference_rate: float = 10.0, pressure_preconditioner: str = "incomplete_cholesky",
                  volume_ratio: str = "cell", boundary_position: str = "nodes",
                  wall_wetting: Sequence[str] = [], heat: bool = False, air_temperature: float = 293.15,
-                 air_heat_transfer: float = 0.0, wall_heat: Sequence[tuple[float, float]] = []) -> None:
+                 air_heat_transfer: float = 0.0, wall_heat: Sequence[tuple[float, float]] = [],
+                 wall_contact_angle: Sequence[float] = []) -> None:
         """Domain lo, hi [m], cell dx [m]; 6 walls (-x, +x, -y, +y, -z, +z) as (boundary, friction [-],
         velocity [m/s]); gravity [m/s^2]; materials: ``saucepan.materials.Material`` objects (or any with their
         attributes), at most MAX_CONSTITUENTS; mixing "blend" or "labels"; model None for the nonlinear one;
@@ -245,8 +247,10 @@ class Simulation:
         volume_ratio "cell" (F-bar, the default) or "particle": the explicit path's J in the bulk stress;
         boundary_position "nodes" (the default) or "surface" (ghost velocities): where the solids' conditions act;
         wall_wetting: the 6 walls' "air", "neutral" or "wet" (empty: all "neutral"), what each is to the surface
-        tension (docs/solver.md, "Wetting"); heat: temperature as state (the materials' conductivity [W/(m K)],
-        specific_heat [J/(kg K)] and temperature_law act), air_temperature [K] and air_heat_transfer
+        tension (docs/solver.md, "Wetting"), and wall_contact_angle the angles [rad] the sauce meets the neutral
+        ones at (20 to 160 degrees; nan, or empty for all: none, the mirror alone); heat: temperature as state (the
+        materials' conductivity [W/(m K)], specific_heat [J/(kg K)] and temperature_law act), air_temperature [K]
+        and air_heat_transfer
         [W/(m^2 K)] at the free surface, wall_heat: the 6 walls' (temperature [K], heat_transfer [W/(m^2 K)], 0:
         insulated) or none (docs/solver.md, "Temperature")."""
     def add_fill(self, sdf: Sdf, rotation: Sequence[float] = [1.0, 0.0, 0.0, 0.0],
@@ -264,10 +268,11 @@ class Simulation:
                      positions: Sequence[Sequence[float]] = [[0.0, 0.0, 0.0]],
                      rotations: Sequence[Sequence[float]] = [[1.0, 0.0, 0.0, 0.0]], boundary: str = "slip",
                      friction: float = 0.0, wetting: str = "neutral", temperature: float = 0.0,
-                     heat_transfer: float = 0.0) -> None:
+                     heat_transfer: float = 0.0, contact_angle: float = nan) -> None:
         """A collider moved by keyframes: times [s], positions [m], rotations (w, x, y, z); boundary "sticky",
         "slip" or "separate"; Coulomb friction [-]; wetting "air", "neutral" or "wet": what it is to the surface
-        tension (docs/solver.md, "Wetting"); with heat, a fixed temperature [K] and its heat_transfer coefficient
+        tension (docs/solver.md, "Wetting"), with "neutral" at contact_angle [rad] (20 to 160 degrees; nan: none, the
+        mirror alone); with heat, a fixed temperature [K] and its heat_transfer coefficient
         [W/(m^2 K)] to the sauce (0: insulated)."""
     def add_emitter(self, center: Sequence[float], direction: Sequence[float], radius: float, speed: float,
                     start: float = 0.0, stop: float = 1e30, mixture: Sequence[float] = ...,

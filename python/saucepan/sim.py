@@ -7,7 +7,7 @@ Units are SI: metres, seconds, kilograms, pascals.
 
     domain:     min [m], max [m], cell_size [m], gravity [m/s^2],
                 walls: {default, x-, x+, y-, y+, z-, z+}: a boundary name or {boundary, friction, velocity [m/s],
-                wetting}
+                wetting (air|neutral|wet), contact_angle [degree] (neutral)}
                 (boundaries: sticky, slip, separate, periodic)
     materials:  optional list of preset labels or inline {label, h, eta, sigma_y, density, kappa?, mu?};
                 every label named in a mixture that is not listed is looked up among the presets
@@ -24,7 +24,7 @@ Units are SI: metres, seconds, kilograms, pascals.
     fills:      [{shape: box|sphere|cylinder|mesh, ..., mixture: {label: weight}, velocity [m/s]}]
     emitters:   [{center [m], direction, radius [m], speed [m/s] or flow_rate [m^3/s], start [s], stop [s], mixture}]
     colliders:  [{shape: plane|box|sphere|cylinder|mesh, ..., boundary, friction, wetting (air|neutral|wet),
-                  motion: {times [s], positions [m], rotations [w, x, y, z]}}]
+                  contact_angle [degree] (neutral), motion: {times [s], positions [m], rotations [w, x, y, z]}}]
 """
 
 from __future__ import annotations
@@ -100,7 +100,8 @@ def build(description: dict, library: Library | None = None, cancel: _core.Cance
     sim = _core.Simulation(d["min"], d["max"], d["cell_size"], c.walls, d["gravity"],
                            c.materials,
                            mixing=c.mixing, model=c.model, calibration=c.calibration,
-                           wall_wetting=d["wall_wetting"], **c.heat, **c.solver)
+                           wall_wetting=d["wall_wetting"],
+                           wall_contact_angle=d["wall_contact_angle"], **c.heat, **c.solver)
     for i, f in enumerate(c.fills):
         if sim.add_fill(_sdf(f.shape, cancel), **f.args, cancel=cancel) == 0:
             raise InputError(f"fills[{i}]: the volume holds no particle inside the domain")

@@ -151,7 +151,7 @@ def check_results(out, env_cli=None):
     assert ["list", "constituents"] in [list(x) for x in panels["Sauce"]]
     assert not any(x[2] for x in panels["Sauce"] if x[0] == "prop")  # the mixture is locked too
     assert {"speed", "emit_start", "emit_end"} <= {x[1] for x in panels["Nozzle"] if x[0] == "prop"}
-    assert {"boundary", "friction", "wetting"} <= {x[1] for x in panels["Plate"] if x[0] == "prop"}
+    assert {"boundary", "friction", "wetting", "use_contact_angle", "contact_angle"} <= {x[1] for x in panels["Plate"] if x[0] == "prop"}
     # the cache, the Volume sequence and the surface mesh
     assert check["files"] == [f"{k}_{f:04d}.vdb" for k in ("particles", "surface") for f in (1, 2, 3)]
     assert check["volume_is_sequence"] and check["volume_frame_duration"] == 3
@@ -206,6 +206,7 @@ def check_results(out, env_cli=None):
     v, t = read_obj(cache / c["file"])  # the plate in its local frame, its scale applied
     assert np.allclose(v.min(0), [-0.015, -0.015, -0.002]) and np.allclose(v.max(0), [0.015, 0.015, 0.002])
     assert c["motion"]["frames"] == [1, 2, 3] and c["boundary"] == "sticky" and c["wetting"] == "neutral"
+    assert c["contact_angle"] == pytest.approx(70.0)  # [degree], the Plate's Contact Angle
     xs = [p[0] for p in c["motion"]["positions"]]
     assert xs[0] == pytest.approx(0.0, abs=1e-9) and xs[2] == pytest.approx(0.002) and 0 < xs[1] < 0.002
     m = read_manifest(cache)

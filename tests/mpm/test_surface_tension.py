@@ -259,20 +259,23 @@ def test_a_state_loaded_anywhere_continues_as_the_run_straight_through():
     assert steps(elsewhere, 30) == through != moved
 
 
-def sessile(wetting, floor="wall", seconds=0.5, R=0.004, dx=0.001):
+def sessile(wetting, floor="wall", seconds=0.5, R=0.004, dx=0.001, contact_angle=None):
     """A drop of radius R [m] set down touching a slip floor at z = 0 (a domain wall, or a box collider under it),
     without gravity, after @a seconds [s]: (contact angle [deg], height [m], base radius [m]). The angle is the
     spherical cap's through its height h and base radius a, theta = 2 atan(h / a); h is the highest particle plus
-    half a spacing, a the widest particle within a spacing of the floor plus half a spacing."""
+    half a spacing, a the widest particle within a spacing of the floor plus half a spacing. @a contact_angle
+    [degree]: the floor's, with wetting neutral."""
     L = 0.024
     c = L / 2
+    angle = {} if contact_angle is None else {"contact_angle": contact_angle}
     walls = {"default": {"boundary": "separate", "wetting": "air"},
-             "z-": {"boundary": "slip", "wetting": wetting if floor == "wall" else "air"}}
+             "z-": {"boundary": "slip", "wetting": wetting if floor == "wall" else "air",
+                    **(angle if floor == "wall" else {})}}
     lo = [0, 0, -0.004] if floor == "collider" else [0, 0, 0]
     extra = {}
     if floor == "collider":
         extra["colliders"] = [{"shape": "box", "min": [-0.01, -0.01, -0.01], "max": [L + 0.01, L + 0.01, 0.0],
-                               "boundary": "slip", "wetting": wetting}]
+                               "boundary": "slip", "wetting": wetting, **angle}]
     sim = simulation([newtonian()], {"min": lo, "max": [L, L, L], "cell_size": dx, "gravity": [0, 0, 0],
                                      "walls": walls},
                      fills=[{"shape": "sphere", "center": [c, c, R], "radius": R, "mixture": {"W": 1}}],
@@ -283,6 +286,21 @@ def sessile(wetting, floor="wall", seconds=0.5, R=0.004, dx=0.001):
     r = np.linalg.norm(x[:, :2] - x[:, :2].mean(axis=0), axis=1)
     a = r[x[:, 2] < dx / 2].max() + dx / 4
     return math.degrees(2 * math.atan(h / a)), h, a
+
+
+@pytest.mark.slow
+def test_a_contact_angle_sets_the_angle_a_drop_meets_the_floor_at():
+    """A neutral solid's contact_angle turns the sauce's surface at it (docs/solver.md, "Wetting": the mirrored
+    fraction shifted along the solid, and the normal on and in it turned to the angle, Brackbill et al.'s wall
+    adhesion): the drop below, on a floor at 60, 90 and 120 degrees, settles at 69, 88 and 104 degrees at 0.5 s
+    (1 mm cells, 4 cells a radius; 60, 85 and 107 at 0.67 mm), each within 16 degrees of its angle and 15 apart;
+    the same on a box collider as on the domain's wall. A wrong sign of the shift or of the normal's turn swaps
+    the order."""
+    got = {theta: sessile("neutral", contact_angle=theta)[0] for theta in (60, 90, 120)}
+    assert all(abs(got[t] - t) < 16 for t in got), got
+    assert got[60] < got[90] - 15 and got[120] > got[90] + 15, got
+    box = sessile("neutral", "collider", contact_angle=60)[0]
+    assert abs(box - got[60]) < 5, (box, got)
 
 
 @pytest.mark.slow
@@ -306,10 +324,10 @@ def test_wetting_is_the_same_for_any_thread_count_and_is_validated():
     a bad value is refused with the field named."""
     base = _scene({"label": "W", "h": 1.0, "eta": ETA, "sigma_y": 0.0, "density": RHO, "surface_tension": GAMMA})
     digests = {}
-    for name in ("air", "neutral", "wet", "default"):
+    for name in ("air", "neutral", "wet", "default", 60):
         for threads in (1, 2):
             scene = json.loads(json.dumps(base))
-            wet = {} if name == "default" else {"wetting": name}
+            wet = {} if name == "default" else {"contact_angle": name} if name == 60 else {"wetting": name}
             scene["domain"]["walls"] = {"default": "separate", "z-": {"boundary": "sticky", **wet}}
             scene["colliders"] = [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.004, 0.016, 0.0035],
                                    "boundary": "slip", **wet}]
@@ -318,15 +336,25 @@ def test_wetting_is_the_same_for_any_thread_count_and_is_validated():
             for _ in range(40):
                 sim.core.substep()
             digests[name, threads] = state_digest(sim, ("positions", "velocities", "kirchhoff_stress", "J"))
-    for name in ("air", "neutral", "wet"):
+    for name in ("air", "neutral", "wet", 60):
         assert digests[name, 1] == digests[name, 2], name
     assert digests["default", 1] == digests["neutral", 1]
-    assert len({digests[name, 1] for name in ("air", "neutral", "wet")}) == 3
+    assert len({digests[name, 1] for name in ("air", "neutral", "wet", 60)}) == 4
+    bad = [({"wetting": "sticky"}, "colliders[0].wetting: must be one of air, neutral, wet, got 'sticky'"),
+           ({"contact_angle": 10}, "colliders[0].contact_angle: must be >= 20 [degree], got 10"),
+           ({"contact_angle": 60, "wetting": "air"},
+            'colliders[0].contact_angle: applies with wetting "neutral" only (air beads and wet spreads, each at its '
+            'own angle), got 60 degrees with wetting "air"')]
+    for extra, message in bad:
+        scene = json.loads(json.dumps(base))
+        scene["colliders"] = [{"shape": "box", "min": [0, 0, 0], "max": [0.004, 0.004, 0.004], **extra}]
+        with pytest.raises(InputError) as e:
+            Simulation(scene)
+        assert str(e.value) == message
     scene = json.loads(json.dumps(base))
-    scene["colliders"] = [{"shape": "box", "min": [0, 0, 0], "max": [0.004, 0.004, 0.004], "wetting": "sticky"}]
-    with pytest.raises(InputError) as e:
+    scene["domain"]["walls"] = {"default": "separate", "z-": {"boundary": "slip", "contact_angle": 170}}
+    with pytest.raises(InputError, match=r"^domain\.walls\.z-\.contact_angle: must be <= 160 \[degree\], got 170$"):
         Simulation(scene)
-    assert str(e.value) == "colliders[0].wetting: must be one of air, neutral, wet, got 'sticky'"
 
 
 # Issue 32's acceptance tests (docs/solver.md, "Surface tension", Measured). SI units throughout.

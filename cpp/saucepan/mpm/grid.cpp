@@ -249,6 +249,18 @@ void Simulation::surfaceTensionImpulse(double dt)
                     mTensionGradient[n] = g / (2 * dx);
                     const double len = g.norm() / (2 * dx); // [1/m]
                     mTensionNormal[n] = len > kTensionFlat / dx ? Vec3(mTensionGradient[n] / len) : Vec3::Zero();
+                    // Brackbill, Kothe & Zemach's wall adhesion (1992, section 2.4): on and in a solid
+                    // with a contact angle theta, the normal is turned to it, n = -cos(theta) n_s + sin(theta) t,
+                    // n_s the solid's outward normal and t the direction along the solid of c~'s own normal, so
+                    // that the curvature -div n of the nodes next to the solid bends the surface to meet it at
+                    // theta (n points into the sauce: at 0 degrees, a film on the solid, n = -n_s)
+                    if (wet && !std::isnan(mTensionWallAngle[n]) && !mTensionNormal[n].isZero()) {
+                        const Vec3& ns = mTensionWall[n];
+                        const Vec3 t = mTensionNormal[n] - mTensionNormal[n].dot(ns) * ns;
+                        const double theta = mTensionWallAngle[n];
+                        if (t.norm() > 1e-6)
+                            mTensionNormal[n] = -std::cos(theta) * ns + std::sin(theta) * t.normalized();
+                    }
                     if (mNodeMass[n] > 0 && !mTensionNormal[n].isZero()) mTensionBand[s] = 1;
                 }
     });
@@ -554,6 +566,15 @@ void Simulation::wetSolids(std::vector<double>& c)
     //     Neutral: c(x) = c0(x) + c0(x - 2 d n)   (the particles mirrored across the surface: a node next to it
     //              has its kernel's missing part back, one inside is the mirror of one outside), so that the
     //              surface continues straight into the solid: the sauce meets it square (90 degrees);
+    //              at a contact angle theta other than 90 degrees (through the sauce), the image shifted along the
+    //              solid: c(x) = c0(x) + c0(x - 2 d n + 2 d cot(theta) e), e the unit direction along the solid
+    //              from the sauce towards the air (-grad c0 at the foot x - d n, less its normal part). A surface
+    //              that meets the solid at theta is then continued straight into it (the image of its point at
+    //              height d lies on the continuation at depth d), as Afkhami & Bussmann (2008, "Height functions
+    //              for applying contact angles to 2D VOF simulations", Int. J. Numer. Meth. Fluids 57:453) continue
+    //              the heights into the wall's ghost cells; theta < 90 carries more sauce into the solid (towards
+    //              Wet), theta > 90 less (towards Air); the normal on and in the solid is turned to theta too
+    //              (surfaceTensionImpulse, Brackbill et al.'s wall adhesion);
     //     Wet:     the same outside, and c = 1 inside: the solid is sauce, the free surface runs on into the
     //              solid's and the sauce's edge spreads along it (a wetting contact, under 90 degrees);
     // c0 the fraction from the particles, limited to 1. Without the mirrored part a node on the surface holds half
@@ -563,6 +584,8 @@ void Simulation::wetSolids(std::vector<double>& c)
     if (!wettingSolids()) return;
     const double dx = mDomain.dx;
     mTensionWet.assign(c.begin(), c.end());
+    mTensionWall.assign(c.size(), Vec3::Zero());
+    mTensionWallAngle.assign(c.size(), kNoContactAngle);
     auto sample = [&](const Vec3& x) { // trilinear, over the active nodes (0 elsewhere) [-]
         const Vec3 g = (x - mDomain.lo) / dx;
         int l0[3];
@@ -608,11 +631,13 @@ void Simulation::wetSolids(std::vector<double>& c)
             const internal::PosedCollider* nearest = nullptr; // the nearest if a collider, with its local point
             Vec3 local, normal = Vec3::Zero();
             Wetting how = Wetting::Air;
+            double theta = kNoContactAngle; // [rad], the nearest solid's contact angle (Neutral; NaN: none)
             for (const internal::PosedCollider& pc : mPosedColliders) {
                 if (pc.collider->wetting == Wetting::Air || !pc.mayHold(xi, kWetReach * dx)) continue;
                 const Vec3 at = pc.toLocal(xi);
                 const double phi = pc.collider->sdf->phi(at); // [m], < 0 inside
-                if (phi < d) d = phi, nearest = &pc, local = at, how = pc.collider->wetting;
+                if (phi < d)
+                    d = phi, nearest = &pc, local = at, how = pc.collider->wetting, theta = pc.collider->contactAngle;
             }
             for (int a = 0; a < 3; ++a) {
                 if (mPeriodic[a]) continue;
@@ -620,7 +645,8 @@ void Simulation::wetSolids(std::vector<double>& c)
                     const Wall& w = mDomain.walls[2 * a + side];
                     const double phi = (side ? mNumCells[a] - idx[a] : idx[a]) * dx; // [m], < 0 beyond the wall
                     if (w.wetting != Wetting::Air && phi < d)
-                        d = phi, nearest = nullptr, normal = wallNormal(a, side), how = w.wetting;
+                        d = phi, nearest = nullptr, normal = wallNormal(a, side), how = w.wetting,
+                        theta = w.contactAngle;
                 }
             }
             if (how == Wetting::Air) return;
@@ -628,9 +654,35 @@ void Simulation::wetSolids(std::vector<double>& c)
                 mTensionWet[n] = 1.0;
                 return;
             }
-            if (c[n] >= 1.0) return; // min(1, c + anything >= 0) is 1 already: as it came
+            const bool angle = how == Wetting::Neutral && !std::isnan(theta);
+            const bool turn = angle && d <= 0; // the normal's wall condition here (surfaceTensionImpulse)
+            if (c[n] >= 1.0 && !turn) return; // min(1, c + anything >= 0) is 1 already: as it came
             if (nearest) normal = nearest->worldGradient(local); // only the nearest solid's normal is needed
-            mTensionWet[n] = std::min(1.0, c[n] + (d == 0 ? c[n] : sample(xi - 2 * d * normal)));
+            if (turn) {
+                mTensionWall[n] = normal;
+                mTensionWallAngle[n] = theta;
+            }
+            if (c[n] >= 1.0) return;
+            if (d == 0) {
+                mTensionWet[n] = std::min(1.0, 2 * c[n]);
+                return;
+            }
+            Vec3 image = xi - 2 * d * normal; // the mirror point [m]
+            if (angle && std::abs(std::cos(theta)) > 1e-12) {
+                // the image shifted along the solid by 2 d cot(theta) e, e the direction along it from the sauce
+                // towards the air at the foot x - d n: -grad c0 there, less its normal part
+                const Vec3 foot = xi - d * normal;
+                Vec3 g;
+                for (int a = 0; a < 3; ++a) {
+                    Vec3 h = Vec3::Zero();
+                    h[a] = dx;
+                    g[a] = (sample(foot + h) - sample(foot - h)) / (2 * dx); // [1/m]
+                }
+                g -= g.dot(normal) * normal;
+                const double gn = g.norm();
+                if (gn > kTensionFlat / dx) image -= 2 * d / std::tan(theta) * g / gn;
+            }
+            mTensionWet[n] = std::min(1.0, c[n] + sample(image));
         }); });
     errors.rethrow();
     c.swap(mTensionWet);

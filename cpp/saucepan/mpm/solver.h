@@ -32,6 +32,7 @@
 #include <array>
 #include <cmath>
 #include <atomic>
+#include <limits>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -58,20 +59,29 @@ enum class Boundary {
     Periodic, ///< domain walls only: the opposite walls are the same (both must be periodic)
 };
 
-/// @brief One wall of the domain box.
 /// @brief What a solid is to the surface tension's volume fraction c (grid.cpp, wetSolids), and so the contact
 /// angle the sauce makes with it (docs/solver.md, "Surface tension: wetting").
 enum class Wetting {
     Air,     ///< c = 0 inside, as in air: the sauce's surface wraps along the solid, a non-wetting contact
-    Neutral, ///< c inside mirrored from outside across the surface: the surface meets the solid square (90 deg)
+    Neutral, ///< c inside mirrored from outside across the surface, shifted along it for a contact angle other
+             ///< than 90 degrees: the surface meets the solid at the solid's contactAngle
     Wet,     ///< c = 1 inside, as in sauce: the sauce's surface runs into the solid's, a wetting contact
 };
 
+/// Wetting::Neutral without a contact angle: the mirrored fraction alone (docs/solver.md, "Wetting").
+constexpr double kNoContactAngle = std::numeric_limits<double>::quiet_NaN();
+/// Wetting::Neutral's contact angles [rad]: 20 to 160 degrees (the fraction's shift along the solid, 2 |d| cot theta,
+/// stays within 11 cells; nearer 0 or 180 degrees Wetting::Wet or Wetting::Air is the contact).
+constexpr double kMinContactAngle = 0.3490658503988659, kMaxContactAngle = 2.792526803190927;
+
+/// @brief One wall of the domain box.
 struct Wall {
     Boundary type = Boundary::Separate;  ///< how the wall treats the nodes on or beyond it
     double friction = 0.0;        ///< Coulomb friction coefficient [-]
     Vec3 velocity = Vec3::Zero(); ///< wall velocity [m/s] (moving plates, e.g. the rheometer)
     Wetting wetting = Wetting::Neutral; ///< surface tension only
+    double contactAngle = kNoContactAngle; ///< Wetting::Neutral: the angle through the sauce it meets the wall at
+                                           ///< [rad] (NaN: none, the mirror alone)
     double temperature = 0;       ///< Heat only: the wall's fixed temperature [K] (heatTransfer > 0)
     double heatTransfer = 0;      ///< Heat only: heat transfer coefficient to the sauce [W/(m^2 K)]; 0: insulated
 };
@@ -193,6 +203,8 @@ struct Collider {
     Boundary type = Boundary::Slip; ///< not Boundary::Periodic
     double friction = 0.0; ///< Coulomb friction coefficient [-]
     Wetting wetting = Wetting::Neutral; ///< surface tension only
+    double contactAngle = kNoContactAngle; ///< Wetting::Neutral: the angle through the sauce it meets the solid
+                                           ///< at [rad] (NaN: none, the mirror alone)
     double temperature = 0;  ///< Heat only: the solid's fixed temperature [K] (heatTransfer > 0)
     double heatTransfer = 0; ///< Heat only: heat transfer coefficient to the sauce [W/(m^2 K)]; 0: insulated
 };
@@ -693,6 +705,9 @@ private:
     // blending only (Mixing::Blend, K > 1), or surface tension:
     std::vector<double> mNodeVolume;            // sum_p V_p w_ip, eq. (43)'s denominator [m^3]
     std::vector<double> mTensionWet;            // surface tension with wetting solids: c inside them (wetSolids)
+    std::vector<Vec3> mTensionWall;             // per node on or in a solid with a contact angle: its normal, out
+                                                // of the solid (wetSolids)
+    std::vector<double> mTensionWallAngle;      // and the angle [rad] (NaN: no contact angle there)
     // surface tension only (grid.cpp, surfaceTensionImpulse; scratch, sized each substep):
     std::vector<double> mNodeGamma;             // sum_p V_p w_ip gamma_p [N m^2], when the gammas differ
     std::vector<double> mTensionFraction;       // volume fraction c_i [-], then smoothed

@@ -14,8 +14,8 @@ Every error names the path of the bad field, the value and what is allowed, e.g.
 The modules, by concern: :mod:`.limits` (every limit, once), :mod:`.fields` (:class:`Field` and the checks of one
 value and one section, :func:`validate`, and the file helpers of the command line), :mod:`.simulation` (the
 simulation description's sections and :func:`check_simulation`), :mod:`.timestep` (:func:`time_step_message`),
-:mod:`.scene` (the sections a scene file adds) and :mod:`.preset` (:data:`PRESET_SCHEMA`). Every name is importable
-from here.
+:mod:`.scene` (the sections a scene file adds), :mod:`.preset` (:data:`PRESET_SCHEMA`), :mod:`.heat` (temperature)
+and :mod:`.wetting` (a solid's wetting and contact angle). Every name is importable from here.
 """
 
 from .fields import (REQUIRED, Field, check_choice, check_field, check_fields, check_int, check_known, check_nonzero,

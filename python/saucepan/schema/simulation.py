@@ -21,6 +21,7 @@ from .limits import (BOUNDARIES, COLLIDER_BOUNDARIES, MAX_COLLIDERS, MAX_CONSTIT
                      MAX_ETA, MAX_FILLS, MAX_GRAVITY, MAX_GRID_CELLS, MAX_H, MAX_MODULUS, MAX_SIGMA_Y, MAX_SPEED,
                      MAX_SURFACE_TENSION, MAX_THREADS, MESH_VOXELS_PER_CELL_MAX, MIN_CELL_SIZE, MIN_VOXEL_SIZE, WALLS)
 from .heat import DOMAIN_HEAT, ITEM_HEAT, SOLID_HEAT, check_heat
+from .wetting import CONTACT_ANGLE, WETTING_DOC, WETTINGS, contact_angle
 from .preset import LABEL_ALLOWED, is_label
 
 if TYPE_CHECKING:
@@ -55,16 +56,12 @@ DOMAIN: dict[str, Field] = {
     **DOMAIN_HEAT,
 }
 
-#: What a solid is to the surface tension (docs/solver.md, "Wetting"), and so the angle the sauce meets it at.
-WETTINGS = ("air", "neutral", "wet")
-WETTING_DOC = ("surface tension only: what the solid is to the sauce's volume fraction: air (the sauce beads, "
-               "about 180 degrees), neutral (mirrored, 90 degrees) or wet (sauce: it spreads, towards 0 degrees)")
-
 WALL: dict[str, Field] = {
     "boundary": Field("string", default="separate", choices=BOUNDARIES, doc="what the wall does to the sauce"),
     "friction": Field("number", default=0.0, lo=0, hi=10, doc="Coulomb friction coefficient [-]"),
     "velocity": Field("vec3", default=(0.0, 0.0, 0.0), hi=MAX_SPEED, unit="m/s", doc="wall velocity"),
     "wetting": Field("string", default="neutral", choices=WETTINGS, doc=WETTING_DOC),
+    "contact_angle": CONTACT_ANGLE,
     **SOLID_HEAT,
 }
 
@@ -183,6 +180,7 @@ COLLIDER: dict[str, Field] = {  # besides the shape's fields
                       doc="sticky: no slip; slip: normal velocity removed; separate: slip that lets go"),
     "friction": Field("number", default=0.0, lo=0, hi=10, doc="Coulomb friction coefficient [-]"),
     "wetting": Field("string", default="neutral", choices=WETTINGS, doc=WETTING_DOC),
+    "contact_angle": CONTACT_ANGLE,
     "motion": Field("any", default={"times": [0.0], "positions": [[0, 0, 0]], "rotations": [[1, 0, 0, 0]]},
                     doc="rigid keyframes, linear in position and slerped in rotation (default: at rest)"),
     **SOLID_HEAT,
@@ -245,7 +243,7 @@ def check_domain(dom: Any) -> tuple[dict[str, Any], list[tuple]]:
                          "domain")
     wd = check_object(v.pop("walls"), "domain.walls", "an object of wall: boundary")
     check_known(wd, "domain.walls", ("default",) + WALLS)
-    walls, wetting, heat = [], [], []
+    walls, wetting, angles, heat = [], [], [], []
     for w in WALLS:
         spec = wd.get(w, wd.get("default", WALL["boundary"].default))
         spec = {"boundary": spec} if isinstance(spec, str) else spec
@@ -253,8 +251,10 @@ def check_domain(dom: Any) -> tuple[dict[str, Any], list[tuple]]:
                                                             "velocity")
         walls.append((s["boundary"], s["friction"], s["velocity"]))
         wetting.append(s["wetting"])
+        angles.append(contact_angle(s, f"domain.walls.{w}"))
         heat.append((s["temperature"], s["heat_transfer"]))
     v["wall_wetting"] = wetting  # the core's Simulation(wall_wetting=...)
+    v["wall_contact_angle"] = angles  # [rad]
     v["wall_heat"] = heat        # for check_heat
     return v, walls
 
@@ -484,6 +484,7 @@ def check_simulation(d: Any, library: Library) -> CheckedSimulation:
         cp = f"colliders[{i}]"
         shape = check_shape(check_object(c, cp), cp, COLLIDER_SHAPES, COLLIDER, dx)
         v = check_fields(c, cp, COLLIDER)
+        v["contact_angle"] = contact_angle(v, cp)
         v.update(check_motion(v.pop("motion"), f"{cp}.motion"))
         out.colliders.append(Item(shape, v))
     check_heat(out, domain.pop("wall_heat"), WALLS)

@@ -53,6 +53,8 @@ def build():
     col = box("Plate", (0.03, 0.03, 0.004), (0.0, 0.0, 0.004))
     col.saucepan.type = "COLLIDER"
     col.saucepan.boundary = "sticky"
+    col.saucepan.use_contact_angle = True
+    col.saucepan.contact_angle = 70.0  # [degree] (the Domain's surface tension is off: it changes no frame)
     col.keyframe_insert("location", frame=1)  # an animated collider: sampled per frame into the scene file
     col.location.x = 0.002
     col.keyframe_insert("location", frame=3)
