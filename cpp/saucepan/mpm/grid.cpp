@@ -254,7 +254,8 @@ void Simulation::surfaceTensionImpulse(double dt)
                     // n_s the solid's outward normal and t the direction along the solid of c~'s own normal, so
                     // that the curvature -div n of the nodes next to the solid bends the surface to meet it at
                     // theta (n points into the sauce: at 0 degrees, a film on the solid, n = -n_s)
-                    if (wet && !std::isnan(mTensionWallAngle[n]) && !mTensionNormal[n].isZero()) {
+                    if (wet && !mTensionWallAngle.empty() && !std::isnan(mTensionWallAngle[n]) &&
+                        !mTensionNormal[n].isZero()) {
                         const Vec3& ns = mTensionWall[n];
                         const Vec3 t = mTensionNormal[n] - mTensionNormal[n].dot(ns) * ns;
                         const double theta = mTensionWallAngle[n];
@@ -584,8 +585,12 @@ void Simulation::wetSolids(std::vector<double>& c)
     if (!wettingSolids()) return;
     const double dx = mDomain.dx;
     mTensionWet.assign(c.begin(), c.end());
-    mTensionWall.assign(c.size(), Vec3::Zero());
-    mTensionWallAngle.assign(c.size(), kNoContactAngle);
+    // the normal's wall condition: only with a contact angle somewhere (else no per-node storage at all)
+    bool angles = false;
+    for (const Collider& col : mColliders) angles = angles || !std::isnan(col.contactAngle);
+    for (const Wall& w : mDomain.walls) angles = angles || !std::isnan(w.contactAngle);
+    mTensionWall.assign(angles ? c.size() : 0, Vec3::Zero());
+    mTensionWallAngle.assign(angles ? c.size() : 0, kNoContactAngle);
     auto sample = [&](const Vec3& x) { // trilinear, over the active nodes (0 elsewhere) [-]
         const Vec3 g = (x - mDomain.lo) / dx;
         int l0[3];
