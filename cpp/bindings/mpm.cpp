@@ -334,8 +334,9 @@ void bindMpm(py::module_& m)
            py::arg("friction") = 0.0, py::arg("wetting") = "neutral", py::arg("temperature") = 0.0,
            py::arg("heat_transfer") = 0.0, py::arg("contact_angle") = kNoContactAngle,
            "A collider moved by keyframes (times [s], positions [m], rotations wxyz); wetting (air, neutral or wet): "
-           "what it is to the surface tension, and with neutral its contact_angle [rad] (NaN: none, the mirror alone); with heat, a fixed temperature [K] and its heat_transfer coefficient "
-           "[W/(m^2 K)] to the sauce (0: insulated).")
+           "what it is to the surface tension, and with neutral its contact_angle [rad] (NaN: none, the mirror "
+           "alone); with heat, a fixed temperature [K] and its heat_transfer coefficient [W/(m^2 K)] to the sauce "
+           "(0: insulated).")
         .def("add_emitter", [](PySimulation& s, std::array<double, 3> c, std::array<double, 3> dir, double radius,
                                double speed, double start, double stop, const std::vector<double>& mixture,
                                double jitter, double temperature) {

@@ -151,7 +151,8 @@ def check_results(out, env_cli=None):
     assert ["list", "constituents"] in [list(x) for x in panels["Sauce"]]
     assert not any(x[2] for x in panels["Sauce"] if x[0] == "prop")  # the mixture is locked too
     assert {"speed", "emit_start", "emit_end"} <= {x[1] for x in panels["Nozzle"] if x[0] == "prop"}
-    assert {"boundary", "friction", "wetting", "use_contact_angle", "contact_angle"} <= {x[1] for x in panels["Plate"] if x[0] == "prop"}
+    plate = {x[1] for x in panels["Plate"] if x[0] == "prop"}
+    assert {"boundary", "friction", "wetting", "use_contact_angle", "contact_angle"} <= plate
     # the cache, the Volume sequence and the surface mesh
     assert check["files"] == [f"{k}_{f:04d}.vdb" for k in ("particles", "surface") for f in (1, 2, 3)]
     assert check["volume_is_sequence"] and check["volume_frame_duration"] == 3

@@ -278,8 +278,8 @@ void Simulation::surfaceTensionImpulse(double dt)
     // dx^3); a column that meets a node a wetting solid set has none): c~'s box filter blurs the surface across,
     // which bends a small sphere's heights more (the 5-cell drop's curvature read +14%), and each node takes the
     // (1, 2, 1)^2 / 16 mean of the curvatures of the 3 x 3 columns around its own (from 5 x 5 heights), for the
-    // particles' noise in c. Every node of a column sees the same surface: the force's curvature is the surface's, wherever
-    // in the band the weight 2 c puts it, with no carrying. Where a column does not reach both the air and the
+    // particles' noise in c. Every node of a column sees the same surface: the force's curvature is the surface's,
+    // wherever in the band the weight 2 c puts it, with no carrying. Where a column does not reach both the air and the
     // sauce (a thread or sheet under a few cells, a surface too steep for the axis) the node keeps the divergence
     // curvature carried to the surface (below).
     // A node of slot s at local (i[0], i[1], i[2]); step() moves it one node along axis a (d = +-1) through the

@@ -355,7 +355,7 @@ class Baker:
         frame. ``writing`` lists them as the bake's own; it is cleared once they are gone (kept if one stays)."""
         f = manifest["writing"]
         left = False
-        for kind in FRAME_KINDS:
+        for kind in self._kinds():  # the kinds bake.json lists as the bake's (cache.folder.listed_files)
             try:
                 frame_path(self.out, kind, f).unlink(missing_ok=True)
             except OSError:
