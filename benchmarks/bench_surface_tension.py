@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_surface_tension.py [--gamma 0.07] [--cells 0.0005] [--steps 40] [--threads N]
     .venv/bin/python benchmarks/bench_surface_tension.py --scene presets/scenes/nozzle_honey50_mayo50.preview.json \
         [--gamma 0.05] [--seconds 1.0] [--state FILE] [--steps 200] [--threads N] [--only with|without]
+        [--force csf|balanced]
 
 Without --scene: a cube of thin Newtonian sauce (eta 0.2 Pa s, rho 1100 kg/m^3, 8 mm, the scene of docs/solver.md
 "Surface tension") without gravity, stepped with the projection for --steps substeps of the same dt (the capillary
@@ -19,7 +20,7 @@ Both runs go in one process, a substep of each in turn (the order swapped every 
 machine's drift meets both alike. It prints each run's particle-substeps per second and the ratio of their times
 per substep (of the totals, of the medians, and the median and quartiles of the substep-by-substep ratios); run it
 as two whole processes with --only with and --only without, run in turn, to compare them. The force's share is the
-ratio's distance from 1.
+ratio's distance from 1. --force sets solver.surface_tension_force of the run with the force (default csf).
 """
 
 from __future__ import annotations
@@ -41,23 +42,23 @@ from saucepan.presets import Library, load_library  # noqa: E402
 from saucepan.sim import Simulation  # noqa: E402
 
 
-def drop(gamma: float, cell: float, threads: int | None) -> Simulation:
+def drop(gamma: float, cell: float, threads: int | None, force: str = "csf") -> Simulation:
     m = Material(label="W", name="thin sauce", h=1.0, eta=0.2, sigma_y=0.0, density=1100.0, surface_tension=gamma)
     L = 0.024  # [m]
     scene = {"domain": {"min": [0, 0, 0], "max": [L, L, L], "cell_size": cell, "gravity": [0, 0, 0],
                         "walls": {"default": "slip"}},
              "materials": ["W"],
              "fills": [{"shape": "box", "min": [L / 3] * 3, "max": [2 * L / 3] * 3, "mixture": {"W": 1}}],
-             "solver": {"surface_tension": "on"}}
+             "solver": {"surface_tension": "on", "surface_tension_force": force}}
     if threads:
         scene["solver"]["threads"] = threads
     return Simulation(scene, Library({"W": m}, {}))
 
 
 def scene_with_gamma(data: dict, library: Library, gamma: float, threads: int | None,
-                     wetting: str | None = None) -> Simulation:
+                     wetting: str | None = None, force: str = "csf") -> Simulation:
     """The scene @a data with surface_tension @a gamma [N/m] on every material: the library's and inline ones;
-    with @a wetting, that wetting on every domain wall and collider."""
+    with @a wetting, that wetting on every domain wall and collider; @a force: solver.surface_tension_force."""
     d = copy.deepcopy(data)
     if wetting:
         walls = d["domain"].setdefault("walls", {})
@@ -73,6 +74,7 @@ def scene_with_gamma(data: dict, library: Library, gamma: float, threads: int | 
     lib = Library({k: dataclasses.replace(m, surface_tension=gamma) for k, m in library.materials.items()},
                   library.aliases)
     d.setdefault("solver", {})["surface_tension"] = "on"  # the materials' gamma acts (solver.surface_tension)
+    d["solver"]["surface_tension_force"] = force
     if threads:
         d["solver"]["threads"] = threads
     return Simulation(d, lib)
@@ -116,6 +118,7 @@ def main() -> None:
                     help="with --scene: this wetting on every wall and collider in the timed runs (the state is the "
                          "scene's own)")
     ap.add_argument("--only", choices=["with", "without"], help="run one of the two (to time whole processes in turn)")
+    ap.add_argument("--force", choices=["csf", "balanced"], default="csf", help="solver.surface_tension_force")
     a = ap.parse_args()
     if a.gamma is None:
         a.gamma = 0.05 if a.scene else 0.07
@@ -125,12 +128,12 @@ def main() -> None:
         data, library, state = scene_state(a)
 
         def make(gamma: float) -> Simulation:
-            sim = scene_with_gamma(data, library, gamma, a.threads, a.wetting)
+            sim = scene_with_gamma(data, library, gamma, a.threads, a.wetting, a.force)
             sim.core.load_state(state)
             return sim
     else:
         def make(gamma: float) -> Simulation:
-            return drop(gamma, a.cells, a.threads)
+            return drop(gamma, a.cells, a.threads, a.force)
     dt = make(a.gamma).core.stable_dt()  # the capillary bound's, or the state's: one dt for both runs
     runs = [(label, gamma) for label, gamma in (("with", a.gamma), ("without", 0.0)) if a.only in (None, label)]
     sims = [make(gamma) for _, gamma in runs]

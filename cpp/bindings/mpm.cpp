@@ -171,6 +171,7 @@ void bindMpm(py::module_& m)
                          const std::string& integrator, double pressureTolerance, int pressureMaxIterations,
                          double elasticStrain, double referenceRate, const std::string& preconditioner,
                          const std::string& volumeRatio, const std::string& boundaryPosition,
+                         const std::string& tensionForce,
                          const std::vector<std::string>& wallWetting, bool heat, double airTemperature,
                          double airHeatTransfer, const std::vector<std::pair<double, double>>& wallHeat,
                          const std::vector<double>& wallContactAngle) {
@@ -236,6 +237,10 @@ void bindMpm(py::module_& m)
                  else if (boundaryPosition == "surface") s.boundaryPosition = BoundaryPosition::Surface;
                  else throw DomainError("solver.boundary_position: must be 'nodes' or 'surface', got '" +
                                         boundaryPosition + "'");
+                 if (tensionForce == "csf") s.tensionForce = TensionForce::Csf;
+                 else if (tensionForce == "balanced") s.tensionForce = TensionForce::Balanced;
+                 else throw DomainError("solver.surface_tension_force: must be 'csf' or 'balanced', got '" +
+                                        tensionForce + "'");
                  s.heat.enabled = heat;
                  s.heat.airTemperature = airTemperature;
                  s.heat.airTransfer = airHeatTransfer;
@@ -251,6 +256,7 @@ void bindMpm(py::module_& m)
              py::arg("pressure_max_iterations") = 500, py::arg("elastic_strain") = 0.02,
              py::arg("reference_rate") = 10.0, py::arg("pressure_preconditioner") = "incomplete_cholesky",
              py::arg("volume_ratio") = "cell", py::arg("boundary_position") = "nodes",
+             py::arg("surface_tension_force") = "csf",
              py::arg("wall_wetting") = std::vector<std::string>{}, py::arg("heat") = false,
              py::arg("air_temperature") = 293.15, py::arg("air_heat_transfer") = 0.0,
              py::arg("wall_heat") = std::vector<std::pair<double, double>>{},
@@ -269,6 +275,8 @@ void bindMpm(py::module_& m)
              "reference_rate [1/s]; pressure_preconditioner: 'incomplete_cholesky' (IC(0)) or 'jacobi', of the "
              "projection's CG; volume_ratio: 'cell' (F-bar) or 'particle', the explicit path's J in the bulk stress; "
              "boundary_position: 'nodes' or 'surface' (ghost velocities), where the solids' conditions act; "
+             "surface_tension_force: 'csf' (the continuum surface force on the nodes) or 'balanced' (projection "
+             "only: a pressure gamma kappa's traction in the pressure solve's operator); "
              "wall_wetting: 6 of air, neutral, wet (or none: all neutral), what the walls are to the surface tension; "
              "wall_contact_angle: 6 angles [rad] the sauce meets the neutral walls at, NaN for none (or none at all); "
              "heat: temperature as state (particles carry one, heat conducts; the materials' conductivity [W/(m K)], "

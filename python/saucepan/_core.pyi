@@ -232,6 +232,7 @@ class Simulation:
                  pressure_max_iterations: int = 500, elastic_strain: float = 0.02,
                  reference_rate: float = 10.0, pressure_preconditioner: str = "incomplete_cholesky",
                  volume_ratio: str = "cell", boundary_position: str = "nodes",
+                 surface_tension_force: str = "csf",
                  wall_wetting: Sequence[str] = [], heat: bool = False, air_temperature: float = 293.15,
                  air_heat_transfer: float = 0.0, wall_heat: Sequence[tuple[float, float]] = [],
                  wall_contact_angle: Sequence[float] = []) -> None:
@@ -246,6 +247,8 @@ class Simulation:
         [1/s]; pressure_preconditioner "incomplete_cholesky" (IC(0)) or "jacobi", of the projection's CG;
         volume_ratio "cell" (F-bar, the default) or "particle": the explicit path's J in the bulk stress;
         boundary_position "nodes" (the default) or "surface" (ghost velocities): where the solids' conditions act;
+        surface_tension_force "csf" (the default, the continuum surface force on the nodes) or "balanced" (the
+        projection only: a pressure gamma kappa's traction in the pressure solve's operator, docs/solver.md);
         wall_wetting: the 6 walls' "air", "neutral" or "wet" (empty: all "neutral"), what each is to the surface
         tension (docs/solver.md, "Wetting"), and wall_contact_angle the angles [rad] the sauce meets the neutral
         ones at (20 to 160 degrees; nan, or empty for all: none, the mirror alone); heat: temperature as state (the

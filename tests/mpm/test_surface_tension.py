@@ -259,12 +259,12 @@ def test_a_state_loaded_anywhere_continues_as_the_run_straight_through():
     assert steps(elsewhere, 30) == through != moved
 
 
-def sessile(wetting, floor="wall", seconds=0.5, R=0.004, dx=0.001, contact_angle=None):
+def sessile(wetting, floor="wall", seconds=0.5, R=0.004, dx=0.001, contact_angle=None, **solver):
     """A drop of radius R [m] set down touching a slip floor at z = 0 (a domain wall, or a box collider under it),
     without gravity, after @a seconds [s]: (contact angle [deg], height [m], base radius [m]). The angle is the
     spherical cap's through its height h and base radius a, theta = 2 atan(h / a); h is the highest particle plus
     half a spacing, a the widest particle within a spacing of the floor plus half a spacing. @a contact_angle
-    [degree]: the floor's, with wetting neutral."""
+    [degree]: the floor's, with wetting neutral; @a solver: more solver fields."""
     L = 0.024
     c = L / 2
     angle = {} if contact_angle is None else {"contact_angle": contact_angle}
@@ -279,7 +279,7 @@ def sessile(wetting, floor="wall", seconds=0.5, R=0.004, dx=0.001, contact_angle
     sim = simulation([newtonian()], {"min": lo, "max": [L, L, L], "cell_size": dx, "gravity": [0, 0, 0],
                                      "walls": walls},
                      fills=[{"shape": "sphere", "center": [c, c, R], "radius": R, "mixture": {"W": 1}}],
-                     solver={"surface_tension": "on"}, **extra)
+                     solver={"surface_tension": "on", **solver}, **extra)
     sim.advance(seconds)
     x = np.asarray(sim.positions)
     h = x[:, 2].max() + dx / 4
@@ -392,19 +392,19 @@ def semi_axes(sim):
     return np.sqrt(5 * ((x - x.mean(axis=0)) ** 2).mean(axis=0))
 
 
-def mode2_oscillation(sauce):
-    """A drop of @a sauce (a Material with its surface_tension), R = 5 mm in 0.5 mm cells (10 cells a radius) in a
-    24 mm box without gravity, released at rest as a prolate ellipsoid: the sphere fill's particles stretched about
-    their centroid by 1.1 along x and 1 / sqrt(1.1) across (volume kept; each particle keeps its volume, b_e = I: the
-    ellipsoid starts stress free). Its x semi-axis less the mean of y and z, over R, sampled every 4 ms for three
-    Rayleigh periods (0.36 s, 1,530 substeps, 89 s of CPU on 2 threads) and fitted by a damped cosine: (period
-    over Rayleigh's - 1, decay rate over Lamb's - 1 with nu = eta / rho, the fit's rms misfit, the drop's largest
-    speed at the end [m/s])."""
-    dx, R, L = 0.0005, 0.005, 0.024
+def mode2_oscillation(sauce, dx=0.0005, samples=90, **solver):
+    """A drop of @a sauce (a Material with its surface_tension), R = 5 mm in @a dx [m] cells (0.5 mm: 10 cells a
+    radius) in a 24 mm box without gravity (@a solver: more solver fields), released at rest as a prolate ellipsoid:
+    the sphere fill's particles stretched about their centroid by 1.1 along x and 1 / sqrt(1.1) across (volume
+    kept; each particle keeps its volume, b_e = I: the ellipsoid starts stress free). Its x semi-axis less the mean
+    of y and z, over R, sampled every 4 ms (@a samples times; 90: three Rayleigh periods, 0.36 s, 1,530 substeps, 89
+    s of CPU on 2 threads) and fitted by a damped cosine: (period over Rayleigh's - 1, decay rate over Lamb's - 1
+    with nu = eta / rho, the fit's rms misfit, the drop's largest speed at the end [m/s])."""
+    R, L = 0.005, 0.024
     sim = simulation([sauce], {"min": [0, 0, 0], "max": [L, L, L], "cell_size": dx, "gravity": [0, 0, 0],
                                "walls": {"default": "separate"}},
                      fills=[{"shape": "sphere", "center": [L / 2] * 3, "radius": R, "mixture": {sauce.label: 1}}],
-                     solver={"integrator": "projection", "surface_tension": "on"})
+                     solver={"integrator": "projection", "surface_tension": "on", **solver})
     sim.core.threads = 2
     x = sim.positions  # a writable view
     c = x.mean(axis=0)
@@ -414,7 +414,7 @@ def mode2_oscillation(sauce):
     omega = math.sqrt(8 * gamma / (sauce.density * R0 ** 3))   # Rayleigh, l = 2 [rad/s]
     beta = (2 - 1) * (2 * 2 + 1) * (sauce.eta / sauce.density) / R0 ** 2  # Lamb, l = 2 [1/s]
     t, y = [], []
-    for k in range(91):
+    for k in range(samples + 1):
         if k:
             sim.advance(0.004)
         a = semi_axes(sim)
@@ -455,10 +455,12 @@ def test_wo_drop_oscillation_decays_at_lambs_rate(wo_oscillation):
     at 1 /s, 0.0108 Pa s at the oscillation's few /s; its yield stress, 0.016 Pa, is 1/600 of the Laplace pressure
     2 gamma / R and does not hold the drop. Measured -17% here, and -30% at 15 cells a radius (R = 6 mm, 0.4 mm
     cells). At these 10 cells a Newtonian drop of Wo's consistency decays at Lamb's rate within 0.4% (the next
-    test), a Bingham one within 0.9%, a power-law one (Wo's h, no yield stress) 38% slower, so here the gap is Wo's
-    rheology meeting this flow. It is not a converged figure: the Newtonian drop reads -38% at 12.5 cells and -7.6%
-    at 15, where the height-function force feeds the mode (an almost inviscid drop's amplitude grows at 0.7 /s);
-    why is not found (docs/solver.md, Surface tension)."""
+    test), a Bingham one within 0.9%, a power-law one (Wo's h, no yield stress) 38% slower. It is not a converged
+    figure: the Newtonian drop reads -38% at 12.5 cells and -7.6% at 15, where the continuum surface force's
+    curvature noise feeds the mode (an almost inviscid drop's amplitude grows at 0.7 /s). With the balanced force
+    (solver.surface_tension_force "balanced", tests/mpm/test_surface_tension_balanced.py) this drop reads +4.2%
+    and the Newtonian one -4.5%, -6.2% and +2.2% at 10, 12.5 and 15 cells, so the gap is the force's, not Wo's
+    rheology (docs/solver.md, Surface tension, "The balanced force")."""
     _, decay_error, rms, _ = wo_oscillation
     assert rms < 0.01
     assert abs(decay_error) < 0.20

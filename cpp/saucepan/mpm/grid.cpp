@@ -89,6 +89,9 @@ constexpr double kTensionCarry = 0.5;
 /// keeps c under it inside in places)
 constexpr int kHeightReach = 8;
 constexpr double kHeightAir = 0.02, kHeightSauce = 0.95, kHeightPeak = 0.6;
+/// Surface tension, TensionForce::Balanced: a node without a height curvature takes no pressure where c~ is at
+/// least this (the band's inner side, where -div n of a nearly flat c~ is the particles' noise)
+constexpr double kBalancedInside = 0.9;
 /// Surface tension: the band's integral of the force is taken over this many nodes either way of a node
 constexpr int kBandReach = 5;
 /// Surface tension: |grad c| below this over dx has no normal (n = 0): c is flat there, inside or outside the sauce.
@@ -485,6 +488,9 @@ void Simulation::surfaceTensionImpulse(double dt)
                 mTensionColumn[6 * n + e] = columnHeight(c, e / 2, e % 2 ? 1 : -1);
             }
     });
+    // TensionForce::Balanced: the traction's integral across the band is the jump of the cells' fraction, 1, so
+    // the curvature is not divided by I
+    const bool balanced = mSettings.tensionForce == TensionForce::Balanced;
     forSlots([&](std::size_t s) {
         for (int k = 0; k < 4; ++k)
             for (int j = 0; j < 4; ++j)
@@ -497,15 +503,18 @@ void Simulation::surfaceTensionImpulse(double dt)
                         double kappa;
                         mTensionKappa[6 * n + e] =
                             heightCurvature(c, a, sgn, kappa)
-                                ? std::clamp(kappa / std::max(kTensionCarry, bandIntegral(c, a, sgn)), -kappaMax,
-                                             kappaMax)
+                                ? std::clamp(balanced ? kappa
+                                                      : kappa / std::max(kTensionCarry, bandIntegral(c, a, sgn)),
+                                             -kappaMax, kappaMax)
                                 : nan;
                     }
                 }
     });
+    if (balanced) internal::fitGrid(mTensionPressure, nodes);
     forSlots([&](std::size_t s) {
         Vec3* dv = &mTensionDv[64 * s];
         std::fill(dv, dv + 64, Vec3::Zero());
+        if (balanced) std::fill(&mTensionPressure[64 * s], &mTensionPressure[64 * s] + 64, 0.0);
         if (!mTensionBand[s]) return; // no node of it with mass has a normal: no force
         Vec3 N[216];
         tile(s, [&](std::size_t q) { return mTensionNormal[q]; }, N, Vec3(Vec3::Zero()), true);
@@ -539,8 +548,15 @@ void Simulation::surfaceTensionImpulse(double dt)
                     double kappa = std::clamp(kappa0 / std::max(kTensionCarry, 1.0 + 0.5 * kappa0 * d),
                                               -kappaMax, kappaMax); // [1/m]
                     // the height-function curvature of the node's column, where it has one
-                    if (mTensionSurface[n] != kNoNode && !std::isnan(mTensionKappa[mTensionSurface[n]]))
-                        kappa = mTensionKappa[mTensionSurface[n]];
+                    const bool heights =
+                        mTensionSurface[n] != kNoNode && !std::isnan(mTensionKappa[mTensionSurface[n]]);
+                    if (heights) kappa = mTensionKappa[mTensionSurface[n]];
+                    if (balanced) { // the pressure gamma kappa whose traction project() applies [Pa]: at the
+                        // nodes with a height curvature or on the band's outer side (c~ < 0.9), not deep inside
+                        // where the carried curvature of a nearly flat c~ is noise
+                        mTensionPressure[n] = heights || smooth[n] < kBalancedInside ? gamma * kappa : 0.0;
+                        continue;
+                    }
                     // dv = dt f dx^3 / m_i, f = 2 c gamma kappa grad c [N/m^3]
                     dv[local(i, j, k)] = (dt * weight * gamma * kappa * cellVolume / m) * mTensionGradient[n];
                 }

@@ -112,6 +112,48 @@ void Simulation::assignCells()
     }
 }
 
+void Simulation::applyBalancedTension(double dt, const std::vector<int>& corner, const std::vector<int>& adjacent,
+                                      const std::vector<double>& invMass, const Vec3* grad)
+{
+    // TensionForce::Balanced (docs/solver.md, "Surface tension"): the surface tension as the traction of a pressure
+    // p^s = gamma kappa [Pa] (surfaceTensionImpulse's, per node) on this solve's own operator, with each cell's
+    // volume the mean of its corners' volume fractions c = min(1, V_i / dx^3) (smooth in the particles'
+    // positions, where the cell's W_c jumps by V0 as a particle crosses into it):
+    //     v*_j -= dt M_j^-1 P_j p^s_j sum_c Wc_c g_cj,    Wc_c = dx^3 / 8 sum_{k corner of c} c_k            [m/s]
+    // In the sauce's inside every Wc is dx^3 and the sum is 0; across the surface it falls to 0, so its integral
+    // across the band is gamma kappa per area whatever the band's width (the Laplace jump), with no band integral
+    // to divide by. A drop of one curvature is then at rest under a pressure gamma kappa Wc_c / W_c, which the
+    // solve finds: the force is balanced in the solve's discretisation, as Francois et al. (2006, "A balanced-force
+    // algorithm for continuous and sharp interfacial surface tension models within a volume tracking framework",
+    // J. Comput. Phys. 213:141) balance theirs in a MAC grid's. Each node writes its own velocity from its cells'
+    // values: the same for any thread count.
+    const double cellVolume = mDomain.dx * mDomain.dx * mDomain.dx; // [m^3]
+    const std::size_t nc = mPCells.size(), nn = mPNodes.size();
+    // with solids that wet, c as the surface tension's wetting rule carried it into them (wetSolids)
+    const bool wet = wettingSolids() && mTensionFraction.size() == mNodeMass.size();
+    std::vector<double> Wc(nc); // [m^3]
+    for (std::size_t s = 0; s < nc; ++s) {
+        double sum = 0;
+        for (int k = 0; k < 8; ++k) {
+            const std::size_t n = mPNodes[corner[8 * s + k]];
+            sum += wet ? mTensionFraction[n] : std::min(1.0, mNodeVolume[n] / cellVolume);
+        }
+        Wc[s] = cellVolume * sum / 8;
+    }
+#pragma omp parallel for schedule(static) if (nc >= static_cast<std::size_t>(kParallelCells))
+    for (long long j = 0; j < static_cast<long long>(nn); ++j) {
+        const std::size_t n = mPNodes[j];
+        const double ps = mTensionPressure[n]; // [Pa]
+        if (ps == 0.0) continue;
+        Vec3 G = Vec3::Zero(); // sum_c Wc_c g_cj [m^2]
+        for (int k = 0; k < 8; ++k) {
+            const int s = adjacent[8 * j + k];
+            if (s >= 0) G += Wc[s] * grad[k];
+        }
+        mNodeVelocity[n] += mNodeConstraint[n].freePart(Vec3(-dt * ps * invMass[j] * G));
+    }
+}
+
 std::vector<double> Simulation::pressureAt(const double* x, std::size_t n) const
 {
     std::vector<double> out(n, 0.0);
@@ -174,6 +216,8 @@ void Simulation::project(double dt)
     Vec3 grad[8]; // g_cj of corner k [1/m]
     for (int k = 0; k < 8; ++k)
         for (int a = 0; a < 3; ++a) grad[k][a] = ((k >> a & 1) ? 1.0 : -1.0) / (4.0 * dx);
+    if (mTension && mSettings.tensionForce == TensionForce::Balanced && mTensionPressure.size() == mNodeMass.size())
+        applyBalancedTension(dt, corner, adjacent, invMass, grad);
 
     // --- the system: S p = b ---------------------------------------------------------------------------------------
     std::vector<double> compliance(nc), diag(nc), b(nc); // W/(kappa dt) [m^3/(Pa s)], S_cc, b [m^3/s]

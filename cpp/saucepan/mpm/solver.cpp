@@ -45,6 +45,9 @@ Simulation::Simulation(const Domain& domain, std::vector<MaterialSpec> materials
         throw DomainError("solver.elastic_strain: must be from 0 (off) to 0.5, got " + fmt(mSettings.elasticStrain));
     if (!(mSettings.referenceRate > 0))
         throw DomainError("solver.reference_rate: must be > 0 [1/s], got " + fmt(mSettings.referenceRate));
+    if (mSettings.tensionForce == TensionForce::Balanced && mSettings.integrator != Integrator::Projection)
+        throw DomainError("solver.surface_tension_force: 'balanced' acts in the pressure solve, so it needs "
+                          "solver.integrator 'projection', got 'explicit' (use 'csf' with 'explicit')");
     mNumMaterials = mMaterials.size();
     mV0 = std::pow(0.5 * mDomain.dx, 3); // 8 particles per cell [m^3]
     for (std::size_t i = 0; i < mNumMaterials; ++i) mDensities[i] = mMaterials[i].density;

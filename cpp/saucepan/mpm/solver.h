@@ -146,6 +146,13 @@ enum class BoundaryPosition {
     Surface, ///< at the surface: a node inside one solid takes a ghost velocity mirrored from the sauce outside
 };
 
+/// @brief How the surface tension's force enters the momentum balance (docs/solver.md, "Surface tension").
+enum class TensionForce {
+    Csf,      ///< Brackbill's continuum surface force 2 c gamma kappa grad c~ on the nodes, either integrator
+    Balanced, ///< Integrator::Projection: the traction of a pressure gamma kappa on the pressure solve's own
+              ///< operator, with the cells' volume fraction from the nodes' c; a drop of one curvature is at rest
+};
+
 /// @brief Integrator::Explicit: which volume ratio J the bulk stress (the kappa term of eq. 40) sees.
 enum class VolumeRatio {
     Cell,     ///< each substep's change of J averaged over the particles of a cell (F-bar, Coombs et al. 2018):
@@ -193,6 +200,8 @@ struct Settings {
     VolumeRatio volumeRatio = VolumeRatio::Cell;
     /// where the boundary conditions act: at the nodes in the solids, or at their surfaces (ghost velocities)
     BoundaryPosition boundaryPosition = BoundaryPosition::Nodes;
+    /// the form of the surface tension's force (Balanced needs Integrator::Projection)
+    TensionForce tensionForce = TensionForce::Csf;
     Heat heat; ///< temperature as state (off by default)
 };
 
@@ -543,6 +552,11 @@ private:
     /// velocity change over @a dt [s] in mTensionDv (grid.cpp, docs/solver.md "Surface tension"); gridUpdate adds
     /// it before the boundary conditions (and so before the pressure solve).
     void surfaceTensionImpulse(double dt);
+    /// TensionForce::Balanced: the traction of the nodes' pressure gamma kappa (mTensionPressure) on the pressure
+    /// solve's operator, added to v* before the solve (pressure.cpp; the arguments are project()'s cell corners,
+    /// node cells, node inverse masses [1/kg] and corner gradients [1/m])
+    void applyBalancedTension(double dt, const std::vector<int>& corner, const std::vector<int>& adjacent,
+                              const std::vector<double>& invMass, const Vec3* grad);
     /// Whether a collider or a domain wall has a Wetting other than Air (surface tension: wetSolids acts).
     bool wettingSolids() const;
     /// Surface tension: the volume fraction @a c [-] inside the solids of a wetting other than Air, from the posed
@@ -715,6 +729,7 @@ private:
     std::vector<Vec3> mTensionGradient;         // grad c at the nodes [1/m]
     std::vector<Vec3> mTensionNormal;           // n = grad c / |grad c| [-]
     std::vector<Vec3> mTensionDv;               // the force's velocity change over the substep [m/s]
+    std::vector<double> mTensionPressure;       // TensionForce::Balanced: gamma kappa per node [Pa] (0: none)
     std::vector<std::uint8_t> mTensionNeed;     // per node, 6 flags (2a + (sign > 0)): its column's curvature along a
     std::vector<std::size_t> mTensionSurface;   // per band node, where its column's curvature is in mTensionKappa
     std::vector<double> mTensionKappa;          // per node, 6 height-function curvatures over I [1/m], where needed

@@ -271,7 +271,8 @@ std::size_t Simulation::gridBytes() const
            held(mOccupied) + held(mBlockStart) + held(mActiveBlocks) + held(mNeighbourBase) +
            // surface tension's scratch (empty without it)
            held(mNodeGamma) + held(mTensionFraction) + held(mTensionScratch) + held(mTensionGradient) +
-           held(mTensionNormal) + held(mTensionDv) + held(mTensionNeed) + held(mTensionSurface) + held(mTensionKappa) +
+           held(mTensionNormal) + held(mTensionDv) + held(mTensionPressure) + held(mTensionNeed) +
+           held(mTensionSurface) + held(mTensionKappa) +
            held(mTensionNeedColumn) + held(mTensionColumn) +
            held(mSlotNeighbours) +
            held(mSlotNeighbourKeys) + held(mTensionBand) +

@@ -129,6 +129,11 @@ SOLVER: dict[str, Field] = {
                                doc="where the colliders' and walls' conditions act: at the grid nodes inside or on "
                                    "the solid, or at its surface, through ghost velocities mirrored from the sauce "
                                    "outside (docs/solver.md)"),
+    "surface_tension_force": Field("string", default="csf", choices=("csf", "balanced"),
+                                   doc="how the surface tension's force acts: csf, the continuum surface force on "
+                                       "the grid nodes (either integrator), or balanced, a pressure gamma kappa's "
+                                       "traction in the pressure solve's own operator (integrator projection only; "
+                                       "a drop of one curvature is at rest) (docs/solver.md)"),
 }
 
 #: The fields of each shape, in the order the core's SDF constructors take them.
@@ -459,6 +464,9 @@ def check_simulation(d: Any, library: Library) -> CheckedSimulation:
     mixing, model = check_blending(top["blending"])
     solver = check_section(top["solver"], "solver", SOLVER)
     threads = solver.pop("threads")
+    if solver["surface_tension_force"] == "balanced" and solver["integrator"] != "projection":
+        raise InputError(f"solver.surface_tension_force: 'balanced' acts in the pressure solve, so it needs "
+                         f"solver.integrator 'projection', got '{solver['integrator']}' (allowed with it: 'csf')")
     materials = constituents.materials
     if solver.pop("surface_tension") == "off":  # the solver sees gamma = 0; the materials keep theirs
         materials = [replace(m, surface_tension=0.0) for m in materials]
