@@ -357,6 +357,40 @@ def test_wetting_is_the_same_for_any_thread_count_and_is_validated():
         Simulation(scene)
 
 
+def test_a_moving_wetting_collider_resumes_bit_for_bit_and_its_motion_counts():
+    """The nodes' nearest wetting solid is found once and kept while the solids stand still (copied by block key
+    when the blocks change): a keyframed box at a contact angle moves under the falling drop, so each substep's
+    geometry is new. A run loaded from a checkpoint (found afresh from the first substep) goes on with the bits of
+    the run straight through, whose kept geometry would be stale if the motion were missed; the same box standing
+    still gives other bits; and 1 and 2 threads agree."""
+    base = _scene({"label": "W", "h": 1.0, "eta": ETA, "sigma_y": 0.0, "density": RHO, "surface_tension": GAMMA})
+
+    def scene(moving, threads=None):
+        s = json.loads(json.dumps(base))
+        s["colliders"] = [{"shape": "box", "min": [0.002, 0.002, 0.0], "max": [0.014, 0.014, 0.0025],
+                           "boundary": "slip", "contact_angle": 60,
+                           **({"motion": {"times": [0.0, 0.05], "positions": [[0, 0, 0], [0.003, 0, 0.0005]]}}
+                              if moving else {})}]
+        if threads:
+            s["solver"]["threads"] = threads
+        return s
+
+    def steps(sim, n):
+        for _ in range(n):
+            sim.core.substep()
+        return state_digest(sim, ("positions", "velocities", "kirchhoff_stress", "J"))
+
+    straight = Simulation(scene(True, 2))
+    steps(straight, 25)
+    checkpoint = straight.core.save_state()
+    through = steps(straight, 25)
+    fresh = Simulation(scene(True, 1))
+    fresh.core.load_state(checkpoint)
+    assert steps(fresh, 25) == through
+    still = Simulation(scene(False, 2))
+    assert steps(still, 50) != through
+
+
 # Issue 32's acceptance tests (docs/solver.md, "Surface tension", Measured). SI units throughout.
 TENSION = 0.05  # [N/m]: gamma of the acceptance tests (the presets carry none)
 

@@ -431,7 +431,15 @@ void Simulation::surfaceTensionImpulse(double dt)
     internal::fitGrid(mTensionNeed, 6 * nodes);
     internal::fitGrid(mTensionSurface, nodes);
     internal::fitGrid(mTensionKappa, 6 * nodes);
-    forSlots([&](std::size_t s) { std::fill(&mTensionNeed[384 * s], &mTensionNeed[384 * s] + 384, std::uint8_t(0)); });
+    internal::fitGrid(mTensionNeedColumn, 6 * nodes);
+    internal::fitGrid(mTensionColumn, 6 * nodes);
+    forSlots([&](std::size_t s) {
+        std::fill(&mTensionNeed[384 * s], &mTensionNeed[384 * s] + 384, std::uint8_t(0));
+        std::fill(&mTensionNeedColumn[384 * s], &mTensionNeedColumn[384 * s] + 384, std::uint8_t(0));
+    });
+    // per slot, whether a node of it is marked in mTensionNeed (needSlot) or mTensionNeedColumn (needColumnSlot):
+    // the passes over the marks skip the others
+    std::vector<std::uint8_t> needSlot(slots, 0), needColumnSlot(slots, 0);
     // the node of @a node's column at the surface along sgn e_a, @a h cells away; false past the active blocks
     auto surfaceNode = [&](Cursor& c, int a, int sgn, double h) {
         const long r = std::lround(h);
@@ -450,23 +458,24 @@ void Simulation::surfaceTensionImpulse(double dt)
                     const int e = columnAxis(mTensionGradient[n], a, sgn);
                     Cursor c{static_cast<std::uint32_t>(s), {i, j, k}};
                     const double h = columnHeight(c, a, sgn);
+                    mTensionColumn[6 * n + e] = h; // its own column's height, kept (2: known)
+                    mTensionNeedColumn[6 * n + e] = 2;
                     mTensionSurface[n] = kNoNode;
                     if (std::isnan(h) || !surfaceNode(c, a, sgn, h)) continue;
                     mTensionSurface[n] = 6 * at(c) + e;
                     std::uint8_t& need = mTensionNeed[6 * at(c) + e];
 #pragma omp atomic write
                     need = 1;
+                    std::uint8_t& any = needSlot[c.slot];
+#pragma omp atomic write
+                    any = 1;
                 }
     });
-    // the heights of the 5 x 5 columns around each node that needs the curvature, each column once
-    internal::fitGrid(mTensionNeedColumn, 6 * nodes);
-    internal::fitGrid(mTensionColumn, 6 * nodes);
+    // the heights of the 5 x 5 columns around each node that needs the curvature, each column once (a band
+    // node's own column, among them when it is within 2 nodes across of a needing node, has its height already:
+    // marked 2 above, and left so)
     forSlots([&](std::size_t s) {
-        std::fill(&mTensionNeedColumn[384 * s], &mTensionNeedColumn[384 * s] + 384, std::uint8_t(0));
-    });
-    // (a band node's own column is among them when it is within 2 nodes across of a needing node; its height is
-    // walked again: the same bits)
-    forSlots([&](std::size_t s) {
+        if (!needSlot[s]) return;
         for (std::size_t n = 64 * s; n < 64 * s + 64; ++n)
             for (int e = 0; e < 6; ++e) {
                 if (!mTensionNeed[6 * n + e]) continue;
@@ -474,15 +483,23 @@ void Simulation::surfaceTensionImpulse(double dt)
                 across(Cursor{static_cast<std::uint32_t>(s), {q & 3, (q >> 2) & 3, q >> 4}}, e / 2,
                        [&](const Cursor& c, int, int) {
                            std::uint8_t& need = mTensionNeedColumn[6 * at(c) + e];
+                           std::uint8_t was;
+#pragma omp atomic read
+                           was = need;
+                           if (was == 2) return; // its height is known
 #pragma omp atomic write
                            need = 1;
+                           std::uint8_t& any = needColumnSlot[c.slot];
+#pragma omp atomic write
+                           any = 1;
                        });
             }
     });
     forSlots([&](std::size_t s) {
+        if (!needColumnSlot[s]) return;
         for (std::size_t n = 64 * s; n < 64 * s + 64; ++n)
             for (int e = 0; e < 6; ++e) {
-                if (!mTensionNeedColumn[6 * n + e]) continue;
+                if (mTensionNeedColumn[6 * n + e] != 1) continue;
                 const int q = static_cast<int>(n - 64 * s);
                 const Cursor c{static_cast<std::uint32_t>(s), {q & 3, (q >> 2) & 3, q >> 4}};
                 mTensionColumn[6 * n + e] = columnHeight(c, e / 2, e % 2 ? 1 : -1);
@@ -492,6 +509,7 @@ void Simulation::surfaceTensionImpulse(double dt)
     // the curvature is not divided by I
     const bool balanced = mSettings.tensionForce == TensionForce::Balanced;
     forSlots([&](std::size_t s) {
+        if (!needSlot[s]) return;
         for (int k = 0; k < 4; ++k)
             for (int j = 0; j < 4; ++j)
                 for (int i = 0; i < 4; ++i) {
@@ -607,16 +625,9 @@ void Simulation::wetSolids(std::vector<double>& c)
     for (const Wall& w : mDomain.walls) angles = angles || !std::isnan(w.contactAngle);
     mTensionWall.assign(angles ? c.size() : 0, Vec3::Zero());
     mTensionWallAngle.assign(angles ? c.size() : 0, kNoContactAngle);
-    auto sample = [&](const Vec3& x) { // trilinear, over the active nodes (0 elsewhere) [-]
-        const Vec3 g = (x - mDomain.lo) / dx;
-        int l0[3];
-        double f[3];
-        for (int a = 0; a < 3; ++a) {
-            const double fl = std::floor(g[a]);
-            l0[a] = static_cast<int>(fl);
-            f[a] = g[a] - fl;
-        }
-        // the 8 corners' storage: one block lookup when the cell lies inside one block (most do), else one each
+    // trilinear, over the active nodes (0 elsewhere) [-]: the corners' storage by nodeAt's search of the active
+    // blocks (a cell across blocks, or an axis periodic), one search when the cell lies inside one block
+    auto sampleAnywhere = [&](const int l0[3], const double f[3]) {
         std::size_t base = kNoNode;
         bool oneBlock = true;
         for (int a = 0; a < 3; ++a)
@@ -642,35 +653,179 @@ void Simulation::wetSolids(std::vector<double>& c)
         }
         return sum;
     };
-    saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
+    bool periodic = false;
+    for (int a = 0; a < 3; ++a) periodic = periodic || mPeriodic[a];
+    // the same at @a x [m] from the node of slot @a s (block coordinates @a b): the corners through the slots'
+    // neighbour table (surfaceTensionImpulse) when they lie in the 27 blocks around s (the same nodes, weights and
+    // sum as sampleAnywhere's, without the searches)
+    auto sample = [&](std::size_t s, const int b[3], const Vec3& x) {
+        const Vec3 g = (x - mDomain.lo) / dx;
+        int l0[3];
+        double f[3];
+        for (int a = 0; a < 3; ++a) {
+            const double fl = std::floor(g[a]);
+            l0[a] = static_cast<int>(fl);
+            f[a] = g[a] - fl;
+        }
+        if (periodic) return sampleAnywhere(l0, f);
+        // per axis and corner side (up 0, 1): the neighbour's offset in the table, the node's bits in the block,
+        // and whether the node lies in the domain
+        int e[3][2], bits[3][2];
+        bool in[3][2];
+        for (int a = 0, stride = 1; a < 3; ++a, stride *= 3)
+            for (int up = 0; up < 2; ++up) {
+                const int gg = l0[a] + up + mNodeOffset[a];
+                in[a][up] = gg >= 0 && gg < mNumNodes[a];
+                const int rel = (gg >> 2) - b[a];
+                if (in[a][up] && (rel < -1 || rel > 1)) return sampleAnywhere(l0, f);
+                e[a][up] = (rel + 1) * stride;
+                bits[a][up] = (gg & 3) << (2 * a);
+            }
+        const std::uint32_t* around = &mSlotNeighbours[27 * s];
+        double sum = 0;
+        for (int corner = 0; corner < 8; ++corner) {
+            const int u0 = corner & 1, u1 = (corner >> 1) & 1, u2 = (corner >> 2) & 1;
+            double w = 1;
+            w *= u0 ? f[0] : 1 - f[0];
+            w *= u1 ? f[1] : 1 - f[1];
+            w *= u2 ? f[2] : 1 - f[2];
+            if (!(w > 0) || !in[0][u0] || !in[1][u1] || !in[2][u2]) continue;
+            const std::uint32_t t = around[e[0][u0] + e[1][u1] + e[2][u2]];
+            if (t == kNoBlock) continue;
+            sum += w * c[64 * static_cast<std::size_t>(t) + static_cast<std::size_t>(bits[0][u0] | bits[1][u1] |
+                                                                                      bits[2][u2])];
+        }
+        return sum;
+    };
+    // The nearest wetting solid of each node (WetNode): found again only for blocks new since the last substep,
+    // or for all when a solid moved; the rest is copied by block key (the same values: a function of the node and
+    // the solids alone)
+    std::vector<WetSolid> solids;
+    for (const internal::PosedCollider& pc : mPosedColliders) {
+        WetSolid w{pc.collider->sdf.get(), pc.collider->wetting, pc.collider->contactAngle, {}};
+        const double pose[7] = {pc.R.x(), pc.R.y(), pc.R.z(), pc.R.w(), pc.T[0], pc.T[1], pc.T[2]};
+        std::copy(pose, pose + 7, w.pose);
+        solids.push_back(w);
+    }
+    for (const Wall& w : mDomain.walls) solids.push_back(WetSolid{nullptr, w.wetting, w.contactAngle, {}});
+    const bool same = solids == mWetSolids;
+    const std::size_t slots = mActiveBlocks.size();
+    if (!same || mWetKeys != mActiveBlocks) {
+        std::vector<WetNode> nodes(64 * slots);
+        std::vector<std::uint8_t> near(slots, 0);
+        saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
 #pragma omp parallel for schedule(dynamic, 4)
-    for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
-        errors.guard([&] { forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
-            const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]};
-            const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]);
-            double d = kWetReach * dx; // [m], the signed distance to the nearest wetting solid (< 0 inside)
-            const internal::PosedCollider* nearest = nullptr; // the nearest if a collider, with its local point
-            Vec3 local, normal = Vec3::Zero();
-            Wetting how = Wetting::Air;
-            double theta = kNoContactAngle; // [rad], the nearest solid's contact angle (Neutral; NaN: none)
-            for (const internal::PosedCollider& pc : mPosedColliders) {
-                if (pc.collider->wetting == Wetting::Air || !pc.mayHold(xi, kWetReach * dx)) continue;
-                const Vec3 at = pc.toLocal(xi);
-                const double phi = pc.collider->sdf->phi(at); // [m], < 0 inside
-                if (phi < d)
-                    d = phi, nearest = &pc, local = at, how = pc.collider->wetting, theta = pc.collider->contactAngle;
-            }
-            for (int a = 0; a < 3; ++a) {
-                if (mPeriodic[a]) continue;
-                for (int side = 0; side < 2; ++side) {
-                    const Wall& w = mDomain.walls[2 * a + side];
-                    const double phi = (side ? mNumCells[a] - idx[a] : idx[a]) * dx; // [m], < 0 beyond the wall
-                    if (w.wetting != Wetting::Air && phi < d)
-                        d = phi, nearest = nullptr, normal = wallNormal(a, side), how = w.wetting,
-                        theta = w.contactAngle;
+        for (long long t = 0; t < static_cast<long long>(slots); ++t)
+            errors.guard([&] {
+                const std::size_t slot = static_cast<std::size_t>(t);
+                WetNode* out = &nodes[64 * slot];
+                if (same) { // the block's nodes as found before, if it was active then
+                    const auto it = std::lower_bound(mWetKeys.begin(), mWetKeys.end(), mActiveBlocks[slot]);
+                    if (it != mWetKeys.end() && *it == mActiveBlocks[slot]) {
+                        const std::size_t old = static_cast<std::size_t>(it - mWetKeys.begin());
+                        std::copy(&mWetNodes[64 * old], &mWetNodes[64 * old] + 64, out);
+                        near[slot] = mWetSlotNear[old];
+                        return;
+                    }
                 }
-            }
+                for (int q = 0; q < 64; ++q) out[q] = WetNode{0.0, Vec3::Zero(), kNoContactAngle, Wetting::Air};
+                int b[3];
+                blockCoords(mActiveBlocks[slot], b);
+                // the solids that may lie within kWetReach cells of one of the block's nodes, in their order:
+                // every other has phi >= kWetReach dx at each of them and could not be the nearest (a collider
+                // outside its bounds grown by the reach, or a distance-like phi at the block's centre over the
+                // reach and the half diagonal; a wall its nodes are as far from); none: no node of it has one
+                std::uint32_t candidates[64];
+                int numCandidates = 0;
+                bool wallNear = false;
+                {
+                    Vec3 lo, hi;
+                    for (int a = 0; a < 3; ++a) {
+                        lo[a] = mDomain.lo[a] + dx * (4 * b[a] - mNodeOffset[a]);
+                        hi[a] = mDomain.lo[a] + dx * (std::min(4 * b[a] + 4, mNumNodes[a]) - 1 - mNodeOffset[a]);
+                    }
+                    const Vec3 centre = 0.5 * (lo + hi);
+                    const double halfDiagonal = 0.5 * (hi - lo).norm(); // [m]
+                    const double reach = kWetReach * dx;                // [m]
+                    for (std::size_t i = 0; i < mPosedColliders.size(); ++i) {
+                        const internal::PosedCollider& pc = mPosedColliders[i];
+                        if (pc.collider->wetting == Wetting::Air) continue;
+                        if ((hi.array() < pc.lo.array() - reach).any() || (lo.array() > pc.hi.array() + reach).any())
+                            continue;
+                        if (pc.collider->sdf->lipschitz() &&
+                            pc.collider->sdf->phi(pc.toLocal(centre)) - halfDiagonal > reach * (1 + 1e-9))
+                            continue;
+                        if (numCandidates == 64) { // more than fit: every wetting collider
+                            numCandidates = -1;
+                            break;
+                        }
+                        candidates[numCandidates++] = static_cast<std::uint32_t>(i);
+                    }
+                    for (int a = 0; a < 3 && !wallNear; ++a) {
+                        if (mPeriodic[a]) continue;
+                        const int i0 = 4 * b[a] - mNodeOffset[a],
+                                  i1 = std::min(4 * b[a] + 4, mNumNodes[a]) - 1 - mNodeOffset[a];
+                        wallNear = (mDomain.walls[2 * a].wetting != Wetting::Air && i0 * dx < reach) ||
+                                   (mDomain.walls[2 * a + 1].wetting != Wetting::Air &&
+                                    (mNumCells[a] - i1) * dx < reach);
+                    }
+                }
+                if (numCandidates == 0 && !wallNear) return;
+                const std::size_t numColliders =
+                    numCandidates < 0 ? mPosedColliders.size() : static_cast<std::size_t>(numCandidates);
+                forBlockNodes(slot, [&](int gi, int gj, int gk, std::size_t n) {
+                    const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]};
+                    const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]);
+                    WetNode& w = out[n - 64 * slot];
+                    double d = kWetReach * dx; // [m], the signed distance to the nearest wetting solid (< 0 inside)
+                    const internal::PosedCollider* nearest = nullptr; // the nearest if a collider, its local point
+                    Vec3 local, normal = Vec3::Zero();
+                    Wetting how = Wetting::Air;
+                    double theta = kNoContactAngle; // [rad], the nearest solid's contact angle (Neutral; NaN: none)
+                    for (std::size_t ci = 0; ci < numColliders; ++ci) {
+                        const internal::PosedCollider& pc = mPosedColliders[numCandidates < 0 ? ci : candidates[ci]];
+                        if (pc.collider->wetting == Wetting::Air || !pc.mayHold(xi, kWetReach * dx)) continue;
+                        const Vec3 at = pc.toLocal(xi);
+                        const double phi = pc.collider->sdf->phi(at); // [m], < 0 inside
+                        if (phi < d)
+                            d = phi, nearest = &pc, local = at, how = pc.collider->wetting,
+                            theta = pc.collider->contactAngle;
+                    }
+                    for (int a = 0; a < 3; ++a) {
+                        if (mPeriodic[a]) continue;
+                        for (int side = 0; side < 2; ++side) {
+                            const Wall& wall = mDomain.walls[2 * a + side];
+                            const double phi = (side ? mNumCells[a] - idx[a] : idx[a]) * dx; // [m], < 0 beyond it
+                            if (wall.wetting != Wetting::Air && phi < d)
+                                d = phi, nearest = nullptr, normal = wallNormal(a, side), how = wall.wetting,
+                                theta = wall.contactAngle;
+                        }
+                    }
+                    if (how == Wetting::Air) return;
+                    if (nearest) normal = nearest->worldGradient(local); // only the nearest solid's normal is needed
+                    w = WetNode{d, normal, theta, how};
+                    near[slot] = 1;
+                });
+            });
+        errors.rethrow();
+        mWetNodes.swap(nodes);
+        mWetSlotNear.swap(near);
+        mWetKeys = mActiveBlocks;
+        mWetSolids = solids;
+    }
+    // c at each node with a wetting solid near, from c0 around it
+#pragma omp parallel for schedule(dynamic, 4)
+    for (long long t = 0; t < static_cast<long long>(slots); ++t) {
+        const std::size_t slot = static_cast<std::size_t>(t);
+        if (!mWetSlotNear[slot]) continue;
+        int b[3];
+        blockCoords(mActiveBlocks[slot], b);
+        forBlockNodes(slot, [&](int gi, int gj, int gk, std::size_t n) {
+            const WetNode& w = mWetNodes[n];
+            const Wetting how = w.how;
             if (how == Wetting::Air) return;
+            const double d = w.d, theta = w.theta; // [m], [rad]
+            const Vec3& normal = w.normal;
             if (how == Wetting::Wet && d <= 0) {
                 mTensionWet[n] = 1.0;
                 return;
@@ -678,7 +833,6 @@ void Simulation::wetSolids(std::vector<double>& c)
             const bool angle = how == Wetting::Neutral && !std::isnan(theta);
             const bool turn = angle && d <= 0; // the normal's wall condition here (surfaceTensionImpulse)
             if (c[n] >= 1.0 && !turn) return; // min(1, c + anything >= 0) is 1 already: as it came
-            if (nearest) normal = nearest->worldGradient(local); // only the nearest solid's normal is needed
             if (turn) {
                 mTensionWall[n] = normal;
                 mTensionWallAngle[n] = theta;
@@ -688,6 +842,7 @@ void Simulation::wetSolids(std::vector<double>& c)
                 mTensionWet[n] = std::min(1.0, 2 * c[n]);
                 return;
             }
+            const Vec3 xi = mDomain.lo + dx * Vec3(gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]);
             Vec3 image = xi - 2 * d * normal; // the mirror point [m]
             if (angle && std::abs(std::cos(theta)) > 1e-12) {
                 // the image shifted along the solid by 2 d cot(theta) e, e the direction along it from the sauce
@@ -697,15 +852,15 @@ void Simulation::wetSolids(std::vector<double>& c)
                 for (int a = 0; a < 3; ++a) {
                     Vec3 h = Vec3::Zero();
                     h[a] = dx;
-                    g[a] = (sample(foot + h) - sample(foot - h)) / (2 * dx); // [1/m]
+                    g[a] = (sample(slot, b, foot + h) - sample(slot, b, foot - h)) / (2 * dx); // [1/m]
                 }
                 g -= g.dot(normal) * normal;
                 const double gn = g.norm();
                 if (gn > kTensionFlat / dx) image -= 2 * d / std::tan(theta) * g / gn;
             }
-            mTensionWet[n] = std::min(1.0, c[n] + sample(image));
-        }); });
-    errors.rethrow();
+            mTensionWet[n] = std::min(1.0, c[n] + sample(slot, b, image));
+        });
+    }
     c.swap(mTensionWet);
 }
 
@@ -811,7 +966,10 @@ void Simulation::gridUpdate(double dt)
     saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
-        errors.guard([&] { forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
+        errors.guard([&] { const std::size_t slot = static_cast<std::size_t>(t);
+                           int b[3];
+                           blockCoords(mActiveBlocks[slot], b);
+                           forBlockNodes(slot, [&](int gi, int gj, int gk, std::size_t n) {
             const double m = mNodeMass[n];
             if (m <= 0) return;
             Vec3 normals[4];

@@ -20,6 +20,9 @@ public:
     virtual Vec3 gradient(const Vec3& x) const;
     /// @brief Local axis-aligned bounds of the inside [m].
     virtual void bounds(Vec3& lo, Vec3& hi) const = 0;
+    /// @brief Whether phi is a distance in the sense |phi(x) - phi(y)| <= |x - y| (the analytic shapes' are; a
+    ///        sampled grid's need not be), so that phi at one point bounds it over a ball around it.
+    virtual bool lipschitz() const { return false; }
 };
 
 /// @brief Half-space below a plane through @a point with outward @a normal.
@@ -29,6 +32,7 @@ public:
     double phi(const Vec3& x) const override;
     Vec3 gradient(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
+    bool lipschitz() const override { return true; }
 private:
     Vec3 mPoint;  ///< a point of the plane [m]
     Vec3 mNormal; ///< its unit outward normal [-]
@@ -40,6 +44,7 @@ public:
     BoxSdf(const Vec3& lo, const Vec3& hi);
     double phi(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
+    bool lipschitz() const override { return true; }
 private:
     Vec3 mCenter; ///< [m]
     Vec3 mHalf;   ///< half the edge lengths [m]
@@ -52,6 +57,7 @@ public:
     double phi(const Vec3& x) const override;
     Vec3 gradient(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
+    bool lipschitz() const override { return true; }
 private:
     Vec3 mCenter;   ///< [m]
     double mRadius; ///< [m]
@@ -63,6 +69,7 @@ public:
     CylinderSdf(const Vec3& a, const Vec3& b, double radius);
     double phi(const Vec3& x) const override;
     void bounds(Vec3& lo, Vec3& hi) const override;
+    bool lipschitz() const override { return true; }
 private:
     Vec3 mBase;     ///< end point a [m]
     Vec3 mAxis;     ///< unit axis from a to b [-]

@@ -722,6 +722,34 @@ private:
     std::vector<Vec3> mTensionWall;             // per node on or in a solid with a contact angle: its normal, out
                                                 // of the solid (wetSolids)
     std::vector<double> mTensionWallAngle;      // and the angle [rad] (NaN: no contact angle there)
+    /// wetSolids: a node's nearest wetting solid within kWetReach cells, a function of the node and the solids'
+    /// poses alone (so kept while the solids stand still and found again by block key when the blocks change)
+    struct WetNode {
+        double d;        // [m], its signed distance (< 0 inside)
+        Vec3 normal;     // [-], its outward normal there (zero where how is Air)
+        double theta;    // [rad], its contact angle (NaN: none)
+        Wetting how;     // Air: no wetting solid within reach
+    };
+    std::vector<WetNode> mWetNodes;             // per node of the blocks mWetKeys
+    std::vector<std::uint8_t> mWetSlotNear;     // per slot of mWetKeys: 1 if a node of it has a wetting solid near
+    std::vector<std::uint32_t> mWetKeys;        // the active blocks mWetNodes was laid out for
+    /// what a wetting solid was when mWetNodes was found: a collider's field, wetting, contact angle and pose; a
+    /// wall's wetting and angle (sdf null)
+    struct WetSolid {
+        const Sdf* sdf;
+        Wetting how;
+        double theta;   // [rad] (NaN: none)
+        double pose[7]; // rotation (x, y, z, w) and translation [m]
+        bool operator==(const WetSolid& o) const
+        {
+            if (sdf != o.sdf || how != o.how || (std::isnan(theta) ? !std::isnan(o.theta) : theta != o.theta))
+                return false;
+            for (int i = 0; i < 7; ++i)
+                if (pose[i] != o.pose[i]) return false;
+            return true;
+        }
+    };
+    std::vector<WetSolid> mWetSolids;
     // surface tension only (grid.cpp, surfaceTensionImpulse; scratch, sized each substep):
     std::vector<double> mNodeGamma;             // sum_p V_p w_ip gamma_p [N m^2], when the gammas differ
     std::vector<double> mTensionFraction;       // volume fraction c_i [-], then smoothed
@@ -733,7 +761,7 @@ private:
     std::vector<std::uint8_t> mTensionNeed;     // per node, 6 flags (2a + (sign > 0)): its column's curvature along a
     std::vector<std::size_t> mTensionSurface;   // per band node, where its column's curvature is in mTensionKappa
     std::vector<double> mTensionKappa;          // per node, 6 height-function curvatures over I [1/m], where needed
-    std::vector<std::uint8_t> mTensionNeedColumn; // per node, 6 flags: its column's height along a is needed
+    std::vector<std::uint8_t> mTensionNeedColumn; // per node, 6 flags: its column's height along a is needed (1) or known (2)
     std::vector<double> mTensionColumn;         // per node, 6 column heights [cells] (NaN: none), where needed
     std::vector<std::uint32_t> mSlotNeighbours; // per active slot, the slots of its 27 neighbour blocks (kNoBlock)
     std::vector<std::uint32_t> mSlotNeighbourKeys; // the active blocks mSlotNeighbours was built for
