@@ -83,6 +83,16 @@ def test_resting_drop_holds_laplace_pressure_at_ten_cells_per_radius():
     assert_drop_holds(figures, laplace=0.05)
 
 
+@pytest.mark.slow
+def test_resting_drop_holds_laplace_pressure_and_stays_round_for_the_issues_second():
+    """Issue 32's resting drop over its whole 1 s: R = 6 mm in 1 mm cells (6 cells a radius, 1,876 substeps),
+    reported at 0.25, 0.5, 0.75 and 1 s: the inside pressure within 5% of 2 gamma / R (measured +3.2%, +3.2%, +1.2%,
+    +1.9%), round within 5% (4.1%, 4.1%, 4.4%, 3.9%), spurious currents under 1 cm/s (3.6, 4.9, 6.4, 8.9 mm/s)."""
+    sim = drop(0.001, R=0.006)
+    sim.core.threads = 2
+    assert_drop_holds(settle(sim, 0.001, 1.0, 4), laplace=0.05)
+
+
 def test_resting_drop_at_five_cells_per_radius():
     """R = 5 mm in 1 mm cells, 0.2 s: the inside pressure within 10% of 2 gamma / R (measured +6.5% to +8.2%), round
     within 5% (3.5-4.8%), spurious currents under 1 cm/s (2.8-3.9 mm/s); with gamma = 0 it would be 0."""
