@@ -53,6 +53,38 @@ def test_the_memory_formulas_are_the_cores(labels, blending):
                                              volume_ratio)
 
 
+def test_the_grid_bytes_count_the_surface_tensions_arrays():
+    """With surface tension the grid holds per node the force's scratch (the smoothed fraction, gradient, normal,
+    velocity change, curvature marks, curvatures and column heights, and the nodes' volume: 204 bytes), and with a
+    wetting solid also the fraction carried into it and each node's nearest solid (64 bytes more): core.grid_bytes
+    counts them all (the memory estimate of a bake does not yet: docs/solver.md, "Surface tension")."""
+    from saucepan.sim import Simulation
+
+    n, dx = 10, 0.002
+
+    def grid(gamma, wetting):
+        d = {"domain": {"min": [0, 0, 0], "max": [n * dx, 2 * n * dx, n * dx], "cell_size": dx, "gravity": [0, 0, 0],
+                        "walls": {"default": {"boundary": "separate", "wetting": wetting}}},
+             "materials": [{"label": "W", "h": 1.0, "eta": 0.5, "sigma_y": 0.0, "density": 1000.0,
+                            "surface_tension": gamma}],
+             "solver": {"surface_tension": "on"},
+             "fills": [{"shape": "box", "min": [0, 0, 0], "max": [2 * dx] * 3, "mixture": {"W": 1}}]}
+        sim = Simulation(d)
+        sim.core.substep()
+        storage = np.floor(sim.positions / dx + 0.25).astype(int)  # as in the test above
+        occupied = np.unique(storage // 4, axis=0)
+        reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
+        last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
+        return sim.core.grid_bytes, 64 * int(np.all(reach <= last, axis=1).sum())
+
+    without, nodes = grid(0.0, "air")
+    air, nodes_air = grid(0.07, "air")
+    neutral, nodes_neutral = grid(0.07, "neutral")
+    assert nodes == nodes_air == nodes_neutral
+    assert air - without >= 204 * nodes
+    assert neutral - air >= 64 * nodes
+
+
 def test_the_particle_estimate_counts_fills_and_emitters():
     from saucepan.bake import estimate_memory
     from saucepan.presets import load_library

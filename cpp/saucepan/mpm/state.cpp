@@ -276,6 +276,9 @@ std::size_t Simulation::gridBytes() const
            held(mTensionNeedColumn) + held(mTensionColumn) +
            held(mSlotNeighbours) +
            held(mSlotNeighbourKeys) + held(mTensionBand) +
+           // and with wetting solids (wetSolids)
+           held(mTensionWet) + held(mTensionWall) + held(mTensionWallAngle) + held(mWetNodes) + held(mWetSlotNear) +
+           held(mWetKeys) + held(mWetSolids) +
            // heat's (empty without it)
            held(mNodeHeatCapacity) + held(mNodeTemperature) + held(mNodeHeatVolume) + held(mNodeHeatRate) +
            held(mNodeHeatChange) + held(mNodeFraction) + held(mNodeConductance) + held(mNodeExchangeHeat) + held(mNodeExchange);
