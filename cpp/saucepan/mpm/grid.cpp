@@ -712,7 +712,7 @@ void Simulation::wetSolids(std::vector<double>& c)
     const std::size_t slots = mActiveBlocks.size();
     if (!same || mWetKeys != mActiveBlocks) {
         std::vector<WetNode> nodes(64 * slots);
-        std::vector<std::uint8_t> near(slots, 0);
+        std::vector<std::uint8_t> slotNear(slots, 0);
         saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
 #pragma omp parallel for schedule(dynamic, 4)
         for (long long t = 0; t < static_cast<long long>(slots); ++t)
@@ -724,20 +724,18 @@ void Simulation::wetSolids(std::vector<double>& c)
                     if (it != mWetKeys.end() && *it == mActiveBlocks[slot]) {
                         const std::size_t old = static_cast<std::size_t>(it - mWetKeys.begin());
                         std::copy(&mWetNodes[64 * old], &mWetNodes[64 * old] + 64, out);
-                        near[slot] = mWetSlotNear[old];
+                        slotNear[slot] = mWetSlotNear[old];
                         return;
                     }
                 }
                 for (int q = 0; q < 64; ++q) out[q] = WetNode{0.0, Vec3::Zero(), kNoContactAngle, Wetting::Air};
                 int b[3];
                 blockCoords(mActiveBlocks[slot], b);
-                // the solids that may lie within kWetReach cells of one of the block's nodes, in their order:
-                // every other has phi >= kWetReach dx at each of them and could not be the nearest (a collider
-                // outside its bounds grown by the reach, or a distance-like phi at the block's centre over the
-                // reach and the half diagonal; a wall its nodes are as far from); none: no node of it has one
-                std::uint32_t candidates[64];
-                int numCandidates = 0;
-                bool wallNear = false;
+                // whether a wetting solid may lie within kWetReach cells of one of the block's nodes: if none, each
+                // has phi >= kWetReach dx at all of them and no node of the block has one (a collider outside its
+                // bounds grown by the reach, or a distance-like phi at the block's centre over the reach and the
+                // half diagonal; a wall its nodes are as far from)
+                bool near = false;
                 {
                     Vec3 lo, hi;
                     for (int a = 0; a < 3; ++a) {
@@ -747,32 +745,23 @@ void Simulation::wetSolids(std::vector<double>& c)
                     const Vec3 centre = 0.5 * (lo + hi);
                     const double halfDiagonal = 0.5 * (hi - lo).norm(); // [m]
                     const double reach = kWetReach * dx;                // [m]
-                    for (std::size_t i = 0; i < mPosedColliders.size(); ++i) {
-                        const internal::PosedCollider& pc = mPosedColliders[i];
+                    for (const internal::PosedCollider& pc : mPosedColliders) {
+                        if (near) break;
                         if (pc.collider->wetting == Wetting::Air) continue;
                         if ((hi.array() < pc.lo.array() - reach).any() || (lo.array() > pc.hi.array() + reach).any())
                             continue;
-                        if (pc.collider->sdf->lipschitz() &&
-                            pc.collider->sdf->phi(pc.toLocal(centre)) - halfDiagonal > reach * (1 + 1e-9))
-                            continue;
-                        if (numCandidates == 64) { // more than fit: every wetting collider
-                            numCandidates = -1;
-                            break;
-                        }
-                        candidates[numCandidates++] = static_cast<std::uint32_t>(i);
+                        near = !(pc.collider->sdf->lipschitz() &&
+                                 pc.collider->sdf->phi(pc.toLocal(centre)) - halfDiagonal > reach * (1 + 1e-9));
                     }
-                    for (int a = 0; a < 3 && !wallNear; ++a) {
+                    for (int a = 0; a < 3 && !near; ++a) {
                         if (mPeriodic[a]) continue;
                         const int i0 = 4 * b[a] - mNodeOffset[a],
                                   i1 = std::min(4 * b[a] + 4, mNumNodes[a]) - 1 - mNodeOffset[a];
-                        wallNear = (mDomain.walls[2 * a].wetting != Wetting::Air && i0 * dx < reach) ||
-                                   (mDomain.walls[2 * a + 1].wetting != Wetting::Air &&
-                                    (mNumCells[a] - i1) * dx < reach);
+                        near = (mDomain.walls[2 * a].wetting != Wetting::Air && i0 * dx < reach) ||
+                               (mDomain.walls[2 * a + 1].wetting != Wetting::Air && (mNumCells[a] - i1) * dx < reach);
                     }
                 }
-                if (numCandidates == 0 && !wallNear) return;
-                const std::size_t numColliders =
-                    numCandidates < 0 ? mPosedColliders.size() : static_cast<std::size_t>(numCandidates);
+                if (!near) return;
                 forBlockNodes(slot, [&](int gi, int gj, int gk, std::size_t n) {
                     const int idx[3] = {gi - mNodeOffset[0], gj - mNodeOffset[1], gk - mNodeOffset[2]};
                     const Vec3 xi = mDomain.lo + dx * Vec3(idx[0], idx[1], idx[2]);
@@ -782,8 +771,7 @@ void Simulation::wetSolids(std::vector<double>& c)
                     Vec3 local, normal = Vec3::Zero();
                     Wetting how = Wetting::Air;
                     double theta = kNoContactAngle; // [rad], the nearest solid's contact angle (Neutral; NaN: none)
-                    for (std::size_t ci = 0; ci < numColliders; ++ci) {
-                        const internal::PosedCollider& pc = mPosedColliders[numCandidates < 0 ? ci : candidates[ci]];
+                    for (const internal::PosedCollider& pc : mPosedColliders) {
                         if (pc.collider->wetting == Wetting::Air || !pc.mayHold(xi, kWetReach * dx)) continue;
                         const Vec3 at = pc.toLocal(xi);
                         const double phi = pc.collider->sdf->phi(at); // [m], < 0 inside
@@ -804,12 +792,12 @@ void Simulation::wetSolids(std::vector<double>& c)
                     if (how == Wetting::Air) return;
                     if (nearest) normal = nearest->worldGradient(local); // only the nearest solid's normal is needed
                     w = WetNode{d, normal, theta, how};
-                    near[slot] = 1;
+                    slotNear[slot] = 1;
                 });
             });
         errors.rethrow();
         mWetNodes.swap(nodes);
-        mWetSlotNear.swap(near);
+        mWetSlotNear.swap(slotNear);
         mWetKeys = mActiveBlocks;
         mWetSolids = solids;
     }
@@ -966,10 +954,7 @@ void Simulation::gridUpdate(double dt)
     saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
-        errors.guard([&] { const std::size_t slot = static_cast<std::size_t>(t);
-                           int b[3];
-                           blockCoords(mActiveBlocks[slot], b);
-                           forBlockNodes(slot, [&](int gi, int gj, int gk, std::size_t n) {
+        errors.guard([&] { forBlockNodes(static_cast<std::size_t>(t), [&](int gi, int gj, int gk, std::size_t n) {
             const double m = mNodeMass[n];
             if (m <= 0) return;
             Vec3 normals[4];
