@@ -85,6 +85,69 @@ def test_the_grid_bytes_count_the_surface_tensions_arrays():
     assert neutral - air >= 64 * nodes
 
 
+def _extras_scene(tension, wetting, angle, force, gammas, heat):
+    """A box of sauce in a 10 x 20 x 10 cell domain with what adds to the grid's bytes switched on or off."""
+    from saucepan.materials import Material
+
+    n, dx = 10, 0.002
+    wall = {"boundary": "separate", "wetting": wetting, **({"contact_angle": 60} if angle else {})}
+    if heat:
+        wall["temperature"] = 300.0
+    mats = [Material(label=lab, name=lab, h=1.0, eta=0.5, sigma_y=0.0, density=1000.0, surface_tension=g,
+                     conductivity=0.5, specific_heat=4000.0) for lab, g in zip("AB", gammas)]
+    d = {"domain": {"min": [0, 0, 0], "max": [n * dx, 2 * n * dx, n * dx], "cell_size": dx, "gravity": [0, 0, 0],
+                    "walls": {"default": wall}, **({"temperature": 290.0} if heat else {})},
+         "materials": mats,
+         "solver": {"surface_tension": "on" if tension else "off", "surface_tension_force": force},
+         "fills": [{"shape": "box", "min": [0, 0, 0], "max": [9 * dx] * 3, "mixture": {"A": 1, "B": 1}}]}
+    return d, mats, n
+
+
+def _per_node(tension=False, wetting="air", angle=False, force="csf", gammas=(0.07, 0.07), heat=False):
+    """(the core's grid bytes per active node after a substep, the estimate's node_bytes) for _extras_scene."""
+    from saucepan.bake import PROJECTION_PARTICLE_BYTES, grid_extras, node_bytes, particle_bytes
+    from saucepan.presets import Library
+    from saucepan.schema import check_simulation
+    from saucepan.sim import Simulation
+
+    d, mats, n = _extras_scene(tension, wetting, angle, force, gammas, heat)
+    lib = Library({m.label: m for m in mats}, {})
+    d = {**d, "materials": [m.label for m in mats]}
+    extras = grid_extras(check_simulation(copy.deepcopy(d), lib))
+    assert (extras.tension, extras.heat, extras.contact_angle) == (tension, heat, tension and angle)
+    sim = Simulation(d, lib)
+    assert particle_bytes(2, "blend", extras) == sim.core.bytes_per_particle
+    sim.core.substep()
+    dx = d["domain"]["cell_size"]
+    storage = np.floor(sim.positions / dx + 0.25).astype(int)  # as in the first test
+    occupied = np.unique(storage // 4, axis=0)
+    reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
+    last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
+    nodes = 64 * int(np.all(reach <= last, axis=1).sum())
+    core = (sim.core.grid_bytes - PROJECTION_PARTICLE_BYTES * sim.num_particles) / nodes
+    return core, node_bytes(2, "blend", "projection", "cell", extras)
+
+
+def test_the_memory_estimate_counts_the_surface_tensions_and_the_heats_bytes():
+    """The estimate's bytes per node (node_bytes with grid_extras) and per particle (particle_bytes) are the core's
+    with surface tension, its wetting, contact angle, balanced force and per-particle gammas, and with temperature
+    as state. Each switched on in turn, the core's bytes per node grow by the estimate's step to the byte (up to
+    1/4 more: the arrays' spare room), and the core holds at least the estimate's and at most 1/4 more. Before,
+    the estimate left them all out: up to 300 bytes a node with surface tension and 72 with heat."""
+    steps = [dict(), dict(tension=True), dict(tension=True, wetting="neutral"),
+             dict(tension=True, wetting="neutral", angle=True),
+             dict(tension=True, wetting="neutral", angle=True, force="balanced"),
+             dict(tension=True, wetting="neutral", angle=True, force="balanced", gammas=(0.07, 0.05)),
+             dict(heat=True)]
+    got = [_per_node(**k) for k in steps]
+    for core, est in got:
+        assert est <= core <= 1.25 * est + 4, got
+    for (a, b) in ((0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (0, 6)):
+        grow, step = got[b][0] - got[a][0], got[b][1] - got[a][1]
+        print(f"{steps[b]}: the core's bytes a node grow by {grow:.1f}, the estimate's by {step}")
+        assert step - 2 <= grow <= 1.25 * step + 2, (steps[b], grow, step)
+
+
 def test_the_particle_estimate_counts_fills_and_emitters():
     from saucepan.bake import estimate_memory
     from saucepan.presets import load_library

@@ -29,6 +29,70 @@ PROJECTION_PARTICLE_BYTES = 4
 #: particle its cell's slot (an int) and its J at the substep's start (a double) [bytes].
 FBAR_NODE_BYTES = 4
 FBAR_PARTICLE_BYTES = 12
+#: What the surface tension's force keeps per grid node (docs/solver.md, "Surface tension", Memory) [bytes]: the
+#: smoothing's buffer (a double), the gradient, normal and velocity change (3 Vec3), the curvature marks (6 bytes),
+#: the band's curvature index (8), six curvatures and six column heights (12 doubles), and per block of 64 nodes its
+#: 27 neighbours' slots, its key and its band flag (113 bytes: 2 a node); the nodes' volume (a double) as well,
+#: unless the mixing keeps it already.
+TENSION_NODE_BYTES = 198
+#: With a solid that wets (a wall or collider whose wetting is not "air"): the fraction and the fraction carried into
+#: the solids (2 doubles), each node's nearest solid (48 bytes), and per block a flag and a key (1 a node).
+WETTING_NODE_BYTES = 65
+#: With a contact angle on any solid: the solid's normal and angle per node (a Vec3 and a double).
+CONTACT_ANGLE_NODE_BYTES = 32
+#: With solver.surface_tension_force "balanced": the nodes' pressure gamma kappa (a double); when the constituents'
+#: surface tensions differ: the nodes' gamma sum (a double).
+BALANCED_NODE_BYTES = 8
+GAMMA_NODE_BYTES = 8
+#: With temperature as state (schema/heat.py): nine doubles a node (heat capacity, temperature, volume, heat rate,
+#: change, free-surface fraction, conductance, exchanged heat and its change), and per particle its temperature (a
+#: double) and, when a material has a temperature law, the temperature its parameters were taken at (a float).
+HEAT_NODE_BYTES = 72
+HEAT_PARTICLE_BYTES = 8
+HEAT_LAW_PARTICLE_BYTES = 4
+
+
+@dataclass(frozen=True)
+class GridExtras:
+    """What a scene adds to the grid's and the particles' bytes beyond the sauce's own: the surface tension (any
+    gamma > 0 with solver.surface_tension on), a wetting solid, a contact angle, the balanced force, constituents'
+    gammas that differ, temperature as state and a temperature law."""
+
+    tension: bool = False
+    wetting: bool = False
+    contact_angle: bool = False
+    balanced: bool = False
+    gammas_differ: bool = False
+    heat: bool = False
+    heat_laws: bool = False
+
+    def node_bytes(self, volume_kept: bool) -> int:
+        """Bytes per grid node [bytes]; @a volume_kept: the mixing keeps the nodes' volume already."""
+        b = 0
+        if self.tension:
+            b += TENSION_NODE_BYTES + (0 if volume_kept else 8)
+            b += WETTING_NODE_BYTES * self.wetting + CONTACT_ANGLE_NODE_BYTES * self.contact_angle
+            b += BALANCED_NODE_BYTES * self.balanced + GAMMA_NODE_BYTES * self.gammas_differ
+        return b + HEAT_NODE_BYTES * self.heat
+
+    @property
+    def particle_bytes(self) -> int:
+        return (HEAT_PARTICLE_BYTES + HEAT_LAW_PARTICLE_BYTES * self.heat_laws) if self.heat else 0
+
+
+def grid_extras(c) -> GridExtras:
+    """The GridExtras of a checked simulation (:class:`saucepan.schema.CheckedSimulation`), by the core's own rules:
+    surface tension where a material's gamma is above 0 (solver.surface_tension "off" made them 0), a solid wets
+    unless it is "air" (any of the six walls or a collider), and heat where the checked scene runs it."""
+    gammas = [m.surface_tension for m in c.materials]
+    solids = list(c.domain["wall_wetting"]) + [col.args["wetting"] for col in c.colliders]
+    angles = list(c.domain["wall_contact_angle"]) + [col.args["contact_angle"] for col in c.colliders]
+    heat = bool(c.heat.get("heat"))
+    return GridExtras(tension=max(gammas) > 0, wetting=any(w != "air" for w in solids),
+                      contact_angle=any(a == a for a in angles),  # NaN: none
+                      balanced=c.solver.get("surface_tension_force") == "balanced",
+                      gammas_differ=len(set(gammas)) > 1, heat=heat,
+                      heat_laws=heat and any(m.temperature_law is not None for m in c.materials))
 
 
 def _cell_bytes(integrator: str, volume_ratio: str) -> tuple[int, int]:
@@ -39,17 +103,19 @@ def _cell_bytes(integrator: str, volume_ratio: str) -> tuple[int, int]:
 
 
 def node_bytes(constituents: int, mixing: str = "blend", integrator: str = "projection",
-               volume_ratio: str = "cell") -> int:
+               volume_ratio: str = "cell", extras: GridExtras = GridExtras()) -> int:
     """A grid node's bytes (``_core.Simulation.grid_bytes``): a mass and a velocity in doubles, and when two or more
     constituents blend (``mixing`` "blend", not "labels") a volume in a double and a mixing ratio per constituent in
     a float; with the projection (the default integrator) its pressure solve's PROJECTION_NODE_BYTES, with the
-    explicit one and its F-bar (``volume_ratio`` "cell") FBAR_NODE_BYTES."""
-    own = 32 if constituents == 1 or mixing != "blend" else 40 + 4 * constituents
-    return own + _cell_bytes(integrator, volume_ratio)[0]
+    explicit one and its F-bar (``volume_ratio`` "cell") FBAR_NODE_BYTES; and the surface tension's and the heat's
+    (@a extras: GridExtras)."""
+    blends = constituents > 1 and mixing == "blend"
+    own = 40 + 4 * constituents if blends else 32
+    return own + _cell_bytes(integrator, volume_ratio)[0] + extras.node_bytes(volume_kept=blends)
 
 
 def grid_bytes(cells: tuple[int, int, int], constituents: int, particles: int, mixing: str = "blend",
-               integrator: str = "projection", volume_ratio: str = "cell") -> int:
+               integrator: str = "projection", volume_ratio: str = "cell", extras: GridExtras = GridExtras()) -> int:
     """The solver grid's bytes at its peak, estimated for @a particles: NODES_PER_SAUCE_CELL nodes per cell of sauce
     (8 particles) plus a cube of 2 x 2 x 2 blocks (what a lone drop takes), but never more than the blocks that
     cover the domain, (nx+3)(ny+3)(nz+3) storage nodes rounded up to whole blocks, and the cell pass's bytes per
@@ -59,14 +125,14 @@ def grid_bytes(cells: tuple[int, int, int], constituents: int, particles: int, m
         blocks *= (n + 3 + 3) // 4
     nodes = min(64 * blocks, 512 + NODES_PER_SAUCE_CELL * particles / 8)
     slots = _cell_bytes(integrator, volume_ratio)[1] * particles
-    return int(1.25 * (nodes * node_bytes(constituents, mixing, integrator, volume_ratio) + slots))
+    return int(1.25 * (nodes * node_bytes(constituents, mixing, integrator, volume_ratio, extras) + slots))
 
 
-def particle_bytes(constituents: int, mixing: str = "blend") -> int:
-    """Bytes per particle (``_core.Simulation.bytes_per_particle``): 200 + 12 per constituent, and 20 more for the
+def particle_bytes(constituents: int, mixing: str = "blend", extras: GridExtras = GridExtras()) -> int:
+    """Bytes per particle (``_core.Simulation.bytes_per_particle``): 200 + 12 per constituent, 20 more for the
     blended parameters (float) when two or more constituents blend (``mixing`` "blend"; "labels" looks up the pure
-    ones)."""
-    return 200 + 12 * constituents + (20 if constituents > 1 and mixing == "blend" else 0)
+    ones), and the heat's (@a extras: GridExtras.particle_bytes)."""
+    return 200 + 12 * constituents + (20 if constituents > 1 and mixing == "blend" else 0) + extras.particle_bytes
 
 
 @dataclass
@@ -111,10 +177,10 @@ def estimate_memory(c, seconds: float) -> MemoryEstimate:
         a = e.args
         active = max(0.0, min(float(a["stop"]), seconds) - float(a["start"]))
         count += float(a["speed"]) * np.pi * float(a["radius"]) ** 2 * active * per_m3
-    m = len(c.materials)
-    grid = grid_bytes(n, m, int(count), c.mixing, c.solver["integrator"], c.solver["volume_ratio"])
+    m, extras = len(c.materials), grid_extras(c)
+    grid = grid_bytes(n, m, int(count), c.mixing, c.solver["integrator"], c.solver["volume_ratio"], extras)
     return MemoryEstimate(cells=n[0] * n[1] * n[2], grid=grid, particles=int(count),
-                          particle_bytes=particle_bytes(m, c.mixing))
+                          particle_bytes=particle_bytes(m, c.mixing, extras))
 
 
 def available_memory() -> int | None:
