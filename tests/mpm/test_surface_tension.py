@@ -54,6 +54,21 @@ def drop_figures(sim, dx, gamma=GAMMA):
     return inside / (2 * gamma / R) - 1, (outer.max() - outer.min()) / outer.mean(), speed
 
 
+def surface_spread(sim, dx, tmp):
+    """(max - min) / mean of the distance from the particles' centroid of every vertex of the surface a bake writes
+    (_core.write_surface at the scene defaults: voxels of dx / 4, the Gaussian of 1.2 particle spacings, the level
+    that keeps the volume; polygonised by _core.write_mesh), in folder @a tmp."""
+    from saucepan import _core
+    from saucepan.meshio import read_ply
+
+    x = np.asarray(sim.positions)
+    _core.write_surface(str(tmp / "s.vdb"), x, np.asarray(sim.velocities), np.ones((len(x), 1), np.float32), ["W"],
+                        dx / 4, dx / 2, 1.2 * dx / 2)
+    _core.write_mesh(str(tmp / "s.vdb"), str(tmp / "s.ply"))
+    r = np.linalg.norm(read_ply(tmp / "s.ply")[0] - x.mean(axis=0), axis=1)
+    return (r.max() - r.min()) / r.mean()
+
+
 def settle(sim, dx, seconds, reports):
     """Advance in @a reports equal parts; the figures after each."""
     out = []
@@ -84,13 +99,22 @@ def test_resting_drop_holds_laplace_pressure_at_ten_cells_per_radius():
 
 
 @pytest.mark.slow
-def test_resting_drop_holds_laplace_pressure_and_stays_round_for_the_issues_second():
+def test_resting_drop_holds_laplace_pressure_and_stays_round_for_the_issues_second(tmp_path):
     """Issue 32's resting drop over its whole 1 s: R = 6 mm in 1 mm cells (6 cells a radius, 1,876 substeps),
     reported at 0.25, 0.5, 0.75 and 1 s: the inside pressure within 5% of 2 gamma / R (measured +3.2%, +3.2%, +1.2%,
-    +1.9%), round within 5% (4.1%, 4.1%, 4.4%, 3.9%), spurious currents under 1 cm/s (3.6, 4.9, 6.4, 8.9 mm/s)."""
+    +1.9%), round within 5% (4.1%, 4.1%, 4.4%, 3.9%), spurious currents under 1 cm/s (3.6, 4.9, 6.4, 8.9 mm/s); and
+    the surface a bake writes of it round within 5% at every vertex (3.40%, 3.27%, 3.51%, 4.01%; the seeded
+    sphere's 3.37%). Not beyond: the drop implodes after about 2 s (docs/solver.md, "Over longer runs")."""
     sim = drop(0.001, R=0.006)
     sim.core.threads = 2
-    assert_drop_holds(settle(sim, 0.001, 1.0, 4), laplace=0.05)
+    figures = []
+    for _ in range(4):
+        sim.advance(0.25)
+        figures.append(drop_figures(sim, 0.001))
+        spread = surface_spread(sim, 0.001, tmp_path)
+        print(f"t {sim.core.time:.2f} s: the surface's spread {spread:.2%}")
+        assert spread < 0.05
+    assert_drop_holds(figures, laplace=0.05)
 
 
 def test_resting_drop_at_five_cells_per_radius():
