@@ -31,14 +31,6 @@ import numpy as np
 RHO, ETA, GAMMA, L = 1000.0, 0.5, 0.07, 0.024  # [kg/m^3], [Pa s], [N/m], [m]
 
 
-def value(text: str):
-    """A --set value: a number if it reads as one, else the string."""
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--radius", type=float, default=0.004, help="[m]")
@@ -48,6 +40,7 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="a solver field")
     ap.add_argument("--threads", type=int, default=None)
     a = ap.parse_args(argv)
+    from bench_integrators import solver_fields  # this folder is on the path of the script run
     from saucepan import _core
     from saucepan.materials import Material
     from saucepan.meshio import read_ply
@@ -56,10 +49,7 @@ def main(argv=None) -> int:
 
     cells = max(1, round(L / (a.radius / a.cells_per_radius)))
     dx = L / cells  # a whole number of cells across the box
-    solver = {"integrator": "projection", "surface_tension": "on"}
-    for item in a.set:
-        k, _, v = item.partition("=")
-        solver[k] = value(v)
+    solver = {"integrator": "projection", "surface_tension": "on", **solver_fields(a.set)}
     m = Material(label="W", name="W", h=1.0, eta=ETA, sigma_y=0.0, density=RHO, surface_tension=GAMMA)
     sim = Simulation({"domain": {"min": [0, 0, 0], "max": [L] * 3, "cell_size": dx, "gravity": [0, 0, 0],
                                  "walls": {"default": "separate"}},

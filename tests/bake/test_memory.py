@@ -18,6 +18,17 @@ def edit(f):
     return d
 
 
+def _active_blocks(sim, n, dx):
+    """The grid's active blocks in an n x 2n x n cell domain of cells @a dx [m]: the blocks of 4^3 storage nodes (a
+    ghost node below each wall) that hold particles, and their +1 neighbours inside the domain's n + 3 storage
+    nodes per axis."""
+    storage = np.floor(sim.positions / dx + 0.25).astype(int)  # first stencil node + 1 ghost
+    occupied = np.unique(storage // 4, axis=0)
+    reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
+    last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
+    return int(np.all(reach <= last, axis=1).sum())
+
+
 @pytest.mark.parametrize("blending", ["nonlinear", "labels"])
 @pytest.mark.parametrize("labels", [["Ho"], ["Ho", "My"], ["Ho", "My", "To", "Oy", "Ms", "Bb", "Wo", "Ke"]])
 def test_the_memory_formulas_are_the_cores(labels, blending):
@@ -36,13 +47,7 @@ def test_the_memory_formulas_are_the_cores(labels, blending):
         assert particle_bytes(len(labels), mixing) == core.bytes_per_particle
         assert core.grid_bytes == 0  # the grid is sparse: nothing before the first substep
         core.substep()
-        # the blocks of 4^3 storage nodes (a ghost node below each wall) that hold particles, and their +1
-        # neighbours inside the domain's n + 3 storage nodes per axis
-        storage = np.floor(sim.positions / dx + 0.25).astype(int)  # first stencil node + 1 ghost
-        occupied = np.unique(storage // 4, axis=0)
-        reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
-        last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
-        active = int(np.all(reach <= last, axis=1).sum())
+        active = _active_blocks(sim, n, dx)
         nodes = 64 * active * node_bytes(len(labels), mixing, integrator, volume_ratio)
         # the projection: each particle's cell slot; F-bar: that and its J at the substep's start
         per = PROJECTION_PARTICLE_BYTES if integrator == "projection" else FBAR_PARTICLE_BYTES
@@ -57,7 +62,7 @@ def test_the_grid_bytes_count_the_surface_tensions_arrays():
     """With surface tension the grid holds per node the force's scratch (the smoothed fraction, gradient, normal,
     velocity change, curvature marks, curvatures and column heights, and the nodes' volume: 204 bytes), and with a
     wetting solid also the fraction carried into it and each node's nearest solid (64 bytes more): core.grid_bytes
-    counts them all (the memory estimate of a bake does not yet: docs/solver.md, "Surface tension")."""
+    counts them all (and so does the bake's memory estimate: the next tests)."""
     from saucepan.sim import Simulation
 
     n, dx = 10, 0.002
@@ -71,11 +76,7 @@ def test_the_grid_bytes_count_the_surface_tensions_arrays():
              "fills": [{"shape": "box", "min": [0, 0, 0], "max": [2 * dx] * 3, "mixture": {"W": 1}}]}
         sim = Simulation(d)
         sim.core.substep()
-        storage = np.floor(sim.positions / dx + 0.25).astype(int)  # as in the test above
-        occupied = np.unique(storage // 4, axis=0)
-        reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
-        last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
-        return sim.core.grid_bytes, 64 * int(np.all(reach <= last, axis=1).sum())
+        return sim.core.grid_bytes, 64 * _active_blocks(sim, n, dx)
 
     without, nodes = grid(0.0, "air")
     air, nodes_air = grid(0.07, "air")
@@ -118,12 +119,7 @@ def _per_node(tension=False, wetting="air", angle=False, force="csf", gammas=(0.
     sim = Simulation(d, lib)
     assert particle_bytes(2, "blend", extras) == sim.core.bytes_per_particle
     sim.core.substep()
-    dx = d["domain"]["cell_size"]
-    storage = np.floor(sim.positions / dx + 0.25).astype(int)  # as in the first test
-    occupied = np.unique(storage // 4, axis=0)
-    reach = np.unique((occupied[:, None, :] + np.indices((2, 2, 2)).reshape(3, 8).T[None]).reshape(-1, 3), axis=0)
-    last = (np.array([n, 2 * n, n]) + 3 + 3) // 4 - 1
-    nodes = 64 * int(np.all(reach <= last, axis=1).sum())
+    nodes = 64 * _active_blocks(sim, n, d["domain"]["cell_size"])
     core = (sim.core.grid_bytes - PROJECTION_PARTICLE_BYTES * sim.num_particles) / nodes
     return core, node_bytes(2, "blend", "projection", "cell", extras)
 

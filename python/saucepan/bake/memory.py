@@ -7,6 +7,7 @@ The bytes per grid node and per particle are the core's (``_core.Simulation.grid
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,8 +90,8 @@ def grid_extras(c) -> GridExtras:
     angles = list(c.domain["wall_contact_angle"]) + [col.args["contact_angle"] for col in c.colliders]
     heat = bool(c.heat.get("heat"))
     return GridExtras(tension=max(gammas) > 0, wetting=any(w != "air" for w in solids),
-                      contact_angle=any(a == a for a in angles),  # NaN: none
-                      balanced=c.solver.get("surface_tension_force") == "balanced",
+                      contact_angle=any(not math.isnan(a) for a in angles),  # NaN: none
+                      balanced=c.solver["surface_tension_force"] == "balanced",
                       gammas_differ=len(set(gammas)) > 1, heat=heat,
                       heat_laws=heat and any(m.temperature_law is not None for m in c.materials))
 
