@@ -15,7 +15,9 @@ moduli_scale=0.01). Every --every seconds it prints:
 - how the particles lie: the most in one cell (8 at rest), the median, 90th percentile and farthest distance
   from the centroid over R, and how many lie beyond 1.1 R and 1.5 R; every particle's J.
 docs/solver.md, Surface tension, "Over longer runs", quotes it: the tests run the issue's 1 s, and past it the
-continuum surface force gathers a small drop's particles until it implodes, the balanced one scatters them.
+continuum surface force gathers a small drop's particles slowly (a 4-cell drop's surface encloses 0.74 of its
+volume at 3 s), the balanced one sheds a few of them. Before each free body's net force was taken off (docs/solver.md,
+"Momentum") both drops ran into the box's walls within 1 s and failed there.
 """
 
 from __future__ import annotations

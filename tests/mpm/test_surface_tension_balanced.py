@@ -108,7 +108,9 @@ def test_the_balanced_force_oscillates_and_damps_a_drop_as_rayleigh_and_lamb_say
     """The Newtonian mode-2 test (eta 0.012 Pa s, rho 1160 kg/m^3, gamma 0.05 N/m, released as a prolate
     ellipsoid) at 12.5 cells a radius (0.4 mm cells), over two Rayleigh periods, where the continuum surface
     force's decay read -38% of Lamb's 5 nu / R^2 (its period +6.8%). Measured with the balanced force over three
-    periods: period +3.4%, +2.6% and +1.8% and decay -4.5%, -6.2% and +2.2% at 10, 12.5 and 15 cells a radius."""
+    periods: period +3.4%, +2.6% and +1.8% and decay -4.5%, -6.2% and +2.2% at 10, 12.5 and 15 cells a radius.
+    With each free body's net force taken off (docs/solver.md, "Momentum"): +3.5% and -4.5% at 10 cells (three
+    periods), +2.7% and -8.0% here; the continuum force's -30.5% here."""
     sauce = newtonian(gamma=TENSION, label="N", density=1160.0, eta=0.012)
     period_error, decay_error, rms, _ = mode2_oscillation(sauce, dx=0.0004, samples=60, **BALANCED)
     assert rms < 0.01

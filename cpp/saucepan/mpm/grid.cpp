@@ -529,6 +529,7 @@ void Simulation::surfaceTensionImpulse(double dt)
                 }
     });
     if (balanced) internal::fitGrid(mTensionPressure, nodes);
+    if (balanced) internal::fitGrid(mTensionImpulse, nodes); // its traction's impulse (applyBalancedTension)
     forSlots([&](std::size_t s) {
         Vec3* dv = &mTensionDv[64 * s];
         std::fill(dv, dv + 64, Vec3::Zero());
@@ -951,6 +952,7 @@ void Simulation::gridUpdate(double dt)
         ghostCoupling(dt);
     }
 
+    if (tension) mSlotSolid.assign(mActiveBlocks.size(), std::uint8_t(0));
     saucepan::internal::FirstError errors; // a collider's signed distance may throw (parallel.h)
 #pragma omp parallel for schedule(dynamic, 4)
     for (long long t = 0; t < static_cast<long long>(mActiveBlocks.size()); ++t)
@@ -986,11 +988,13 @@ void Simulation::gridUpdate(double dt)
             if (tension) v += mTensionDv[n]; // before the conditions (and the pressure solve, which balances it)
             if (ghost) {
                 fixed = true; // the pressure leaves it to extrapolateGhosts
+                if (tension) mSlotSolid[t] = 1;
             } else {
                 Condition conds[16];
                 int numColliders = 0, numConds = 0;
                 const Bore* bore = nullptr;
                 conditionsAt(xi, idx, conds, numColliders, numConds, bore);
+                if (tension && (numConds > 0 || bore)) mSlotSolid[t] = 1; // this block's thread alone writes it
                 for (int c = 0; c < numColliders; ++c) {
                     note(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
                     applyBoundary(v, conds[c].normal, conds[c].vWall, conds[c].type, conds[c].friction);
@@ -1030,7 +1034,88 @@ void Simulation::gridUpdate(double dt)
             }
         }); });
     errors.rethrow();
+    if (tension) tensionBodies();
     if (ghosts) extrapolateGhosts();
+}
+
+void Simulation::tensionBodies()
+{
+    // Momentum. The surface tension on a body of sauce that touches no solid has no net force: the integral of
+    // gamma kappa n over a closed surface vanishes (kappa n is the surface Laplacian of the position, whose
+    // integral over a closed surface is 0). The discrete force's does not: the curvature's errors, a few per cent
+    // from node to node, leave a net force of about 0.4% of gamma times the perimeter, and a drop at rest with no
+    // gravity then runs off at a constant acceleration (measured: a 4 mm drop in 1 mm cells at 20 mm/s^2 with
+    // "csf", 50 with "balanced", into the domain's walls within 1 s, where its particles piled up and it
+    // imploded; docs/solver.md "Momentum"). So each free body's net impulse is taken off all its nodes as one
+    // velocity change, F / M: a change of frame, which leaves the body's deformation as the force made it.
+    // Bodies: the active slots that hold mass, joined across their 27 neighbours (a body is a set of blocks of 4^3
+    // nodes: two drops within a block of each other are one); a body is free if no node of it took a boundary
+    // condition (a collider, a wall, a nozzle's bore, a ghost), since a solid takes a net force (the contact
+    // line's pull, the pressure on it) that the sauce's own surface does not balance. Serial, in slot order: the
+    // same for any thread count.
+    const std::size_t slots = mActiveBlocks.size();
+    std::vector<double> mass(slots, 0.0); // [kg]
+#pragma omp parallel for schedule(static)
+    for (long long t = 0; t < static_cast<long long>(slots); ++t) {
+        double sum = 0;
+        for (std::size_t q = 64 * static_cast<std::size_t>(t); q < 64 * static_cast<std::size_t>(t) + 64; ++q)
+            sum += mNodeMass[q] > 0 ? mNodeMass[q] : 0.0;
+        mass[t] = sum;
+    }
+    std::vector<std::uint32_t>& parent = mTensionBody;
+    parent.assign(slots, kNoBlock);
+    for (std::size_t s = 0; s < slots; ++s)
+        if (mass[s] > 0) parent[s] = static_cast<std::uint32_t>(s);
+    auto find = [&](std::uint32_t a) {
+        while (parent[a] != a) a = parent[a] = parent[parent[a]];
+        return a;
+    };
+    for (std::size_t s = 0; s < slots; ++s) {
+        if (parent[s] == kNoBlock) continue;
+        for (int e = 0; e < 27; ++e) {
+            const std::uint32_t t = mSlotNeighbours[27 * s + e];
+            if (t == kNoBlock || parent[t] == kNoBlock) continue;
+            const std::uint32_t a = find(static_cast<std::uint32_t>(s)), b = find(t);
+            if (a != b) parent[std::max(a, b)] = std::min(a, b); // the lowest slot is the root
+        }
+    }
+    mTensionBodyFree.assign(slots, std::uint8_t(1));
+    for (std::size_t s = 0; s < slots; ++s)
+        if (parent[s] != kNoBlock) {
+            parent[s] = find(static_cast<std::uint32_t>(s));
+            if (mSlotSolid[s]) mTensionBodyFree[parent[s]] = 0;
+        }
+    mTensionAnyFree = false;
+    for (std::size_t s = 0; s < slots; ++s)
+        if (parent[s] == s && mTensionBodyFree[s]) mTensionAnyFree = true;
+    // "balanced" applies its force in project(), which takes its net off there; nothing to do without a free body
+    if (mSettings.tensionForce == TensionForce::Balanced || !mTensionAnyFree) return;
+    removeNetImpulse(mTensionDv, true); // the impulse m_i dv_i [N s]
+}
+
+void Simulation::removeNetImpulse(const std::vector<Vec3>& perNode, bool velocityChange)
+{
+    // per body (tensionBodies): the sums of the impulse and of the mass over its nodes, in node order, then v -= F/M
+    const std::size_t slots = mActiveBlocks.size();
+    std::vector<Vec3> F(slots, Vec3::Zero()); // per body's root [N s]
+    std::vector<double> M(slots, 0.0);        // [kg]
+    for (std::size_t s = 0; s < slots; ++s) {
+        const std::uint32_t body = mTensionBody[s];
+        if (body == kNoBlock || !mTensionBodyFree[body]) continue;
+        for (std::size_t n = 64 * s; n < 64 * s + 64; ++n)
+            if (mNodeMass[n] > 0) {
+                F[body] += velocityChange ? Vec3(mNodeMass[n] * perNode[n]) : perNode[n];
+                M[body] += mNodeMass[n];
+            }
+    }
+#pragma omp parallel for schedule(static)
+    for (long long t = 0; t < static_cast<long long>(slots); ++t) {
+        const std::uint32_t body = mTensionBody[t];
+        if (body == kNoBlock || !mTensionBodyFree[body] || !(M[body] > 0)) continue;
+        const Vec3 dv = F[body] / M[body]; // [m/s]
+        for (std::size_t n = 64 * static_cast<std::size_t>(t); n < 64 * static_cast<std::size_t>(t) + 64; ++n)
+            if (mNodeMass[n] > 0) mNodeVelocity[n] -= dv;
+    }
 }
 
 std::size_t Simulation::nodeAt(const int l[3]) const

@@ -140,6 +140,8 @@ void Simulation::applyBalancedTension(double dt, const std::vector<int>& corner,
         }
         Wc[s] = cellVolume * sum / 8;
     }
+    const bool free = mTensionAnyFree; // a body that touches no solid (tensionBodies): its impulses are kept
+    if (free) std::fill(mTensionImpulse.begin(), mTensionImpulse.end(), Vec3(Vec3::Zero()));
 #pragma omp parallel for schedule(static) if (nc >= static_cast<std::size_t>(kParallelCells))
     for (long long j = 0; j < static_cast<long long>(nn); ++j) {
         const std::size_t n = mPNodes[j];
@@ -151,7 +153,9 @@ void Simulation::applyBalancedTension(double dt, const std::vector<int>& corner,
             if (s >= 0) G += Wc[s] * grad[k];
         }
         mNodeVelocity[n] += mNodeConstraint[n].freePart(Vec3(-dt * ps * invMass[j] * G));
+        if (free) mTensionImpulse[n] = -dt * ps * G; // [N s]
     }
+    if (free) removeNetImpulse(mTensionImpulse, false); // Momentum (tensionBodies): a free body's net impulse taken off
 }
 
 std::vector<double> Simulation::pressureAt(const double* x, std::size_t n) const

@@ -557,6 +557,14 @@ private:
     /// node cells, node inverse masses [1/kg] and corner gradients [1/m])
     void applyBalancedTension(double dt, const std::vector<int>& corner, const std::vector<int>& adjacent,
                               const std::vector<double>& invMass, const Vec3* grad);
+    /// Surface tension: the bodies of sauce on the grid (mTensionBody, mTensionBodyFree) from the active slots
+    /// that hold mass and the conditions gridUpdate applied (mSlotSolid); for "csf", each free body's net impulse
+    /// of the force taken off all its nodes (grid.cpp, docs/solver.md "Momentum").
+    void tensionBodies();
+    /// Surface tension: the net impulse over each free body (tensionBodies) taken off all the body's nodes as one
+    /// velocity change (grid.cpp); @a perNode holds each node's impulse [N s], or with @a velocityChange its
+    /// velocity change dv [m/s], whose impulse is m dv.
+    void removeNetImpulse(const std::vector<Vec3>& perNode, bool velocityChange);
     /// Whether a collider or a domain wall has a Wetting other than Air (surface tension: wetSolids acts).
     bool wettingSolids() const;
     /// Surface tension: the volume fraction @a c [-] inside the solids of a wetting other than Air, from the posed
@@ -766,6 +774,11 @@ private:
     std::vector<std::uint32_t> mSlotNeighbours; // per active slot, the slots of its 27 neighbour blocks (kNoBlock)
     std::vector<std::uint32_t> mSlotNeighbourKeys; // the active blocks mSlotNeighbours was built for
     std::vector<std::uint8_t> mTensionBand;     // per active slot: 1 if a node of it with mass has a normal
+    std::vector<std::uint8_t> mSlotSolid;       // per active slot: 1 if a node of it with mass took a condition
+    std::vector<std::uint32_t> mTensionBody;    // per active slot: its body (the lowest slot of it; kNoBlock: no mass)
+    std::vector<std::uint8_t> mTensionBodyFree; // per active slot, read at a body's slot: 1 if the body is free
+    bool mTensionAnyFree = false;               // whether any body is free (tensionBodies)
+    std::vector<Vec3> mTensionImpulse;          // "balanced", per node: its traction's impulse [N s] (scratch)
     std::vector<float> mNodeMixture;            // sum_p V_p w_ip alpha_p, then the nodal ratios of eq. (43) [-]
     // Integrator::Projection only (pressure.cpp): per node the boundary conditions gridUpdate applied, as the
     // subspace the pressure may change the velocity in. Both integrators (assignCells, for the pressure solve or

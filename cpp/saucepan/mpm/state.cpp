@@ -276,6 +276,7 @@ std::size_t Simulation::gridBytes() const
            held(mTensionNeedColumn) + held(mTensionColumn) +
            held(mSlotNeighbours) +
            held(mSlotNeighbourKeys) + held(mTensionBand) +
+           held(mSlotSolid) + held(mTensionBody) + held(mTensionBodyFree) + held(mTensionImpulse) +
            // and with wetting solids (wetSolids)
            held(mTensionWet) + held(mTensionWall) + held(mTensionWallAngle) + held(mWetNodes) + held(mWetSlotNear) +
            held(mWetKeys) + held(mWetSolids) +

@@ -33,17 +33,18 @@ FBAR_PARTICLE_BYTES = 12
 #: What the surface tension's force keeps per grid node (docs/solver.md, "Surface tension", Memory) [bytes]: the
 #: smoothing's buffer (a double), the gradient, normal and velocity change (3 Vec3), the curvature marks (6 bytes),
 #: the band's curvature index (8), six curvatures and six column heights (12 doubles), and per block of 64 nodes its
-#: 27 neighbours' slots, its key and its band flag (113 bytes: 2 a node); the nodes' volume (a double) as well,
-#: unless the mixing keeps it already.
+#: 27 neighbours' slots, its key, its band flag and its body's marks (a flag, a slot, a flag: 119 bytes, 2 a node);
+#: the nodes' volume (a double) as well, unless the mixing keeps it already.
 TENSION_NODE_BYTES = 198
 #: With a solid that wets (a wall or collider whose wetting is not "air"): the fraction and the fraction carried into
 #: the solids (2 doubles), each node's nearest solid (48 bytes), and per block a flag and a key (1 a node).
 WETTING_NODE_BYTES = 65
 #: With a contact angle on any solid: the solid's normal and angle per node (a Vec3 and a double).
 CONTACT_ANGLE_NODE_BYTES = 32
-#: With solver.surface_tension_force "balanced": the nodes' pressure gamma kappa (a double); when the constituents'
-#: surface tensions differ: the nodes' gamma sum (a double).
-BALANCED_NODE_BYTES = 8
+#: With solver.surface_tension_force "balanced": the nodes' pressure gamma kappa (a double) and its traction's impulse
+#: (a Vec3, for a free body's net force); when the constituents' surface tensions differ: the nodes' gamma sum (a
+#: double).
+BALANCED_NODE_BYTES = 32
 GAMMA_NODE_BYTES = 8
 #: With temperature as state (schema/heat.py): nine doubles a node (heat capacity, temperature, volume, heat rate,
 #: change, free-surface fraction, conductance, exchanged heat and its change), and per particle its temperature (a
