@@ -560,9 +560,9 @@ def test_newtonian_drop_oscillates_and_decays_as_rayleigh_and_lamb_say():
     Before each free body's net force was taken off (docs/solver.md, "Momentum") it read -0.4%, and this test held
     it within 5%; the drifting drop's figure was the flattering one, so the bound is 10% now. The same drop with
     eta = 1e-5 Pa s decayed at 0.031 /s, 1.5% of this drop's Lamb rate, so the scheme's own damping is small. At
-    these 10 cells a radius only: the same Newtonian drop reads -30.5% at 12.5 cells (-38% before the fix), where
-    the continuum surface force's curvature noise feeds the mode; the balanced force's decay converges
-    (tests/mpm/test_surface_tension_balanced.py)."""
+    these 10 cells a radius only: the same Newtonian drop reads -29.5%, -30.5% and -22.7% at 10.8, 12.5 and 15
+    cells (-38% at 12.5 before the fix), where the continuum surface force's curvature noise feeds the mode; the
+    balanced force's decay converges (-4.5%, -3.0%, -8.0%, -8.1%; tests/mpm/test_surface_tension_balanced.py)."""
     sauce = newtonian(gamma=TENSION, label="N", density=1160.0, eta=0.012)
     period_error, decay_error, rms, _ = mode2_oscillation(sauce)
     assert rms < 0.01
