@@ -16,8 +16,12 @@ def main() -> int:
         from .cli import main as run
 
         return run()
-    except KeyboardInterrupt:  # stopped while it loaded, or between two of the command's own steps (building the
+    except BaseException as e:  # stopped while it loaded, or between two of the command's own steps (building the
         # parser, putting the handlers back) where no clean-up of its own is due: nothing was written there
+        from .signals import stopped_by
+
+        if not stopped_by(e):  # a stop wrapped by the class it landed in counts as one (stopped_by)
+            raise
         print("saucepan: interrupted", file=sys.stderr)
         return 130
 

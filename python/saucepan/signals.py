@@ -23,6 +23,19 @@ def interrupt_on_terminate() -> dict:
             signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
 
 
+def stopped_by(e: BaseException) -> bool:
+    """Whether @a e is, or was raised on the way out of, a KeyboardInterrupt (a stop): Python 3.11 wraps an exception
+    raised while a class is made (a dataclass field's __set_name__, as a module loads) in a RuntimeError whose
+    __cause__ it is, so a stop that lands there reaches the command line as that RuntimeError."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
 def restore_signals(previous: dict | None) -> None:
     """Put back the handlers interrupt_on_terminate (or Steps.install_signals) replaced."""
     for sig, handler in (previous or {}).items():

@@ -264,3 +264,48 @@ def test_sigterm_from_the_first_instant_is_130_and_one_line(delay):
     out, err = p.communicate(timeout=30)
     assert p.returncode == 130, (p.returncode, err)
     assert err.count("\n") == 1 and err.startswith("saucepan: ") and "Traceback" not in err, err
+
+
+def _stop_while_a_class_is_made():
+    """What a SIGTERM does when it lands while a module's dataclass is being made: the handler's KeyboardInterrupt
+    raised in a field's __set_name__, which Python 3.11 wraps in a RuntimeError (the failure seen once in 1,087 fast
+    tests: the previous test at 0.25 s, its stop landing in saucepan.presets' Library as it loaded)."""
+
+    class Field:
+        def __set_name__(self, owner, name):
+            raise KeyboardInterrupt
+
+    try:
+        type("Library", (), {"warnings": Field()})
+    except BaseException as e:
+        return e
+    raise AssertionError("no exception")
+
+
+def test_a_stop_that_python_wraps_is_still_a_stop(monkeypatch, capsys):
+    """The wrapped stop (or the bare one, on a Python that does not wrap it) ends the command as any stop does: exit
+    status 130 and one line, not a traceback (python -m saucepan, while it loads) nor "internal error" (70, the
+    command line's own net), and no crash log."""
+    import runpy
+
+    from saucepan import cli
+    from saucepan.signals import stopped_by
+
+    wrapped = _stop_while_a_class_is_made()
+    assert stopped_by(wrapped)
+    assert not stopped_by(RuntimeError("a bug"))
+
+    def broken(args):
+        raise wrapped
+
+    monkeypatch.setattr(cli.presets, "cmd_list", broken)
+    assert cli.main(["presets", "list"]) == 130
+    assert capsys.readouterr().err == "saucepan: interrupted\n"
+
+    def loading():
+        raise _stop_while_a_class_is_made()
+
+    main = runpy.run_module("saucepan.__main__")["main"]
+    monkeypatch.setattr(cli, "main", loading)
+    assert main() == 130
+    assert capsys.readouterr().err == "saucepan: interrupted\n"

@@ -16,7 +16,7 @@ from typing import Sequence
 from .. import __version__
 from ..blending import get_model
 from ..errors import USER_ERRORS, bad_path_message, is_bad_path
-from ..signals import interrupt_on_terminate, restore_signals
+from ..signals import interrupt_on_terminate, restore_signals, stopped_by
 from . import bake, blend, blender, fit, main_job, measure, presets, render, rheometer, scene, wedge
 from .args import Parser
 
@@ -68,6 +68,9 @@ def _run(argv) -> int:
     except BrokenPipeError:
         return 0
     except Exception as e:  # not bad input: a bug of ours. One line, and the traceback in a log to report
+        if stopped_by(e):  # a stop that landed where Python wraps it (a class being made as a module loads)
+            print("saucepan: interrupted", file=sys.stderr)
+            return 130
         if is_bad_path(e):  # a path no file system holds, met where no check named it (each should: a net)
             print(f"saucepan: error: {one_line(bad_path_message(e, e.filename))}", file=sys.stderr)
             return 2
