@@ -35,22 +35,23 @@ def test_a_free_drop_does_not_move_off_under_its_own_surface_tension(solver):
 def test_a_drop_on_a_floor_keeps_its_net_force_and_stays_on_it():
     """A body that touches a solid is not corrected: the surface tension of a drop sitting on a floor pulls it down
     onto the floor (the contact line's pull, 2 pi gamma R for a hemisphere, which the floor's pressure balances).
-    Taken off, it would lift this hemisphere off its "separate" floor at about 13 m/s^2 (1.8 mN on 0.135 g).
-    Measured: its lowest particle stays on the floor and its centroid sinks (1.50 to 0.60 mm in 0.4 s) as it
-    spreads on the neutral floor."""
+    Taken off, it would lift this hemisphere off its "separate" floor at about 13 m/s^2 (1.8 mN on 0.135 g), 16 mm
+    in the first 0.05 s. Its lowest particle stays on the floor and its centroid within 0.5 mm of its start (1.50
+    mm high; on a slip floor, which cannot let it go, it settles at 1.71 mm, a 100-degree cap; on this separate
+    floor it sinks to 0.60 mm as it spreads, a known failure:
+    test_a_hemisphere_on_a_neutral_floor_keeps_its_footprint)."""
     sauce = newtonian()
     L, dx = 0.016, 0.001
     sim = simulation([sauce], {"min": [0, 0, 0], "max": [L, L, L], "cell_size": dx, "gravity": [0, 0, 0],
                                "walls": {"default": "separate"}},
                      fills=[{"shape": "sphere", "center": [L / 2, L / 2, 0.0], "radius": 0.004, "mixture": {"W": 1}}],
                      solver={"integrator": "projection", "surface_tension": "on"})
-    height = np.asarray(sim.positions)[:, 2].mean()  # [m]
+    start = np.asarray(sim.positions)[:, 2].mean()  # [m]
     for _ in range(4):
         sim.advance(0.05)
         x = np.asarray(sim.positions)
         assert x[:, 2].min() < 0.5 * dx
-        assert x[:, 2].mean() < height
-        height = x[:, 2].mean()
+        assert x[:, 2].mean() < start + 0.0005
 
 
 def settled_drop(solver, seconds):
@@ -78,3 +79,28 @@ def test_a_small_drop_keeps_its_volume_for_two_seconds(solver):
     assert most < 100
     assert volume > 0.95
     assert math.isfinite(volume)
+
+
+@pytest.mark.parametrize("floor", ["slip", "sticky",
+                                   pytest.param("separate", marks=pytest.mark.xfail(strict=True, reason=(
+                                       "known: with the projection a separate floor lets the drop spread")))])
+def test_a_hemisphere_on_a_neutral_floor_keeps_its_footprint(floor):
+    """A hemisphere meets a neutral floor square (90 degrees), so with no gravity it should keep its footprint.
+    Measured at 0.4 s (footprint: the farthest particle from the axis within a cell of the floor, 3.56 mm at the
+    start): slip 3.89 mm, sticky 3.86; the explicit integrator on a separate floor 4.35. With the projection a
+    separate floor lets it spread to 5.24 mm (its centroid from 1.50 to 0.60 mm high), a failure of the separate
+    condition under surface tension that this test holds as known (xfail, strict: it fails once that is fixed)."""
+    L, dx = 0.016, 0.001
+    sim = simulation([newtonian()], {"min": [0, 0, 0], "max": [L, L, L], "cell_size": dx, "gravity": [0, 0, 0],
+                                     "walls": {"default": "separate", "z-": floor}},
+                     fills=[{"shape": "sphere", "center": [L / 2, L / 2, 0.0], "radius": 0.004, "mixture": {"W": 1}}],
+                     solver={"integrator": "projection", "surface_tension": "on"})
+
+    def footprint():
+        x = np.asarray(sim.positions)
+        low = x[:, 2] < dx
+        return np.linalg.norm(x[low, :2] - L / 2, axis=1).max()  # [m]
+
+    start = footprint()
+    sim.advance(0.4)
+    assert footprint() < 1.15 * start
