@@ -1054,18 +1054,13 @@ void Simulation::tensionBodies()
     // line's pull, the pressure on it) that the sauce's own surface does not balance. Serial, in slot order: the
     // same for any thread count.
     const std::size_t slots = mActiveBlocks.size();
-    std::vector<double> mass(slots, 0.0); // [kg]
+    std::vector<std::uint32_t>& parent = mTensionBody; // kNoBlock: a slot with no node of mass
+    parent.assign(slots, kNoBlock);
 #pragma omp parallel for schedule(static)
     for (long long t = 0; t < static_cast<long long>(slots); ++t) {
-        double sum = 0;
-        for (std::size_t q = 64 * static_cast<std::size_t>(t); q < 64 * static_cast<std::size_t>(t) + 64; ++q)
-            sum += mNodeMass[q] > 0 ? mNodeMass[q] : 0.0;
-        mass[t] = sum;
+        const double* m = &mNodeMass[64 * static_cast<std::size_t>(t)];
+        if (std::any_of(m, m + 64, [](double mi) { return mi > 0; })) parent[t] = static_cast<std::uint32_t>(t);
     }
-    std::vector<std::uint32_t>& parent = mTensionBody;
-    parent.assign(slots, kNoBlock);
-    for (std::size_t s = 0; s < slots; ++s)
-        if (mass[s] > 0) parent[s] = static_cast<std::uint32_t>(s);
     auto find = [&](std::uint32_t a) {
         while (parent[a] != a) a = parent[a] = parent[parent[a]];
         return a;
